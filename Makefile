@@ -1,0 +1,33 @@
+# Set-up is two commands on a fresh machine: `make demo` and `make test`.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: demo test lint bench clean
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+demo: $(STAMP)
+	mkdir -p out
+	$(BIN)/reactionless plan planar_table1 --out out/planar_table1.npz
+	$(BIN)/reactionless check out/planar_table1.npz
+
+test: $(STAMP)
+	$(BIN)/ruff check reactionless_pin tests benchmarks
+	$(BIN)/ruff format --check reactionless_pin tests benchmarks
+	$(BIN)/python -m pytest -q
+
+lint: $(STAMP)
+	$(BIN)/ruff check --fix reactionless_pin tests benchmarks
+	$(BIN)/ruff format reactionless_pin tests benchmarks
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/plan.py
+
+clean:
+	rm -rf $(VENV) out build *.egg-info

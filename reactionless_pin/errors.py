@@ -1,0 +1,179 @@
+"""Exceptions of reactionless_pin.
+
+Every error the toolkit raises derives from :class:`ReactionlessError` and
+carries the context a user needs to fix the problem: what was asked and what is
+allowed. The command line maps :class:`InputError` subclasses to exit code 2 and
+:class:`SolverError` subclasses to exit code 1.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+
+
+class ReactionlessError(Exception):
+    """Base class of every exception raised by reactionless_pin."""
+
+
+class InputError(ReactionlessError):
+    """The user's input is wrong: a file, a key, a value or a name (exit code 2)."""
+
+
+class SolverError(ReactionlessError):
+    """A planner or solver ran but could not deliver (exit code 1)."""
+
+
+class ScenarioError(InputError):
+    """A scenario file is malformed or inconsistent.
+
+    Attributes:
+        path: The scenario file (or ``"<dict>"`` for in-memory scenarios).
+        key: Dotted key of the offending entry, e.g. ``"limits.jerk"``.
+        why: What is wrong and what to change.
+    """
+
+    def __init__(self, path: str, key: str, why: str):
+        self.path = str(path)
+        self.key = key
+        self.why = why
+        where = f"{self.path}: [{key}]" if key else self.path
+        super().__init__(f"{where} {why}")
+
+
+class RobotError(InputError):
+    """A URDF cannot be used: it does not parse, or has nothing to move."""
+
+
+class FrameNotFound(InputError):
+    """A frame name does not exist in the robot model.
+
+    Attributes:
+        name: The requested frame.
+        known: The frames the model has.
+    """
+
+    def __init__(self, name: str, known: Iterable[str]):
+        self.name = name
+        self.known = sorted(known)
+        super().__init__(
+            f"frame {name!r} is not in the robot; known frames: {', '.join(self.known)}"
+        )
+
+
+class NoNullSpace(InputError):
+    """The reaction matrix leaves no reactionless joint velocity.
+
+    Attributes:
+        n: Number of joints.
+        constraints: Number of independent reaction constraints.
+        joints: Joint names.
+    """
+
+    def __init__(self, n: int, constraints: int, joints: Sequence[str]):
+        self.n = n
+        self.constraints = constraints
+        self.joints = list(joints)
+        super().__init__(
+            f"no reactionless null space: {n} joints ({', '.join(self.joints)}) against "
+            f"{constraints} independent base-rotation constraints; add joints (a redundant "
+            f"arm) or mark the robot planar if all joint axes are parallel"
+        )
+
+
+class CaptureUnreachable(InputError):
+    """The capture state cannot be attained.
+
+    Attributes:
+        residual: Size of what remains unsatisfied (unit depends on ``which``).
+        which: What could not be met, e.g. ``"velocity of arm1_ee"``.
+        hint: What to change.
+    """
+
+    def __init__(self, residual: float, which: str, hint: str = ""):
+        self.residual = float(residual)
+        self.which = which
+        self.hint = hint
+        msg = f"capture state unreachable: {which} misses by {self.residual:.3g}"
+        super().__init__(f"{msg}; {hint}" if hint else msg)
+
+
+class LimitViolation(InputError):
+    """A given state violates the robot's limits (e.g. start outside joint limits)."""
+
+
+class CollisionError(InputError):
+    """A given state (start or capture) is in collision.
+
+    Attributes:
+        what: Which state, e.g. ``"start"``.
+        pair: The two colliding geometries.
+        depth: Penetration depth [m] (negative distance).
+    """
+
+    def __init__(self, what: str, pair: tuple[str, str], depth: float):
+        self.what = what
+        self.pair = pair
+        self.depth = float(depth)
+        super().__init__(
+            f"{what} configuration is in collision: {pair[0]} and {pair[1]} "
+            f"penetrate by {self.depth:.4g} m (or are closer than the margin); "
+            f"move the state or the obstacle"
+        )
+
+
+class TrajectoryFileError(InputError):
+    """A trajectory file violates the ``.npz`` contract of DESIGN.md."""
+
+
+class PlanningFailed(SolverError):
+    """The planner stopped before connecting the capture state to the start.
+
+    Attributes:
+        best_distance: Smallest joint-space distance to the start reached [rad].
+        nodes: Number of tree nodes.
+        elapsed: Planning time [s].
+        reason: Why it stopped.
+    """
+
+    def __init__(self, best_distance: float, nodes: int, elapsed: float, reason: str):
+        self.best_distance = float(best_distance)
+        self.nodes = int(nodes)
+        self.elapsed = float(elapsed)
+        self.reason = reason
+        super().__init__(
+            f"planning failed ({reason}): best distance to the start {self.best_distance:.4g} rad "
+            f"after {self.nodes} nodes in {self.elapsed:.2f} s; raise planner.time_limit, lower "
+            f"goal_bias, or move obstacles"
+        )
+
+
+class SteeringFailed(SolverError):
+    """The steering optimization did not reach its target.
+
+    Attributes:
+        residual: Final distance to the target [rad].
+        status: Solver status string.
+    """
+
+    def __init__(self, residual: float, status: str):
+        self.residual = float(residual)
+        self.status = status
+        super().__init__(f"steering failed ({status}): residual {self.residual:.3g} rad")
+
+
+class InfeasibleDuration(InputError):
+    """A requested duration cannot be met under the limits.
+
+    Attributes:
+        requested: The requested duration [s].
+        minimum: The shortest reachable duration [s] for these limits and segments.
+    """
+
+    def __init__(self, requested: float, minimum: float, detail: str = ""):
+        self.requested = float(requested)
+        self.minimum = float(minimum)
+        extra = f" ({detail})" if detail else ""
+        super().__init__(
+            f"duration {self.requested:.6g} s is infeasible{extra}: the shortest reachable "
+            f"under these limits is {self.minimum:.6g} s; ask for at least that"
+        )

@@ -1,0 +1,83 @@
+"""Per-joint kinematic limits, resolved from a scenario and the robot's URDF."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InputError
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Per-joint limits, every array of shape (n,).
+
+    Attributes:
+        acceleration: |θ̈| bound [rad/s²] (paper eq. 9).
+        jerk: |θ⃛| bound [rad/s³] (paper eq. 10).
+        velocity: |θ̇| bound [rad/s]; ``inf`` where none applies.
+        lower: Lower position limits [rad]; ``-inf`` where none applies.
+        upper: Upper position limits [rad]; ``inf`` where none applies.
+    """
+
+    acceleration: np.ndarray
+    jerk: np.ndarray
+    velocity: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+
+    @classmethod
+    def build(
+        cls,
+        n: int,
+        acceleration,
+        jerk,
+        velocity=None,
+        lower=None,
+        upper=None,
+    ) -> Limits:
+        """Broadcast scalars to n joints and check that every bound is positive.
+
+        Args:
+            n: Number of joints.
+            acceleration: Scalar or (n,) [rad/s²].
+            jerk: Scalar or (n,) [rad/s³].
+            velocity: Scalar or (n,) [rad/s]; None means unbounded.
+            lower: (n,) [rad]; None means unbounded.
+            upper: (n,) [rad]; None means unbounded.
+
+        Raises:
+            InputError: A bound has the wrong length, is not finite where it must
+                be, or is not positive.
+        """
+
+        def per_joint(name, value, default):
+            if value is None:
+                return np.full(n, default, dtype=float)
+            arr = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy() if np.ndim(
+                value
+            ) == 0 else np.asarray(value, dtype=float)
+            if arr.shape != (n,):
+                raise InputError(
+                    f"limits.{name} has {arr.size} values; give one number or {n} (one per joint)"
+                )
+            return arr
+
+        acc = per_joint("acceleration", acceleration, np.inf)
+        jrk = per_joint("jerk", jerk, np.inf)
+        vel = per_joint("velocity", velocity, np.inf)
+        for name, arr in (("acceleration", acc), ("jerk", jrk)):
+            if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+                raise InputError(f"limits.{name} must be finite and > 0, got {arr.tolist()}")
+        if np.any(np.isnan(vel)) or np.any(vel <= 0):
+            raise InputError(f"limits.velocity must be > 0, got {vel.tolist()}")
+        lo = per_joint("lower", lower, -np.inf)
+        hi = per_joint("upper", upper, np.inf)
+        return cls(acc, jrk, vel, lo, hi)
+
+    @classmethod
+    def for_robot(cls, robot, acceleration, jerk, velocity=None) -> Limits:
+        """Limits with the robot's URDF position limits and, by default, its velocity limits."""
+        vel = robot.velocity_limit if velocity is None else velocity
+        return cls.build(robot.n, acceleration, jerk, vel, robot.lower, robot.upper)
