@@ -55,9 +55,11 @@ class Limits:
         def per_joint(name, value, default):
             if value is None:
                 return np.full(n, default, dtype=float)
-            arr = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy() if np.ndim(
-                value
-            ) == 0 else np.asarray(value, dtype=float)
+            arr = (
+                np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
+                if np.ndim(value) == 0
+                else np.asarray(value, dtype=float)
+            )
             if arr.shape != (n,):
                 raise InputError(
                     f"limits.{name} has {arr.size} values; give one number or {n} (one per joint)"

@@ -101,8 +101,12 @@ class SpaceRobot:
         self._idx_q = np.array([s.idx_q for s in self._slots])
         self._q_template = pin.neutral(model)
         self._q_template[:7] = [0, 0, 0, 0, 0, 0, 1]
-        self.lower = np.array([self._limit(s, model.lowerPositionLimit, -np.inf) for s in self._slots])
-        self.upper = np.array([self._limit(s, model.upperPositionLimit, np.inf) for s in self._slots])
+        self.lower = np.array(
+            [self._limit(s, model.lowerPositionLimit, -np.inf) for s in self._slots]
+        )
+        self.upper = np.array(
+            [self._limit(s, model.upperPositionLimit, np.inf) for s in self._slots]
+        )
         self.velocity_limit = np.array(
             [float(model.velocityLimit[s.idx_v]) for s in self._slots], dtype=float
         )
@@ -217,7 +221,9 @@ class SpaceRobot:
             raise NoNullSpace(self.n, rank, self.joint_names)
 
     # ----------------------------------------------------------- configuration
-    def configuration(self, theta: np.ndarray, base_position: np.ndarray | None = None) -> np.ndarray:
+    def configuration(
+        self, theta: np.ndarray, base_position: np.ndarray | None = None
+    ) -> np.ndarray:
         """Pinocchio configuration ``[x y z qx qy qz qw, joints]`` for joint coordinates.
 
         Args:
