@@ -102,9 +102,8 @@ def cmd_info(args) -> int:
         print(json.dumps(info, indent=2))
         return 0
     print(f"robot        {robot.urdf_path}")
-    print(
-        f"kind         {'planar (normal ' + str(info['plane_normal']) + ')' if robot.planar else 'spatial'}"
-    )
+    kind = f"planar (normal {info['plane_normal']})" if robot.planar else "spatial"
+    print(f"kind         {kind}")
     print(f"total mass   {robot.total_mass:.3f} kg")
     print(f"joints       {robot.n} (in order):")
     for j in info["joints"]:

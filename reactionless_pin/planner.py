@@ -219,7 +219,6 @@ def plan(
         return float(np.abs(theta - start).max())
 
     best = dist(root.theta)
-    best_node = 0
     iterations = rejected = infeasible = steer_attempts = 0
     steered: set[int] = set()
     finish = None  # (node, steer result or None)
@@ -275,7 +274,7 @@ def plan(
             tree.blocked[node] = True
             tree.blocked[new] = True
         if d_new < best:
-            best, best_node = d_new, new
+            best = d_new
         if progress is not None:
             progress(tree.size, best, time.perf_counter() - t0)
         if not settings.exact_start:
