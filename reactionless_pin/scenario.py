@@ -7,10 +7,23 @@ lengths, frame names, joint limits) are done by :func:`validate_against`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import difflib
+import math
+from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
+from typing import Any, NoReturn
 
 import numpy as np
+import pinocchio as pin
+
+from .errors import FrameNotFound, InputError, LimitViolation, RobotError, ScenarioError
+from .limits import Limits
+from .robot import SpaceRobot, resolve_urdf
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10: no standard TOML reader
+    tomllib = None
 
 #: Folder of the built-in scenarios, loadable by name (``planar_table1``).
 BUILTIN_SCENARIOS = Path(__file__).resolve().parent / "scenarios"
@@ -104,3 +117,425 @@ class Scenario:
     collision: CollisionSpec = CollisionSpec()
     planner: PlannerSpec = PlannerSpec()
     timing: TimingSpec = TimingSpec()
+
+
+#: Allowed keys of every table (``""`` is the top level), in documentation order.
+_KEYS: dict[str, tuple[str, ...]] = {
+    kind: tuple(keys.split())
+    for kind, keys in {
+        "": "name robot start capture limits obstacles collision planner timing",
+        "robot": "urdf end_effectors planar",
+        "start": "joints",
+        "capture": "joints ee_position ee_orientation ee_velocity joint_velocity",
+        "limits": "acceleration jerk velocity",
+        "obstacles": "shape size position orientation name",
+        "collision": "margin ignore_pairs",
+        "planner": "seed goal_bias goal_tolerance time_limit exact_start",
+        "timing": "duration",
+    }.items()
+}
+
+#: ``size`` of each obstacle shape [m]: number of values and their meaning.
+_SIZES = {
+    "box": (3, "[x, y, z] full extents"),
+    "sphere": (1, "radius (a number or [r])"),
+    "cylinder": (2, "[radius, length]"),
+}
+
+#: A quaternion whose norm is this close to 1 is normalised; farther is an error.
+_UNIT_TOL = 1e-6
+
+
+def _show(value: Any) -> str:
+    text = repr(value)
+    return f"{type(value).__name__} {text if len(text) <= 40 else text[:37] + '...'}"
+
+
+class _Reader:
+    """Typed accessors over parsed TOML that raise :class:`ScenarioError` on bad input."""
+
+    def __init__(self, path: str | Path):
+        self.path = str(path)
+
+    def fail(self, key: str, why: str) -> NoReturn:
+        raise ScenarioError(self.path, key, " ".join(why.split()))  # always one line
+
+    def table(self, value: Any, key: str, kind: str, required: tuple[str, ...] = ()) -> dict:
+        where = f"[{kind}]" if kind else "the top level"
+        if not isinstance(value, dict):
+            self.fail(key, f"must be a table, got {_show(value)}; write {where} with key = value")
+        allowed = _KEYS[kind]
+        for name in value:
+            if name not in allowed:
+                close = difflib.get_close_matches(name, allowed, n=1)
+                hint = f"did you mean {close[0]!r}? " if close else ""
+                self.fail(
+                    f"{key}.{name}" if key else name,
+                    f"unknown key {name!r}; {hint}allowed keys of {where}: {', '.join(allowed)}",
+                )
+        for name in required:
+            if name not in value and kind:
+                self.fail(f"{key}.{name}", f"missing: add {name} to {where}")
+            if name not in value:
+                self.fail(name, f"missing table: add [{name}] (see DESIGN.md, Scenario file)")
+        return value
+
+    def opt(self, t: dict, key: str, read, *args, default: Any = None) -> Any:
+        """``read(t[leaf], key, *args)`` if the leaf of dotted ``key`` is in ``t``, else default."""
+        leaf = key.rsplit(".", 1)[-1]
+        return read(t[leaf], key, *args) if leaf in t else default
+
+    def number(self, value: Any, key: str) -> float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            self.fail(key, f"must be a number, got {_show(value)}")
+        if not math.isfinite(value):
+            self.fail(key, f"must be finite, got {value}; give a real number")
+        return float(value)
+
+    def positive(self, value: Any, key: str, zero_ok: bool = False) -> float:
+        x = self.number(value, key)
+        if x < 0 or (x == 0 and not zero_ok):
+            self.fail(key, f"must be {'>= 0' if zero_ok else '> 0'}, got {x:g}")
+        return x
+
+    def vector(self, value: Any, key: str, length: int | None = None) -> np.ndarray:
+        if not isinstance(value, list) or not value:
+            self.fail(key, f"must be a non-empty list of numbers, got {_show(value)}")
+        arr = np.array([self.number(v, f"{key}[{i}]") for i, v in enumerate(value)])
+        if length is not None and arr.size != length:
+            self.fail(key, f"must have {length} numbers, got {arr.size}")
+        return arr
+
+    def rows(self, value: Any, key: str, k: int, cols: int) -> np.ndarray:
+        """k rows of ``cols`` numbers; 4 columns are unit quaternions (normalised)."""
+        shape = f"{k} rows of {cols} numbers (one row per end effector)"
+        if not isinstance(value, list) or not all(isinstance(row, list) for row in value):
+            self.fail(key, f"must be {shape}, e.g. [[x, y, z], ...]; got {_show(value)}")
+        if len(value) != k:
+            self.fail(key, f"must be {shape}, got {len(value)} rows")
+        read = self.quaternion if cols == 4 else lambda v, key_i: self.vector(v, key_i, cols)
+        return np.array([read(row, f"{key}[{i}]") for i, row in enumerate(value)])
+
+    def quaternion(self, value: Any, key: str) -> np.ndarray:
+        q = self.vector(value, key, 4)
+        norm = float(np.linalg.norm(q))
+        if abs(norm - 1.0) > _UNIT_TOL:
+            self.fail(
+                key,
+                f"must be a unit quaternion [qx, qy, qz, qw], its norm is {norm:.6g}; normalise it",
+            )
+        return q / norm
+
+    def per_joint(self, value: Any, key: str) -> np.ndarray:
+        """A positive scalar (0-d array) or a list of positive values."""
+        if isinstance(value, list):
+            arr = self.vector(value, key)
+            if np.any(arr <= 0):
+                self.fail(key, f"every value must be > 0, got {arr.tolist()}")
+            return arr
+        return np.asarray(self.positive(value, key))
+
+    def string(self, value: Any, key: str) -> str:
+        if not isinstance(value, str) or not value:
+            self.fail(key, f"must be a non-empty string, got {_show(value)}")
+        return value
+
+    def boolean(self, value: Any, key: str) -> bool:
+        if not isinstance(value, bool):
+            self.fail(key, f"must be true or false, got {_show(value)}")
+        return value
+
+
+def _robot(r: _Reader, data: Any, folder: Path) -> RobotSpec:
+    t = r.table(data, "robot", "robot", ("urdf", "end_effectors"))
+    try:
+        urdf = resolve_urdf(r.string(t["urdf"], "robot.urdf"), relative_to=folder)
+    except RobotError as exc:
+        r.fail("robot.urdf", str(exc))
+    ees = t["end_effectors"]
+    if not isinstance(ees, list) or not ees:
+        r.fail("robot.end_effectors", f"must be a non-empty list of frame names, got {_show(ees)}")
+    names = tuple(r.string(e, f"robot.end_effectors[{i}]") for i, e in enumerate(ees))
+    if len(set(names)) != len(names):
+        r.fail("robot.end_effectors", f"lists a frame twice: {list(names)}")
+    planar = r.opt(t, "robot.planar", r.boolean)
+    return RobotSpec(urdf, names, planar)
+
+
+def _capture(r: _Reader, data: Any, k: int) -> CaptureSpec:
+    t = r.table(data, "capture", "capture")
+    if ("joints" in t) == ("ee_position" in t):
+        r.fail(
+            "capture",
+            "give exactly one of joints [rad] or ee_position [m, one row per "
+            f"end effector], got {'both' if 'joints' in t else 'neither'}",
+        )
+    if "ee_velocity" in t and "joint_velocity" in t:
+        r.fail("capture", "give at most one of ee_velocity [m/s] or joint_velocity [rad/s]")
+    if "ee_orientation" in t and "ee_position" not in t:
+        r.fail("capture.ee_orientation", "needs ee_position; with joints the pose is fixed")
+    k_rows = (r.rows, k)
+    return CaptureSpec(
+        joints=r.opt(t, "capture.joints", r.vector),
+        ee_position=r.opt(t, "capture.ee_position", *k_rows, 3),
+        ee_orientation=r.opt(t, "capture.ee_orientation", *k_rows, 4),
+        ee_velocity=r.opt(t, "capture.ee_velocity", *k_rows, 3),
+        joint_velocity=r.opt(t, "capture.joint_velocity", r.vector),
+    )
+
+
+def _obstacles(r: _Reader, data: Any) -> tuple[ObstacleSpec, ...]:
+    if not isinstance(data, list):
+        r.fail("obstacles", f"must be an array of tables, got {_show(data)}; write [[obstacles]]")
+    out = []
+    for i, entry in enumerate(data):
+        key = f"obstacles[{i}]"
+        t = r.table(entry, key, "obstacles", ("shape", "size", "position"))
+        shape = r.string(t["shape"], f"{key}.shape")
+        if shape not in _SIZES:
+            r.fail(f"{key}.shape", f"unknown shape {shape!r}; use one of box, sphere, cylinder")
+        n_size, what = _SIZES[shape]
+        raw = [t["size"]] if shape == "sphere" and not isinstance(t["size"], list) else t["size"]
+        if not isinstance(raw, list) or len(raw) != n_size:
+            r.fail(f"{key}.size", f"a {shape} needs size = {what} [m], got {_show(t['size'])}")
+        size = np.array([r.positive(v, f"{key}.size[{j}]") for j, v in enumerate(raw)])
+        identity = np.array([0.0, 0.0, 0.0, 1.0])
+        orientation = r.opt(t, f"{key}.orientation", r.quaternion, default=identity)
+        position = r.vector(t["position"], f"{key}.position", 3)
+        name = r.opt(t, f"{key}.name", r.string, default=f"obstacle{i}")
+        out.append(ObstacleSpec(shape, size, position, orientation, name))
+    names = [o.name for o in out]
+    if len(set(names)) != len(names):
+        r.fail("obstacles", f"obstacle names must be unique, got {names}")
+    return tuple(out)
+
+
+def _collision(r: _Reader, data: Any) -> CollisionSpec:
+    t = r.table(data, "collision", "collision")
+    pairs = t.get("ignore_pairs", [])
+    if not isinstance(pairs, list):
+        r.fail(
+            "collision.ignore_pairs", f"must be a list of [link, link] pairs, got {_show(pairs)}"
+        )
+    for i, pair in enumerate(pairs):
+        if not (
+            isinstance(pair, list)
+            and len(pair) == 2
+            and all(isinstance(s, str) and s for s in pair)
+        ):
+            r.fail(
+                f"collision.ignore_pairs[{i}]",
+                f'must be a pair of link names ["a", "b"], got {_show(pair)}',
+            )
+    margin = r.opt(t, "collision.margin", r.positive, True, default=0.0)
+    return CollisionSpec(margin, tuple((a, b) for a, b in pairs))
+
+
+def _planner(r: _Reader, data: Any) -> PlannerSpec:
+    t = r.table(data, "planner", "planner")
+    d = PlannerSpec()
+    seed = t.get("seed", d.seed)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        r.fail("planner.seed", f"must be a non-negative integer, got {_show(seed)}")
+    bias = r.opt(t, "planner.goal_bias", r.number, default=d.goal_bias)
+    if not 0.0 < bias <= 1.0:
+        r.fail("planner.goal_bias", f"must be in (0, 1] (fraction of goal samples), got {bias:g}")
+    return PlannerSpec(
+        seed=seed,
+        goal_bias=bias,
+        goal_tolerance=r.opt(t, "planner.goal_tolerance", r.positive, default=d.goal_tolerance),
+        time_limit=r.opt(t, "planner.time_limit", r.positive, default=d.time_limit),
+        exact_start=r.opt(t, "planner.exact_start", r.boolean, default=d.exact_start),
+    )
+
+
+def scenario_from_dict(
+    data: dict, path: str | Path = "<dict>", folder: str | Path | None = None
+) -> Scenario:
+    """Validate a parsed scenario (the TOML layout of DESIGN.md) into a :class:`Scenario`.
+
+    Args:
+        data: The scenario as nested dicts and lists, as ``tomllib`` returns it.
+        path: Where it came from (used in messages and as the default name).
+        folder: Folder that a relative ``robot.urdf`` is resolved against; the
+            current directory if None.
+
+    Returns:
+        The scenario. Checks that need the robot are left to :func:`validate_against`.
+
+    Raises:
+        ScenarioError: An unknown or missing key, a wrong type, a non-finite
+            number, a wrongly shaped vector, or a value out of its range.
+    """
+    r = _Reader(path)
+    top = r.table(data, "", "", ("robot", "start", "capture", "limits"))
+    default_name = Path(path).stem if str(path) != "<dict>" else "scenario"
+    name = r.opt(top, "name", r.string, default=default_name)
+    robot = _robot(r, top["robot"], Path(folder) if folder is not None else Path.cwd())
+    start = r.table(top["start"], "start", "start", ("joints",))
+    limits = r.table(top["limits"], "limits", "limits", ("acceleration", "jerk"))
+    timing = r.table(top.get("timing", {}), "timing", "timing")
+    return Scenario(
+        name=name,
+        path=Path(path),
+        robot=robot,
+        start=r.vector(start["joints"], "start.joints"),
+        capture=_capture(r, top["capture"], len(robot.end_effectors)),
+        limits=LimitsSpec(
+            acceleration=r.per_joint(limits["acceleration"], "limits.acceleration"),
+            jerk=r.per_joint(limits["jerk"], "limits.jerk"),
+            velocity=r.opt(limits, "limits.velocity", r.per_joint),
+        ),
+        obstacles=_obstacles(r, top.get("obstacles", [])),
+        collision=_collision(r, top.get("collision", {})),
+        planner=_planner(r, top.get("planner", {})),
+        timing=TimingSpec(r.opt(timing, "timing.duration", r.positive)),
+    )
+
+
+def builtin_scenarios() -> list[str]:
+    """Names of the scenarios shipped with the toolkit (loadable by :func:`load_scenario`)."""
+    return sorted(p.stem for p in BUILTIN_SCENARIOS.glob("*.toml"))
+
+
+def load_scenario(path_or_name: str | Path) -> Scenario:
+    """Read and validate a scenario file.
+
+    Args:
+        path_or_name: A ``.toml`` file, or the name of a built-in scenario (a bare
+            name, no folder and no ``.toml``, that is not an existing file), e.g.
+            ``"planar_table1"``.
+
+    Returns:
+        The scenario; ``robot.urdf`` is resolved relative to the file's folder or
+        as a built-in robot name.
+
+    Raises:
+        ScenarioError: The file is missing or is not valid TOML, or any check of
+            :func:`scenario_from_dict` fails.
+    """
+    path = Path(path_or_name)
+    text = str(path_or_name)
+    is_bare = "/" not in text and "\\" not in text and not text.endswith(".toml")
+    if not path.is_file() and is_bare:
+        path = BUILTIN_SCENARIOS / f"{text}.toml"
+    if not path.is_file():
+        raise ScenarioError(
+            text,
+            "",
+            f"is neither a file nor a built-in scenario; give a path to a .toml file or a "
+            f"built-in name: {', '.join(builtin_scenarios())}",
+        )
+    if tomllib is None:
+        raise ScenarioError(text, "", "reading TOML needs Python >= 3.11 (tomllib); upgrade")
+    try:
+        with path.open("rb") as f:
+            data = tomllib.load(f)
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ScenarioError(path, "", f"is not valid TOML: {exc}; fix the syntax there") from exc
+    return scenario_from_dict(data, path=path, folder=path.resolve().parent)
+
+
+def _check_length(
+    r: _Reader, arr: np.ndarray | None, key: str, robot: SpaceRobot, scalar_ok: bool = False
+) -> None:
+    if arr is None or (scalar_ok and arr.ndim == 0) or arr.shape == (robot.n,):
+        return
+    give = f"one number or {robot.n}" if scalar_ok else f"{robot.n}"
+    r.fail(
+        key,
+        f"has {arr.size} values but {robot.urdf_path.name} has {robot.n} joints "
+        f"({', '.join(robot.joint_names)}); give {give}, in that order",
+    )
+
+
+def _check_limit_lengths(r: _Reader, limits: LimitsSpec, robot: SpaceRobot) -> None:
+    for name in ("acceleration", "jerk", "velocity"):
+        _check_length(r, getattr(limits, name), f"limits.{name}", robot, scalar_ok=True)
+
+
+def validate_against(scenario: Scenario, robot: SpaceRobot) -> None:
+    """Checks that need the robot: vector lengths, frame and link names, joint limits.
+
+    Args:
+        scenario: A loaded scenario.
+        robot: The robot it names (``SpaceRobot.from_urdf(scenario.robot.urdf)``).
+
+    Raises:
+        ScenarioError: A joint vector or limit list does not have ``robot.n``
+            entries, an end-effector frame or an ``ignore_pairs`` link does not
+            exist, or the start or capture joints are outside the URDF limits.
+    """
+    r = _Reader(scenario.path)
+    _check_length(r, scenario.start, "start.joints", robot)
+    _check_length(r, scenario.capture.joints, "capture.joints", robot)
+    _check_length(r, scenario.capture.joint_velocity, "capture.joint_velocity", robot)
+    _check_limit_lengths(r, scenario.limits, robot)
+    for frame in scenario.robot.end_effectors:
+        try:
+            robot.frame_id(frame)
+        except FrameNotFound as exc:
+            r.fail("robot.end_effectors", str(exc))
+    for key, theta in (
+        ("start.joints", scenario.start),
+        ("capture.joints", scenario.capture.joints),
+    ):
+        try:
+            if theta is not None:
+                robot.check_joint_limits(theta, key.split(".")[0])
+        except LimitViolation as exc:
+            r.fail(key, str(exc))
+    links = [f.name for f in robot.model.frames if f.type == pin.FrameType.BODY]
+    for i, pair in enumerate(scenario.collision.ignore_pairs):
+        for link in pair:
+            if link not in links:
+                r.fail(
+                    f"collision.ignore_pairs[{i}]",
+                    f"{link!r} is not a link of {robot.urdf_path.name}; links: {', '.join(links)}",
+                )
+
+
+def limits_for(scenario: Scenario, robot: SpaceRobot) -> Limits:
+    """Per-joint :class:`~reactionless_pin.limits.Limits` of a scenario on its robot.
+
+    Scalars apply to every joint; with no ``limits.velocity`` the URDF velocity
+    limits apply. Position limits come from the URDF.
+
+    Raises:
+        ScenarioError: A limit list does not have ``robot.n`` entries.
+    """
+    r = _Reader(scenario.path)
+    _check_limit_lengths(r, scenario.limits, robot)
+    lim = scenario.limits
+    try:
+        return Limits.for_robot(robot, lim.acceleration, lim.jerk, lim.velocity)
+    except InputError as exc:
+        r.fail("limits", str(exc))
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, Path):
+        return str(value)
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if is_dataclass(value):
+        return {
+            f.name: _plain(getattr(value, f.name))
+            for f in fields(value)
+            if getattr(value, f.name) is not None
+        }
+    return value
+
+
+def scenario_to_dict(scenario: Scenario) -> dict:
+    """The scenario as JSON-serialisable data in the TOML layout (for trajectory metadata).
+
+    ``robot.urdf`` is the absolute path and unset options are left out, so
+    ``scenario_from_dict(scenario_to_dict(s))`` gives back ``s`` (but its ``path``).
+    """
+    out = _plain(scenario)
+    del out["path"]
+    out["start"] = {"joints": out["start"]}
+    return out

@@ -1,0 +1,369 @@
+"""Tests of reactionless_pin.scenario: loading, validation, robot checks, serialisation."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from reactionless_pin.errors import ScenarioError
+from reactionless_pin.robot import BUILTIN_ROBOTS, SpaceRobot
+from reactionless_pin.scenario import (
+    BUILTIN_SCENARIOS,
+    PlannerSpec,
+    builtin_scenarios,
+    limits_for,
+    load_scenario,
+    scenario_from_dict,
+    scenario_to_dict,
+    validate_against,
+)
+
+TABLE1_START = [2.3562, -1.5708, -1.5708, -2.3562, 1.5708, 1.5708]
+TABLE1_FINAL = [0.7854, -0.7854, 0.5236, -0.7854, 1.0472, 0.5236]
+
+# A valid scenario using every table; each bad-input case edits one line of it.
+BASE = """\
+name = "base"
+
+[robot]
+urdf = "planar_dual_arm"
+end_effectors = ["arm1_ee", "arm2_ee"]
+
+[start]
+joints = [2.3562, -1.5708, -1.5708, -2.3562, 1.5708, 1.5708]
+
+[capture]
+joints = [0.7854, -0.7854, 0.5236, -0.7854, 1.0472, 0.5236]
+ee_velocity = [[0.01, -0.02, 0.0], [0.0, 0.015, 0.0]]
+
+[limits]
+acceleration = 1.0
+jerk = 10.0
+
+[[obstacles]]
+shape = "box"
+size = [0.4, 0.4, 0.4]
+position = [2.0, 1.0, 0.0]
+
+[collision]
+margin = 0.0
+
+[planner]
+seed = 0
+goal_bias = 1.0
+
+[timing]
+duration = 4.0
+"""
+
+CAPTURE_JOINTS = "joints = [0.7854, -0.7854, 0.5236, -0.7854, 1.0472, 0.5236]"
+EE_VEL = "ee_velocity = [[0.01, -0.02, 0.0], [0.0, 0.015, 0.0]]"
+EE_POS = "ee_position = [[1.0, 0.5, 0.0], [1.0, -0.5, 0.0]]"
+BOX = 'shape = "box"\nsize = [0.4, 0.4, 0.4]'
+POSITION = "position = [2.0, 1.0, 0.0]"
+ROBOT_TABLE = '[robot]\nurdf = "planar_dual_arm"\nend_effectors = ["arm1_ee", "arm2_ee"]\n'
+
+
+def write(tmp_path, text, name="scenario.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def edited(old: str, new: str) -> str:
+    assert old in BASE, old  # the edit must apply, or the case tests nothing
+    return BASE.replace(old, new, 1)
+
+
+def assert_error(tmp_path, text, key):
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(write(tmp_path, text))
+    message = str(info.value)
+    assert info.value.key == key, message
+    assert f"[{key}]" in message
+    assert "\n" not in message
+    return message
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return SpaceRobot.from_urdf("planar_dual_arm")
+
+
+@pytest.fixture(scope="module")
+def table1():
+    return load_scenario("planar_table1")
+
+
+# ---------------------------------------------------------------- the built-in
+def test_builtin_loads_by_name_and_by_path(table1):
+    assert "planar_table1" in builtin_scenarios()
+    by_path = load_scenario(BUILTIN_SCENARIOS / "planar_table1.toml")
+    assert scenario_to_dict(by_path) == scenario_to_dict(table1)
+    assert table1.name == "planar-table1"
+    assert table1.robot.urdf == (BUILTIN_ROBOTS / "planar_dual_arm.urdf").resolve()
+    assert table1.robot.end_effectors == ("arm1_ee", "arm2_ee")
+    np.testing.assert_array_equal(table1.start, TABLE1_START)
+    np.testing.assert_array_equal(table1.capture.joints, TABLE1_FINAL)
+    np.testing.assert_array_equal(table1.capture.ee_velocity, [[0.01, -0.02, 0], [0, 0.015, 0]])
+    assert table1.capture.ee_position is None and table1.capture.joint_velocity is None
+    assert float(table1.limits.acceleration) == 1.0 and float(table1.limits.jerk) == 10.0
+    assert table1.limits.velocity is None
+    assert table1.planner == PlannerSpec(seed=0, goal_bias=1.0, goal_tolerance=0.01, time_limit=60)
+
+
+def test_builtin_is_consistent_with_its_robot(table1, robot):
+    validate_against(table1, robot)
+    limits = limits_for(table1, robot)
+    np.testing.assert_array_equal(limits.acceleration, np.full(6, 1.0))
+    np.testing.assert_array_equal(limits.jerk, np.full(6, 10.0))
+    np.testing.assert_array_equal(limits.velocity, robot.velocity_limit)  # from the URDF
+    np.testing.assert_array_equal(limits.lower, robot.lower)
+
+
+def test_unknown_name_lists_the_builtins(tmp_path):
+    with pytest.raises(ScenarioError, match="planar_table1"):
+        load_scenario("no_such_scenario")
+    with pytest.raises(ScenarioError, match="neither a file"):
+        load_scenario(tmp_path / "missing.toml")
+
+
+# ---------------------------------------------------------------- defaults
+def test_defaults_and_accepted_forms(tmp_path):
+    text = BASE.replace('name = "base"\n', "").replace("[planner]\nseed = 0\ngoal_bias = 1.0\n", "")
+    text = text.replace(
+        CAPTURE_JOINTS, EE_POS + "\nee_orientation = [[0, 0, 0, 1.0000005], [0, 0, 1, 0]]"
+    )
+    text = text.replace(BOX, 'shape = "sphere"\nsize = 0.3') + (
+        '\n[[obstacles]]\nshape = "cylinder"\nsize = [0.1, 2.0]\nposition = [0, 3, 0]\n'
+        'name = "pole"\norientation = [0, 0, 0.6, 0.8]\n'
+    )
+    s = load_scenario(write(tmp_path, text, "my_case.toml"))
+    assert s.name == "my_case"  # the file stem
+    assert s.planner == PlannerSpec()
+    # within 1e-6 of unit norm: normalised, to round-off
+    np.testing.assert_allclose(np.linalg.norm(s.capture.ee_orientation, axis=1), 1.0, atol=1e-15)
+    assert [o.name for o in s.obstacles] == ["obstacle0", "pole"]
+    np.testing.assert_array_equal(s.obstacles[0].size, [0.3])
+    np.testing.assert_array_equal(s.obstacles[0].orientation, [0, 0, 0, 1])
+    assert s.timing.duration == 4.0 and s.collision.margin == 0.0
+
+
+def test_relative_urdf_resolves_against_the_scenario_folder(tmp_path):
+    (tmp_path / "models").mkdir()
+    shutil.copy(BUILTIN_ROBOTS / "planar_dual_arm.urdf", tmp_path / "models" / "r.urdf")
+    (tmp_path / "cases").mkdir()
+    path = write(tmp_path / "cases", edited('"planar_dual_arm"', '"../models/r.urdf"'))
+    assert load_scenario(path).robot.urdf == (tmp_path / "models" / "r.urdf").resolve()
+    assert_error(tmp_path, edited('"planar_dual_arm"', '"models/nope.urdf"'), "robot.urdf")
+
+
+def test_to_dict_is_json_and_round_trips(table1):
+    data = json.loads(json.dumps(scenario_to_dict(table1)))
+    again = scenario_from_dict(data)
+    assert scenario_to_dict(again) == scenario_to_dict(table1)
+
+
+# ---------------------------------------------------------------- bad input
+def test_malformed_toml_names_line_and_column(tmp_path):
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(write(tmp_path, edited("jerk = 10.0", "jerk = ")))
+    assert "line 16" in str(info.value) and "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "header, key",
+    [
+        ('name = "base"', "bogus"),
+        ("[robot]", "robot.bogus"),
+        ("[start]", "start.bogus"),
+        ("[capture]", "capture.bogus"),
+        ("[limits]", "limits.bogus"),
+        ("[[obstacles]]", "obstacles[0].bogus"),
+        ("[collision]", "collision.bogus"),
+        ("[planner]", "planner.bogus"),
+        ("[timing]", "timing.bogus"),
+    ],
+)
+def test_unknown_keys_at_every_level(tmp_path, header, key):
+    message = assert_error(tmp_path, edited(header, f"{header}\nbogus = 1"), key)
+    assert "allowed keys" in message
+
+
+def test_typo_suggests_the_key(tmp_path):
+    message = assert_error(tmp_path, edited("goal_bias", "goal_bais"), "planner.goal_bais")
+    assert "did you mean 'goal_bias'" in message and "time_limit" in message
+
+
+@pytest.mark.parametrize(
+    "old, new, key",
+    [
+        # missing required keys
+        ('urdf = "planar_dual_arm"\n', "", "robot.urdf"),
+        ('end_effectors = ["arm1_ee", "arm2_ee"]\n', "", "robot.end_effectors"),
+        ("joints = [2.3562, -1.5708, -1.5708, -2.3562, 1.5708, 1.5708]\n", "", "start.joints"),
+        ("acceleration = 1.0\n", "", "limits.acceleration"),
+        ("jerk = 10.0\n", "", "limits.jerk"),
+        (CAPTURE_JOINTS + "\n", "", "capture"),
+        ("[limits]\nacceleration = 1.0\njerk = 10.0\n", "", "limits"),
+        # wrong types
+        ("jerk = 10.0", 'jerk = "10"', "limits.jerk"),
+        ('urdf = "planar_dual_arm"', "urdf = 3", "robot.urdf"),
+        (
+            'end_effectors = ["arm1_ee", "arm2_ee"]',
+            'end_effectors = "arm1_ee"',
+            "robot.end_effectors",
+        ),
+        ('["arm1_ee", "arm2_ee"]', '["arm1_ee", "arm1_ee"]', "robot.end_effectors"),
+        ("[robot]", "[robot]\nplanar = 1", "robot.planar"),
+        ("joints = [2.3562, -1.5708", 'joints = [2.3562, "x"', "start.joints[1]"),
+        ("joints = [2.3562, -1.5708", "joints = [2.3562, true", "start.joints[1]"),
+        ('name = "base"', "name = 7", "name"),
+        (ROBOT_TABLE, 'robot = "planar_dual_arm"\n', "robot"),
+        # NaN / inf
+        ("acceleration = 1.0", "acceleration = nan", "limits.acceleration"),
+        ("joints = [2.3562", "joints = [inf", "start.joints[0]"),
+        ("position = [2.0", "position = [-inf", "obstacles[0].position[0]"),
+        ("duration = 4.0", "duration = inf", "timing.duration"),
+        ("[0.01, -0.02, 0.0]", "[0.01, nan, 0.0]", "capture.ee_velocity[0][1]"),
+        # shapes of end-effector vectors (k = 2)
+        (EE_VEL, "ee_velocity = [[0.01, -0.02, 0.0]]", "capture.ee_velocity"),
+        (EE_VEL, "ee_velocity = [[0.01, -0.02], [0.0, 0.015]]", "capture.ee_velocity[0]"),
+        (EE_VEL, "ee_velocity = [0.01, -0.02, 0.0]", "capture.ee_velocity"),
+        (CAPTURE_JOINTS, "ee_position = [[1, 0, 0], [1, 0]]", "capture.ee_position[1]"),
+        (CAPTURE_JOINTS, EE_POS + "\nee_orientation = [[0, 0, 0, 1]]", "capture.ee_orientation"),
+        (
+            CAPTURE_JOINTS,
+            EE_POS + "\nee_orientation = [[0, 0, 0, 1], [0, 0, 0, 1.001]]",
+            "capture.ee_orientation[1]",
+        ),
+        (
+            CAPTURE_JOINTS,
+            CAPTURE_JOINTS + "\nee_orientation = [[0, 0, 0, 1], [0, 0, 0, 1]]",
+            "capture.ee_orientation",
+        ),
+        # exclusive alternatives
+        (CAPTURE_JOINTS, CAPTURE_JOINTS + "\n" + EE_POS, "capture"),
+        (EE_VEL, EE_VEL + "\njoint_velocity = [0, 0, 0, 0, 0, 0]", "capture"),
+        # limits
+        ("acceleration = 1.0", "acceleration = 0", "limits.acceleration"),
+        ("jerk = 10.0", "jerk = -1.0", "limits.jerk"),
+        ("acceleration = 1.0", "acceleration = [1, 1, 0, 1, 1, 1]", "limits.acceleration"),
+        ("jerk = 10.0", "jerk = 10.0\nvelocity = 0.0", "limits.velocity"),
+        ("jerk = 10.0", "jerk = []", "limits.jerk"),
+        # planner
+        ("goal_bias = 1.0", "goal_bias = 0.0", "planner.goal_bias"),
+        ("goal_bias = 1.0", "goal_bias = 1.5", "planner.goal_bias"),
+        ("goal_bias = 1.0", "goal_tolerance = 0.0", "planner.goal_tolerance"),
+        ("goal_bias = 1.0", "time_limit = -5", "planner.time_limit"),
+        ("goal_bias = 1.0", 'exact_start = "yes"', "planner.exact_start"),
+        ("seed = 0", "seed = -1", "planner.seed"),
+        ("seed = 0", "seed = 1.5", "planner.seed"),
+        ("seed = 0", "seed = true", "planner.seed"),
+        # obstacles
+        ('shape = "box"', 'shape = "cone"', "obstacles[0].shape"),
+        ("size = [0.4, 0.4, 0.4]", "size = [0.4, 0.4]", "obstacles[0].size"),
+        ("size = [0.4, 0.4, 0.4]", "size = 0.4", "obstacles[0].size"),
+        (BOX, 'shape = "sphere"\nsize = [0.1, 0.2]', "obstacles[0].size"),
+        (BOX, 'shape = "sphere"\nsize = -0.1', "obstacles[0].size[0]"),
+        (BOX, 'shape = "cylinder"\nsize = [0.1, 0.2, 0.3]', "obstacles[0].size"),
+        (BOX, 'shape = "cylinder"\nsize = [0.1, 0.0]', "obstacles[0].size[1]"),
+        ("position = [2.0, 1.0, 0.0]", "position = [2.0, 1.0]", "obstacles[0].position"),
+        ("position = [2.0, 1.0, 0.0]\n", "", "obstacles[0].position"),
+        (POSITION, POSITION + "\norientation = [0, 0, 0, 2]", "obstacles[0].orientation"),
+        ("[[obstacles]]", "[obstacles]", "obstacles"),
+        (
+            "position = [2.0, 1.0, 0.0]",
+            'position = [2.0, 1.0, 0.0]\nname = ""',
+            "obstacles[0].name",
+        ),
+        # collision
+        ("margin = 0.0", "margin = -0.01", "collision.margin"),
+        ("margin = 0.0", 'ignore_pairs = "base"', "collision.ignore_pairs"),
+        ("margin = 0.0", 'ignore_pairs = [["base"]]', "collision.ignore_pairs[0]"),
+        ("margin = 0.0", 'ignore_pairs = [["base", 1]]', "collision.ignore_pairs[0]"),
+        # timing
+        ("duration = 4.0", "duration = 0.0", "timing.duration"),
+    ],
+)
+def test_bad_input_names_the_key(tmp_path, old, new, key):
+    assert_error(tmp_path, edited(old, new), key)
+
+
+def test_duplicate_obstacle_names(tmp_path):
+    extra = (
+        '\n[[obstacles]]\nshape = "sphere"\nsize = 1.0\nposition = [0, 0, 5]\nname = "obstacle0"\n'
+    )
+    assert_error(tmp_path, BASE + extra, "obstacles")
+
+
+# ---------------------------------------------------------------- against the robot
+def _with(scenario, **changes):
+    """The scenario with fields of its sub-specs replaced, e.g. ``capture__joints=...``."""
+    for dotted, value in changes.items():
+        outer, _, inner = dotted.partition("__")
+        if inner:
+            value = dataclasses.replace(getattr(scenario, outer), **{inner: value})
+        scenario = dataclasses.replace(scenario, **{outer: value})
+    return scenario
+
+
+@pytest.mark.parametrize(
+    "change, key",
+    [
+        ({"start": np.zeros(5)}, "start.joints"),
+        ({"capture__joints": np.zeros(7)}, "capture.joints"),
+        ({"capture__joint_velocity": np.zeros(5)}, "capture.joint_velocity"),
+        ({"limits__acceleration": np.ones(5)}, "limits.acceleration"),
+        ({"limits__velocity": np.ones(7)}, "limits.velocity"),
+    ],
+)
+def test_wrong_lengths_name_both_sizes(table1, robot, change, key):
+    with pytest.raises(ScenarioError) as info:
+        validate_against(_with(table1, **change), robot)
+    message = str(info.value)
+    assert info.value.key == key and "6 joints" in message and "joint1, joint2" in message
+
+
+def test_limits_for_checks_lengths_and_accepts_lists(table1, robot):
+    with pytest.raises(ScenarioError) as info:
+        limits_for(_with(table1, limits__jerk=np.ones(4)), robot)
+    assert info.value.key == "limits.jerk"
+    per_joint = np.arange(1.0, 7.0)
+    limits = limits_for(
+        _with(table1, limits__acceleration=per_joint, limits__velocity=per_joint), robot
+    )
+    np.testing.assert_array_equal(limits.acceleration, per_joint)
+    np.testing.assert_array_equal(limits.velocity, per_joint)
+
+
+def test_unknown_end_effector_lists_frames(table1, robot):
+    with pytest.raises(ScenarioError) as info:
+        validate_against(_with(table1, robot__end_effectors=("arm1_ee", "arm3_ee")), robot)
+    assert info.value.key == "robot.end_effectors"
+    assert "'arm3_ee'" in str(info.value) and "arm2_ee" in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "field, key", [("start", "start.joints"), ("capture__joints", "capture.joints")]
+)
+def test_joints_outside_limits(table1, robot, field, key):
+    theta = np.array(TABLE1_START)
+    theta[2] = 4.0  # the URDF limits are +-pi
+    with pytest.raises(ScenarioError) as info:
+        validate_against(_with(table1, **{field: theta}), robot)
+    message = str(info.value)
+    assert info.value.key == key and "'joint3'" in message and "3.14159" in message
+
+
+def test_ignore_pairs_must_be_links(table1, robot):
+    ok = _with(table1, collision__ignore_pairs=(("base", "arm1_link1"), ("arm2_link3", "arm2_ee")))
+    validate_against(ok, robot)
+    for pair in (("base", "arm1_linkx"), ("base", "joint1")):  # a joint is not a link
+        with pytest.raises(ScenarioError) as info:
+            validate_against(_with(table1, collision__ignore_pairs=(pair,)), robot)
+        assert info.value.key == "collision.ignore_pairs[0]" and "arm1_link1" in str(info.value)
