@@ -1,0 +1,40 @@
+"""Shared fixtures: the built-in planar robot and robots written by the tests."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from reactionless_pin.limits import Limits
+from reactionless_pin.robot import SpaceRobot
+
+from .urdf_factory import OTHER_PLANAR, SMALL_SPATIAL, dual_arm_urdf
+
+#: Paper Table 1.
+TABLE1_START = np.array([2.3562, -1.5708, -1.5708, -2.3562, 1.5708, 1.5708])
+TABLE1_CAPTURE = np.array([0.7854, -0.7854, 0.5236, -0.7854, 1.0472, 0.5236])
+TABLE1_EE_VELOCITY = np.array([[0.01, -0.02, 0.0], [0.0, 0.015, 0.0]])
+
+
+@pytest.fixture(scope="session")
+def planar_robot() -> SpaceRobot:
+    return SpaceRobot.from_urdf("planar_dual_arm")
+
+
+@pytest.fixture(scope="session")
+def planar_limits(planar_robot) -> Limits:
+    return Limits.for_robot(planar_robot, 1.0, 10.0)
+
+
+@pytest.fixture(scope="session")
+def other_planar_urdf(tmp_path_factory):
+    path = tmp_path_factory.mktemp("robots") / "other_planar.urdf"
+    path.write_text(dual_arm_urdf(**OTHER_PLANAR))
+    return path
+
+
+@pytest.fixture(scope="session")
+def spatial_urdf(tmp_path_factory):
+    path = tmp_path_factory.mktemp("robots") / "small_spatial.urdf"
+    path.write_text(dual_arm_urdf(**SMALL_SPATIAL))
+    return path
