@@ -165,7 +165,12 @@ def solve_capture_configuration(
     rows = robot.task_rows()
     rots = None
     if orientations is not None:
-        rots = [pin.Quaternion(*np.asarray(o, float)).normalized().matrix() for o in orientations]
+        # (qx, qy, qz, qw) as a 4-vector: Pinocchio's coefficient order. (The
+        # four-scalar constructor would take (w, x, y, z).)
+        rots = [
+            pin.Quaternion(np.asarray(o, float).reshape(4, 1)).normalized().matrix()
+            for o in orientations
+        ]
     if robot.planar:
         start_pos = robot.frame_positions(start, frames, com=com)
         off = np.abs((positions - start_pos) @ robot.plane_normal)
