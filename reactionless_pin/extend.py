@@ -129,8 +129,10 @@ class Extender:
         self._lower = np.where(np.isfinite(limits.lower), limits.lower, -1e6)
         self._upper = np.where(np.isfinite(limits.upper), limits.upper, 1e6)
         self._qp = proxsuite.proxqp.dense.QP(self.n, self.m, 0, True)
+        # Accuracy of the QP: far below the bound tightening, so that the exact
+        # projection that follows stays inside the true limits.
         self._qp.settings.eps_abs = 1e-12
-        self._qp.settings.eps_rel = 0.0
+        self._qp.settings.eps_rel = 1e-12
         self._qp.settings.max_iter = 200
         self._qp.settings.verbose = False
         self._qp_ready = False

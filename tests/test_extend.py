@@ -1,0 +1,95 @@
+"""Extend QP (eq. 7-10): knots of an edge obey the model, the null space and the limits."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from reactionless_pin.extend import Extender, KnotState, step_position, step_velocity
+from reactionless_pin.limits import Limits
+
+from .conftest import TABLE1_CAPTURE, TABLE1_START
+
+
+def rest_at(theta):
+    return KnotState(np.asarray(theta, float), np.zeros(theta.size), np.zeros(theta.size))
+
+
+def run(extender, state, target, edges):
+    knots = [state]
+    for _ in range(edges):
+        edge = extender.extend(knots[-1], target)
+        knots += [KnotState(*k) for k in zip(edge.theta, edge.w, edge.a, strict=True)]
+        if edge.stopped:
+            break
+    return knots
+
+
+def test_edge_knots_obey_the_model_null_space_and_limits(planar_robot, planar_limits):
+    ext = Extender(planar_robot, planar_limits)
+    knots = run(ext, rest_at(TABLE1_CAPTURE), TABLE1_START, 30)
+    h = ext.h
+    for k0, k1 in zip(knots[:-1], knots[1:], strict=True):
+        # Model equations: exact up to the round-off of a few additions.
+        np.testing.assert_allclose(
+            k1.theta, step_position(k0.theta, k0.w, k0.a, k1.a, h), atol=1e-14
+        )
+        np.testing.assert_allclose(k1.w, step_velocity(k0.w, k0.a, k1.a, h), atol=1e-14)
+        assert np.all(np.abs(k1.a) <= planar_limits.acceleration)
+        assert np.all(np.abs(k1.a - k0.a) <= planar_limits.jerk * h)
+        assert np.all(np.abs(k1.w) <= planar_limits.velocity)
+        R = planar_robot.reaction_matrix(k1.theta)
+        # Exactly projected: |R w| at round-off of |R| |w|.
+        assert abs(R @ k1.w).max() <= 1e-13 * np.abs(R).max() * max(np.abs(k1.w).max(), 1e-3)
+    # the descent makes progress toward the target
+    assert np.linalg.norm(knots[-1].theta - TABLE1_START) < 0.5 * np.linalg.norm(
+        TABLE1_CAPTURE - TABLE1_START
+    )
+    # and saturates the acceleration limit at the departure (the limit is active)
+    assert max(np.abs(k.a).max() for k in knots) > 0.99 * planar_limits.acceleration.max()
+
+
+def test_lookahead_zero_is_eq7_projection(planar_robot):
+    """Without active limits and lookahead 0, w_{k+1} is the null-space projection of θ̇_req."""
+    limits = Limits.build(6, 1e6, 1e9, 1e6)
+    ext = Extender(planar_robot, limits, lookahead=0.0, speed_fraction=1.0)
+    state = rest_at(TABLE1_CAPTURE)
+    nxt = ext.step(state, TABLE1_START)
+    w_req = ext.required_velocity(state.theta, TABLE1_START)
+    np.testing.assert_allclose(nxt.w, planar_robot.project(nxt.theta, w_req), atol=1e-9)
+
+
+def test_collision_hook_sees_every_knot_and_cuts_the_edge(planar_robot, planar_limits):
+    ext = Extender(planar_robot, planar_limits, steps=20)
+    seen = []
+    wall = TABLE1_CAPTURE[0] - 0.002  # fake obstacle: joint 1 may not go below this
+
+    def valid(thetas):
+        seen.append(len(thetas))
+        bad = np.flatnonzero(thetas[:, 0] < wall)
+        return int(bad[0]) if bad.size else None
+
+    state = KnotState(TABLE1_CAPTURE, np.array([-0.1, 0, 0, 0, 0, 0]), np.zeros(6))
+    state = KnotState(state.theta, planar_robot.project(state.theta, state.w), state.a)
+    edge = ext.extend(state, TABLE1_CAPTURE - 1.0, valid=valid)
+    assert seen == [20]  # all knots of the edge were handed to the check
+    assert edge.stopped == "collision"
+    assert 0 < len(edge) < 20
+    assert np.all(edge.theta[:, 0] >= wall)
+
+
+def test_infeasible_when_no_acceleration_can_stop_before_the_limit(planar_robot):
+    limits = Limits.build(6, 0.01, 0.1, 1.0, planar_robot.lower, planar_robot.upper)
+    ext = Extender(planar_robot, limits)
+    theta = TABLE1_START.copy()
+    theta[0] = planar_robot.upper[0] - 1e-4
+    w = planar_robot.project(theta, np.array([0.5, 0, 0, 0, 0, 0]))
+    edge = ext.extend(KnotState(theta, w, np.zeros(6)), theta + 1.0)
+    assert edge.stopped == "infeasible"
+    assert np.all(edge.theta <= planar_robot.upper)
+
+
+def test_deterministic(planar_robot, planar_limits):
+    a = run(Extender(planar_robot, planar_limits), rest_at(TABLE1_CAPTURE), TABLE1_START, 5)
+    b = run(Extender(planar_robot, planar_limits), rest_at(TABLE1_CAPTURE), TABLE1_START, 5)
+    for x, y in zip(a, b, strict=True):
+        assert np.array_equal(x.theta, y.theta) and np.array_equal(x.w, y.w)
