@@ -1,0 +1,140 @@
+"""Trajectory: the .npz contract, atomic save/load, and the independent check."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from reactionless_pin.capture import start_com
+from reactionless_pin.errors import InputError, TrajectoryFileError
+from reactionless_pin.extend import Extender, KnotState
+from reactionless_pin.trajectory import Trajectory, atomic_write
+
+from .conftest import TABLE1_CAPTURE, TABLE1_START
+
+
+@pytest.fixture(scope="module")
+def descent(planar_robot, planar_limits):
+    """A reactionless descent from rest at the capture configuration, 1.5 s."""
+    ext = Extender(planar_robot, planar_limits)
+    knots = [KnotState(TABLE1_CAPTURE, np.zeros(6), np.zeros(6))]
+    for _ in range(15):
+        edge = ext.extend(knots[-1], TABLE1_START)
+        knots += [KnotState(*k) for k in zip(edge.theta, edge.w, edge.a, strict=True)]
+    theta = np.array([k.theta for k in knots])
+    w = np.array([k.w for k in knots])
+    a = np.array([k.a for k in knots])
+    com = start_com(planar_robot, TABLE1_START)
+    meta = {
+        "limits": {"acceleration": [1.0] * 6, "jerk": [10.0] * 6, "velocity": [1.0] * 6},
+        "start": TABLE1_CAPTURE.tolist(),
+    }
+    return Trajectory.from_knots(planar_robot, 0.01 * np.arange(len(knots)), theta, w, a, com, meta)
+
+
+def test_save_load_round_trip_is_bit_identical(descent, tmp_path):
+    path = descent.save(tmp_path / "traj.npz")
+    back = Trajectory.load(path)
+    for key in ("t", "q", "qd", "qdd", "base"):
+        assert np.array_equal(getattr(back, key), getattr(descent, key))
+    assert back.joint_names == descent.joint_names and back.meta == descent.meta
+    assert [p.name for p in tmp_path.iterdir()] == ["traj.npz"]  # no temporary left
+
+
+def test_check_of_a_reactionless_descent(descent, planar_robot):
+    report = descent.check(planar_robot)
+    assert report.max_base_rate < 1e-12  # rad/s: knots are projected exactly
+    assert report.attitude_change < 1e-12
+    assert report.limits_ok
+    assert report.start_error == 0.0 and report.start_speed == 0.0
+    assert report.max_acceleration_ratio_fd <= 1.0
+
+
+def test_check_detects_base_rotation_and_limit_violations(descent, planar_robot):
+    spinning = Trajectory(
+        descent.t,
+        descent.q,
+        descent.qd + 0.01,
+        descent.qdd,
+        descent.base,
+        descent.joint_names,
+        descent.meta,
+    )
+    assert spinning.check(planar_robot).max_base_rate > 1e-5
+    fast = Trajectory(
+        descent.t,
+        descent.q,
+        descent.qd,
+        2.0 * descent.qdd,
+        descent.base,
+        descent.joint_names,
+        descent.meta,
+    )
+    report = fast.check(planar_robot)
+    assert not report.limits_ok and report.max_acceleration_ratio > 1.0
+
+
+def test_check_needs_the_matching_robot(descent, spatial_urdf):
+    from reactionless_pin.robot import SpaceRobot
+
+    with pytest.raises(InputError, match="missing in robot: \\['joint1'"):
+        descent.check(SpaceRobot.from_urdf(spatial_urdf))
+
+
+def _write(path, **overrides):
+    n = 2
+    data = {
+        "t": np.arange(5) * 0.01,
+        "q": np.zeros((5, n)),
+        "qd": np.zeros((5, n)),
+        "qdd": np.zeros((5, n)),
+        "base": np.tile([0, 0, 0, 0, 0, 0, 1.0], (5, 1)),
+        "joint_names": np.array(["a", "b"]),
+        "meta": np.array(json.dumps({})),
+    }
+    data.update(overrides)
+    data = {k: v for k, v in data.items() if v is not None}
+    np.savez(path, **data)
+    return path
+
+
+@pytest.mark.parametrize(
+    "overrides, match",
+    [
+        ({"qd": None}, "missing keys"),
+        ({"t": np.array([0.0, 0.01, 0.03, 0.04, 0.05])}, "spacing"),
+        ({"t": np.array([0.0, 0.01, 0.01, 0.02, 0.03])}, "strictly increasing"),
+        ({"t": np.arange(5) * 0.01 + 1.0}, "start at 0"),
+        ({"q": np.full((5, 2), np.nan)}, "NaN"),
+        ({"q": np.zeros((5, 3))}, "shape"),
+        ({"meta": np.array("not json")}, "JSON"),
+        ({"joint_names": np.array(["a", "a"])}, "duplicates"),
+    ],
+)
+def test_contract_violations(tmp_path, overrides, match):
+    path = _write(tmp_path / "bad.npz", **overrides)
+    with pytest.raises(TrajectoryFileError, match=match):
+        Trajectory.load(path)
+
+
+def test_not_an_npz(tmp_path):
+    path = tmp_path / "x.npz"
+    path.write_text("hello")
+    with pytest.raises(TrajectoryFileError, match="not a readable"):
+        Trajectory.load(path)
+    with pytest.raises(TrajectoryFileError, match="does not exist"):
+        Trajectory.load(tmp_path / "missing.npz")
+
+
+def test_atomic_write_leaves_nothing_on_failure(tmp_path):
+    def explode(handle):
+        handle.write(b"partial")
+        raise RuntimeError("disk full")
+
+    with pytest.raises(RuntimeError):
+        atomic_write(tmp_path / "out.npz", explode)
+    assert list(tmp_path.iterdir()) == []
+    with pytest.raises(InputError, match="does not exist"):
+        atomic_write(tmp_path / "no" / "out.npz", explode)
