@@ -1,0 +1,48 @@
+"""Machine and version description shared by the benchmark scripts."""
+
+from __future__ import annotations
+
+import os
+import platform
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown CPU"
+
+
+def versions(
+    packages=("reactionless_pin", "pin", "proxsuite", "casadi", "numpy", "python-fcl"),
+) -> str:
+    out = []
+    for name in packages:
+        try:
+            out.append(f"{name} {version(name)}")
+        except PackageNotFoundError:
+            out.append(f"{name} (not installed)")
+    return ", ".join(out)
+
+
+def machine_line() -> str:
+    return (
+        f"{cpu_model()}, {os.cpu_count()} cores, {platform.machine()}, "
+        f"Python {platform.python_version()}; {versions()}"
+    )
+
+
+def median_iqr(values):
+    import numpy as np
+
+    if len(values) == 0:
+        return float("nan"), float("nan"), float("nan")
+    q1, med, q3 = np.percentile(values, [25, 50, 75])
+    return float(med), float(q1), float(q3)

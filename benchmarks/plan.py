@@ -1,0 +1,125 @@
+"""Planning benchmark: success, planning time, nodes and base rate per scenario over seeds.
+
+Usage:
+    .venv/bin/python benchmarks/plan.py [--seeds 20] [--scenarios planar_table1 ...]
+
+Writes benchmarks/results/plan.md (assembled into benchmarks/RESULTS.md by
+benchmarks/report.py). Each run is a fresh plan_scenario() call in this process;
+the first run of a scenario also pays one-off costs (CasADi solver build), which
+is why the median is quoted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from machine import RESULTS, machine_line, median_iqr  # noqa: E402
+
+from reactionless_pin.errors import ReactionlessError  # noqa: E402
+from reactionless_pin.pipeline import plan_scenario  # noqa: E402
+from reactionless_pin.scenario import builtin_scenarios  # noqa: E402
+
+DEFAULT_SEEDS = {"planar_table1": 5}
+
+
+def run(name: str, seeds: int) -> dict:
+    rows = []
+    for seed in range(seeds):
+        t0 = time.perf_counter()
+        try:
+            outcome = plan_scenario(name, seed=seed)
+        except ReactionlessError as exc:
+            rows.append(
+                {"seed": seed, "ok": False, "time": time.perf_counter() - t0, "why": str(exc)}
+            )
+            continue
+        report = outcome.report
+        rows.append(
+            {
+                "seed": seed,
+                "ok": report.limits_ok,
+                "time": outcome.plan.elapsed,
+                "nodes": outcome.plan.nodes,
+                "rate": report.max_base_rate,
+                "attitude": report.attitude_change,
+                "start": report.start_error,
+                "capture": report.capture_error,
+                "duration": report.duration,
+                "clearance": report.min_clearance,
+            }
+        )
+        print(f"{name} seed {seed}: {rows[-1]}", file=sys.stderr)
+    return {"name": name, "rows": rows}
+
+
+COLUMNS = [
+    "scenario",
+    "seeds",
+    "success",
+    "median time [s]",
+    "IQR [s]",
+    "median nodes",
+    "max base rate [rad/s]",
+    "max attitude change [rad]",
+    "max start error [rad]",
+    "max capture error",
+    "median duration [s]",
+]
+
+
+def _worst(rows: list[dict], key: str) -> str:
+    return f"{max(r[key] for r in rows):.2e}" if rows else "–"
+
+
+def table(results: list[dict]) -> str:
+    lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
+    for res in results:
+        rows = res["rows"]
+        ok = [r for r in rows if r["ok"]]
+        med, q1, q3 = median_iqr([r["time"] for r in ok])
+        cells = [
+            res["name"],
+            str(len(rows)),
+            f"{len(ok)}/{len(rows)}",
+            f"{med:.3f}",
+            f"{q1:.3f}–{q3:.3f}",
+            f"{median_iqr([r['nodes'] for r in ok])[0]:.0f}",
+            _worst(ok, "rate"),
+            _worst(ok, "attitude"),
+            _worst(ok, "start"),
+            _worst(ok, "capture"),
+            f"{median_iqr([r['duration'] for r in ok])[0]:.2f}",
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=None, help="seeds per scenario")
+    parser.add_argument("--scenarios", nargs="*", default=None)
+    args = parser.parse_args()
+    names = args.scenarios or builtin_scenarios()
+    results = [run(name, args.seeds or DEFAULT_SEEDS.get(name, 20)) for name in names]
+    text = (
+        "## Planning (`benchmarks/plan.py`)\n\n"
+        f"Machine: {machine_line()}\n\n"
+        f"Command: `.venv/bin/python benchmarks/plan.py`\n\n{table(results)}\n"
+    )
+    failures = [
+        (res["name"], r["seed"], r["why"]) for res in results for r in res["rows"] if "why" in r
+    ]
+    if failures:
+        text += "\nFailures:\n\n" + "\n".join(f"- {n} seed {s}: {w}" for n, s, w in failures) + "\n"
+    RESULTS.mkdir(exist_ok=True)
+    (RESULTS / "plan.md").write_text(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
