@@ -1,0 +1,629 @@
+"""Fly a planned trajectory on the full free-floating dynamics.
+
+The plant is the whole robot on its free-flyer root, in zero gravity with no
+external force, integrated with Pinocchio's articulated-body algorithm
+(``pin.aba``) by a fixed-step Runge-Kutta method of order 4. The configuration
+lives on a Lie group (the base pose is in SE(3)), so the step is the
+Runge-Kutta-Munthe-Kaas form of classical RK4: stages are taken in the tangent
+space at the step's start, ``q_i = integrate(q_n, Ω_i)``, and each stage's
+velocity is mapped back through the inverse of the exponential's differential
+(``dIntegrate``), which keeps the order 4 when the base rotates (plain RK4 on
+``integrate`` drops to order 2 there).
+
+Joint controllers track the planned (θ, θ̇, θ̈), interpolated with the shared
+knot model: θ a cubic Hermite of (q, qd) between samples, θ̈ linear. The steps
+are aligned with the samples (each sample interval is split into equal steps
+no longer than ``dt``) so that the reference is smooth inside every step.
+
+* ``computed-torque``: the joint accelerations commanded are
+  ``θ̈_cmd = θ̈_ref + Kd ė + Kp e``, and the torque is the one that produces
+  them *on the free-floating system*: the joint rows of RNEA with the base
+  acceleration that ``θ̈_cmd`` implies in free fall
+  (:meth:`FreeFloatingModel.acceleration`).
+* ``pd``: ``τ = Kp e + Kd ė``, plus the plan's inverse-dynamics torque when
+  ``feedforward`` is set.
+
+Without noise and delay the controller is continuous (evaluated at every
+stage). With sensor noise or a torque delay it is sampled once per step: noise
+is drawn per sample, and the torque applied during a step is the one computed
+``torque_delay`` seconds earlier, held over the step (zero-order hold; zero
+before the first one is due).
+
+Momentum is the check of the integrator: joint torques are internal forces,
+so the total spatial momentum about a fixed world point is conserved exactly
+by the true dynamics, and its drift measures the integration error alone.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+import warnings
+from collections import deque
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .dynamics import EffortLimitWarning, FreeFloatingModel, joint_torques, save_torques
+from .dynamics import torques_path as default_torques_path
+from .errors import InputError
+from .robot import SpaceRobot
+from .trajectory import Trajectory
+
+#: Controllers :func:`simulate` accepts.
+CONTROLLERS = ("computed-torque", "pd")
+#: Integrators :func:`simulate` accepts (name → order).
+INTEGRATORS = {"rk4": 4}
+#: Default integration step [s].
+DEFAULT_DT = 1e-3
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Feedback gains, scalars or one per joint.
+
+    For ``computed-torque`` they shape the error dynamics ``ë + Kd ė + Kp e = 0``:
+    ``kp`` [1/s²], ``kd`` [1/s]. For ``pd`` they are physical: ``kp`` [N m/rad],
+    ``kd`` [N m s/rad].
+    """
+
+    kp: float | np.ndarray
+    kd: float | np.ndarray
+
+
+#: Default gains: computed-torque ω_n = 10 rad/s, critically damped; PD sized for
+#: links of ~10 kg m² about their joints.
+DEFAULT_GAINS = {"computed-torque": Gains(100.0, 20.0), "pd": Gains(500.0, 100.0)}
+
+
+class Reference:
+    """The planned joint motion at any time (shared knot model).
+
+    Between samples k and k+1: θ is the cubic Hermite of (q, qd) at both ends,
+    θ̇ its derivative, θ̈ linear between qdd[k] and qdd[k+1]. For knots of the
+    constant-jerk model the three agree exactly.
+
+    Args:
+        traj: The planned trajectory.
+    """
+
+    def __init__(self, traj: Trajectory):
+        self.t = traj.t
+        self.q, self.qd, self.qdd = traj.q, traj.qd, traj.qdd
+
+    def at(self, k: int, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(θ [rad], θ̇ [rad/s], θ̈ [rad/s²]) at time t in sample interval k."""
+        h = self.t[k + 1] - self.t[k]
+        s = (t - self.t[k]) / h
+        q0, q1, w0, w1 = self.q[k], self.q[k + 1], self.qd[k], self.qd[k + 1]
+        s2, s3 = s * s, s * s * s
+        theta = (
+            (2 * s3 - 3 * s2 + 1) * q0
+            + (s3 - 2 * s2 + s) * h * w0
+            + (3 * s2 - 2 * s3) * q1
+            + (s3 - s2) * h * w1
+        )
+        theta_dot = (
+            (6 * s2 - 6 * s) * (q0 - q1) / h + (3 * s2 - 4 * s + 1) * w0 + (3 * s2 - 2 * s) * w1
+        )
+        theta_ddot = (1 - s) * self.qdd[k] + s * self.qdd[k + 1]
+        return theta, theta_dot, theta_ddot
+
+
+@dataclass
+class SimulationReport:
+    """Outcome of :func:`simulate`.
+
+    Scalars (in :meth:`to_dict`):
+        controller, integrator, order: What was run (``order`` of the integrator).
+        dt: Longest integration step used [s]; steps: number of steps.
+        duration: Simulated time [s].
+        noise_std: Sensor noise [rad, rad/s]; torque_delay [s]; seed.
+        attitude_change: |log3(R_base(T) R_base(0)ᵀ)| [rad].
+        attitude_change_xyz: That rotation vector, world axes [rad].
+        max_base_rate: Largest |ω_base| over the run [rad/s].
+        tracking_error: max |θ - θ_ref| over the run and the joints [rad].
+        tracking_error_joint: The same per joint [rad].
+        peak_torque: Largest |τ| applied per joint [N m]; effort_limit from the
+            URDF (``inf``: none); exceeded: joints above their limit.
+        momentum_drift_linear, momentum_drift_angular: max over the run of the
+            change of the total linear / angular momentum (about the world
+            origin, world axes) divided by :attr:`momentum_scale_linear` /
+            :attr:`momentum_scale_angular`, the largest momentum of a single
+            link over the run (angular: about the system COM).
+        momentum_drift: The larger of the two (relative).
+        elapsed: Wall-clock time of the simulation [s].
+
+    Arrays (per recorded step, the start of every step and the final state):
+        t (K,) [s], q (K, nq), v (K, nv), tau (K, n) applied [N m],
+        theta_ref (K, n) [rad], momentum (K, 6) total [p; L_O].
+    """
+
+    controller: str
+    integrator: str
+    order: int
+    dt: float
+    steps: int
+    duration: float
+    noise_std: float
+    torque_delay: float
+    seed: int
+    attitude_change: float
+    attitude_change_xyz: list[float]
+    max_base_rate: float
+    tracking_error: float
+    tracking_error_joint: list[float]
+    joint_names: list[str]
+    peak_torque: list[float]
+    effort_limit: list[float]
+    exceeded: list[str]
+    momentum_drift_linear: float
+    momentum_drift_angular: float
+    momentum_scale_linear: float
+    momentum_scale_angular: float
+    elapsed: float
+    t: np.ndarray = field(repr=False)
+    q: np.ndarray = field(repr=False)
+    v: np.ndarray = field(repr=False)
+    tau: np.ndarray = field(repr=False)
+    theta_ref: np.ndarray = field(repr=False)
+    momentum: np.ndarray = field(repr=False)
+
+    @property
+    def momentum_drift(self) -> float:
+        """Larger of the linear and angular relative momentum drifts."""
+        return max(self.momentum_drift_linear, self.momentum_drift_angular)
+
+    def to_dict(self) -> dict:
+        """JSON-serialisable summary (no per-step arrays); no effort limit is ``None``."""
+        scalars = {
+            k: getattr(self, k)
+            for k in (
+                "controller",
+                "integrator",
+                "order",
+                "dt",
+                "steps",
+                "duration",
+                "noise_std",
+                "torque_delay",
+                "seed",
+                "attitude_change",
+                "attitude_change_xyz",
+                "max_base_rate",
+                "tracking_error",
+                "momentum_drift_linear",
+                "momentum_drift_angular",
+                "momentum_scale_linear",
+                "momentum_scale_angular",
+                "elapsed",
+            )
+        }
+        scalars["momentum_drift"] = self.momentum_drift
+        scalars["joints"] = [
+            {
+                "name": name,
+                "tracking_error": err,
+                "peak_torque": peak,
+                "effort_limit": lim if math.isfinite(lim) else None,
+                "ratio": peak / lim,
+            }
+            for name, err, peak, lim in zip(
+                self.joint_names,
+                self.tracking_error_joint,
+                self.peak_torque,
+                self.effort_limit,
+                strict=True,
+            )
+        ]
+        scalars["exceeded"] = list(self.exceeded)
+        return scalars
+
+    def format(self) -> str:
+        """Human-readable multi-line report."""
+        extra = ""
+        if self.noise_std or self.torque_delay:
+            extra = f", noise {self.noise_std:.3g}, delay {self.torque_delay:.3g} s"
+        lines = [
+            f"controller        {self.controller}{extra}",
+            f"integrator        {self.integrator} (order {self.order}), {self.steps} steps of "
+            f"<= {self.dt:.3g} s over {self.duration:.3f} s ({self.elapsed:.2f} s wall)",
+            f"attitude change   {self.attitude_change:.3e} rad",
+            f"base rate         {self.max_base_rate:.3e} rad/s (peak)",
+            f"tracking error    {self.tracking_error:.3e} rad (max |theta - theta_ref|)",
+            f"momentum drift    {self.momentum_drift:.3e} of the largest link momentum "
+            f"(linear {self.momentum_drift_linear:.2e} of {self.momentum_scale_linear:.3g} kg m/s,"
+            f" angular {self.momentum_drift_angular:.2e} of {self.momentum_scale_angular:.3g} "
+            f"kg m^2/s)",
+        ]
+        return "\n".join(lines)
+
+
+def _per_joint(name: str, value, n: int) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    if arr.shape != (n,) or not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        raise InputError(
+            f"gain {name} must be one number or {n} (one per joint), finite and >= 0; "
+            f"got {np.asarray(value).tolist()}"
+        )
+    return arr
+
+
+class _Plant:
+    """Free-floating dynamics, controller, and the momentum bookkeeping."""
+
+    def __init__(self, ffm: FreeFloatingModel, ref: Reference, controller, kp, kd, feedforward):
+        self.ffm = ffm
+        self.model, self.data = ffm.model, ffm.data
+        self.ref = ref
+        self.controller = controller
+        self.kp, self.kd = kp, kd
+        self.feedforward = feedforward
+        self.idx = ffm.idx_v
+        self._tau_full = np.zeros(self.model.nv)
+
+    def reference_configuration(self, q: np.ndarray, theta_ref: np.ndarray) -> np.ndarray:
+        """q with the joints at θ_ref and the base of q."""
+        return self.ffm.configuration(theta_ref, q[:7])
+
+    def torque(self, k: int, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Controller output (n,) [N m] for the measured state (q, v) at time t."""
+        theta_ref, theta_dot_ref, theta_ddot_ref = self.ref.at(k, t)
+        q_ref = self.reference_configuration(q, theta_ref)
+        e = pin.difference(self.model, q, q_ref)[self.idx]
+        e_dot = theta_dot_ref - v[self.idx]
+        if self.controller == "computed-torque":
+            a = self.ffm.acceleration(q, v, theta_ddot_ref + self.kd * e_dot + self.kp * e)
+            return self.ffm.generalized_forces(q, v, a)[self.idx]
+        tau = self.kp * e + self.kd * e_dot
+        if self.feedforward:
+            tau = tau + self.ffm.inverse_dynamics(q_ref, theta_dot_ref, theta_ddot_ref)[2]
+        return tau
+
+    def forward(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """ABA: generalized acceleration (nv,) with τ on the joints and no force on the base."""
+        self._tau_full[self.idx] = tau
+        return pin.aba(self.model, self.data, q, v, self._tau_full).copy()
+
+    def dexp_inv(self, q: np.ndarray, omega: np.ndarray, xi: np.ndarray) -> np.ndarray:
+        """Ω̇ such that d/dt integrate(q, Ω) has velocity ξ: (∂integrate/∂Ω)⁻¹ ξ."""
+        J = pin.dIntegrate(self.model, q, omega, pin.ArgumentPosition.ARG1)
+        return np.linalg.solve(J, xi)
+
+    def momenta(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, float, float]:
+        """Total spatial momentum [p; L about the world origin] and the largest link one.
+
+        Returns:
+            (total (6,), max |p_link| [kg m/s], max |L_link about the COM| [kg m²/s]).
+        """
+        model, data = self.model, self.data
+        pin.forwardKinematics(model, data, q, v)
+        links = np.array(
+            [data.oMi[i].act(model.inertias[i] * data.v[i]).vector for i in range(1, model.njoints)]
+        )
+        total = links.sum(axis=0)
+        com = pin.centerOfMass(model, data, q)
+        angular_about_com = links[:, 3:] - np.cross(com, links[:, :3])
+        return (
+            total,
+            float(np.linalg.norm(links[:, :3], axis=1).max()),
+            float(np.linalg.norm(angular_about_com, axis=1).max()),
+        )
+
+
+def _rk4_step(plant: _Plant, q, v, h, accel):
+    """One RKMK4 step of size h from (q, v).
+
+    ``accel(node, q, v)`` gives the acceleration at the stage state (q, v), where
+    ``node`` is the stage's time within the step: 0 start, 1 middle, 2 end.
+    """
+    A1 = accel(0, q, v)
+    K1 = v
+    O2 = 0.5 * h * K1
+    v2 = v + 0.5 * h * A1
+    q2 = pin.integrate(plant.model, q, O2)
+    A2 = accel(1, q2, v2)
+    K2 = plant.dexp_inv(q, O2, v2)
+    O3 = 0.5 * h * K2
+    v3 = v + 0.5 * h * A2
+    q3 = pin.integrate(plant.model, q, O3)
+    A3 = accel(1, q3, v3)
+    K3 = plant.dexp_inv(q, O3, v3)
+    O4 = h * K3
+    v4 = v + h * A3
+    q4 = pin.integrate(plant.model, q, O4)
+    A4 = accel(2, q4, v4)
+    K4 = plant.dexp_inv(q, O4, v4)
+    q_next = pin.integrate(plant.model, q, (h / 6.0) * (K1 + 2 * K2 + 2 * K3 + K4))
+    v_next = v + (h / 6.0) * (A1 + 2 * A2 + 2 * A3 + A4)
+    return q_next, v_next
+
+
+def simulate(
+    robot: SpaceRobot,
+    traj: Trajectory,
+    controller: str = "computed-torque",
+    dt: float = DEFAULT_DT,
+    integrator: str = "rk4",
+    noise_std: float = 0.0,
+    torque_delay: float = 0.0,
+    seed: int = 0,
+    gains: Gains | None = None,
+    feedforward: bool = False,
+) -> SimulationReport:
+    """Integrate the free-floating dynamics while joint controllers track a plan.
+
+    The simulation starts in the plan's first state (joints at ``q[0]``,
+    ``qd[0]``, base at ``base[0]``) with zero total momentum (base twist from
+    :meth:`FreeFloatingModel.velocity`); nothing but the joint torques acts.
+
+    Args:
+        robot: The robot the trajectory was planned for.
+        traj: The planned trajectory.
+        controller: ``"computed-torque"`` or ``"pd"`` (see the module docstring).
+        dt: Longest integration step [s]; every sample interval is split into
+            equal steps no longer than this.
+        integrator: ``"rk4"`` (order 4, Runge-Kutta-Munthe-Kaas on the manifold).
+        noise_std: Standard deviation of Gaussian noise on the measured joint
+            positions [rad] and velocities [rad/s]; the base state is measured
+            exactly.
+        torque_delay: Delay between measuring and applying a torque [s].
+        seed: Seed of the noise generator.
+        gains: Feedback gains; :data:`DEFAULT_GAINS` of the controller if None.
+        feedforward: ``pd`` only: add the plan's inverse-dynamics torque.
+
+    Returns:
+        The report, with the per-step history.
+
+    Raises:
+        InputError: Unknown controller or integrator, a non-positive step,
+            negative noise or delay, malformed gains, or a robot whose joints
+            do not match the trajectory's (naming the missing joints).
+    """
+    traj._match_robot(robot)
+    if controller not in CONTROLLERS:
+        raise InputError(f"unknown controller {controller!r}; choose one of {list(CONTROLLERS)}")
+    if integrator not in INTEGRATORS:
+        raise InputError(f"unknown integrator {integrator!r}; choose one of {list(INTEGRATORS)}")
+    if not (math.isfinite(dt) and dt > 0):
+        raise InputError(f"the integration step dt must be finite and > 0, got {dt}")
+    for name, value in (("noise_std", noise_std), ("torque_delay", torque_delay)):
+        if not (math.isfinite(value) and value >= 0):
+            raise InputError(f"{name} must be finite and >= 0, got {value}")
+    if feedforward and controller != "pd":
+        raise InputError("feedforward applies to the pd controller only (computed-torque has it)")
+    gains = gains or DEFAULT_GAINS[controller]
+    kp = _per_joint("kp", gains.kp, robot.n)
+    kd = _per_joint("kd", gains.kd, robot.n)
+
+    started = time.perf_counter()
+    ffm = FreeFloatingModel(robot)
+    plant = _Plant(ffm, Reference(traj), controller, kp, kd, feedforward)
+    sampled = noise_std > 0 or torque_delay > 0
+    rng = np.random.default_rng(seed)
+    history: deque[tuple[float, np.ndarray]] = deque()
+    zero = np.zeros(robot.n)
+
+    q = ffm.configuration(traj.q[0], traj.base[0])
+    v = ffm.velocity(q, traj.qd[0])
+    ts, qs, vs, taus, refs, moms = [], [], [], [], [], []
+    scale_lin = scale_ang = 0.0
+    t_all = traj.t
+    longest = 0.0
+
+    def measured(q, v):
+        if not noise_std:
+            return q, v
+        dq = np.zeros(ffm.model.nv)
+        dq[ffm.idx_v] = rng.normal(0.0, noise_std, robot.n)
+        v_meas = v.copy()
+        v_meas[ffm.idx_v] += rng.normal(0.0, noise_std, robot.n)
+        return pin.integrate(ffm.model, q, dq), v_meas
+
+    def held_torque(k, t, q, v):
+        history.append((t, plant.torque(k, t, *measured(q, v))))
+        due = t - torque_delay + 1e-12
+        while len(history) > 1 and history[1][0] <= due:
+            history.popleft()
+        return history[0][1] if history[0][0] <= due else zero
+
+    def record(k, t, q, v, tau):
+        nonlocal scale_lin, scale_ang
+        total, lin, ang = plant.momenta(q, v)
+        scale_lin, scale_ang = max(scale_lin, lin), max(scale_ang, ang)
+        ts.append(t)
+        qs.append(q)
+        vs.append(v)
+        taus.append(tau)
+        refs.append(plant.ref.at(k, t)[0])
+        moms.append(total)
+
+    for k in range(t_all.size - 1):
+        m = max(1, math.ceil((t_all[k + 1] - t_all[k]) / dt - 1e-9))
+        h = (t_all[k + 1] - t_all[k]) / m
+        longest = max(longest, h)
+        for i in range(m):
+            t_n = t_all[k] + i * h
+            if sampled:
+                tau_n = held_torque(k, t_n, q, v)
+
+                def accel(stage, qs_, vs_, tau_n=tau_n):
+                    return plant.forward(qs_, vs_, tau_n)
+
+            else:
+                tau_n = plant.torque(k, t_n, q, v)
+                stage_t = (t_n, t_n + 0.5 * h, t_n + h)
+
+                def accel(stage, qs_, vs_, tau_n=tau_n, stage_t=stage_t, k=k):
+                    tau = tau_n if stage == 0 else plant.torque(k, stage_t[stage], qs_, vs_)
+                    return plant.forward(qs_, vs_, tau)
+
+            record(k, t_n, q, v, tau_n)
+            q, v = _rk4_step(plant, q, v, h, accel)
+    k_last = t_all.size - 2
+    t_end = float(t_all[-1])
+    tau_end = held_torque(k_last, t_end, q, v) if sampled else plant.torque(k_last, t_end, q, v)
+    record(k_last, t_end, q, v, tau_end)
+    elapsed = time.perf_counter() - started
+
+    qs_a, vs_a, taus_a = np.array(qs), np.array(vs), np.array(taus)
+    refs_a, moms_a = np.array(refs), np.array(moms)
+    errors = np.array(
+        [
+            pin.difference(ffm.model, qk, plant.reference_configuration(qk, rk))[ffm.idx_v]
+            for qk, rk in zip(qs_a, refs_a, strict=True)
+        ]
+    )
+    rot0 = pin.XYZQUATToSE3(qs_a[0, :7]).rotation
+    rot1 = pin.XYZQUATToSE3(qs_a[-1, :7]).rotation
+    turn = pin.log3(rot1 @ rot0.T)
+    peak = np.abs(taus_a).max(axis=0)
+    drift = moms_a - moms_a[0]
+    return SimulationReport(
+        controller=controller,
+        integrator=integrator,
+        order=INTEGRATORS[integrator],
+        dt=float(longest),
+        steps=len(ts) - 1,
+        duration=float(traj.duration),
+        noise_std=float(noise_std),
+        torque_delay=float(torque_delay),
+        seed=int(seed),
+        attitude_change=float(np.linalg.norm(turn)),
+        attitude_change_xyz=[float(x) for x in turn],
+        max_base_rate=float(np.linalg.norm(vs_a[:, 3:6], axis=1).max()),
+        tracking_error=float(np.abs(errors).max()),
+        tracking_error_joint=[float(x) for x in np.abs(errors).max(axis=0)],
+        joint_names=list(robot.joint_names),
+        peak_torque=[float(x) for x in peak],
+        effort_limit=[float(x) for x in ffm.effort_limit],
+        exceeded=[
+            n
+            for n, p, lim in zip(robot.joint_names, peak, ffm.effort_limit, strict=True)
+            if p > lim
+        ],
+        momentum_drift_linear=float(np.linalg.norm(drift[:, :3], axis=1).max() / scale_lin)
+        if scale_lin > 0
+        else 0.0,
+        momentum_drift_angular=float(np.linalg.norm(drift[:, 3:], axis=1).max() / scale_ang)
+        if scale_ang > 0
+        else 0.0,
+        momentum_scale_linear=scale_lin,
+        momentum_scale_angular=scale_ang,
+        elapsed=elapsed,
+        t=np.array(ts),
+        q=qs_a,
+        v=vs_a,
+        tau=taus_a,
+        theta_ref=refs_a,
+        momentum=moms_a,
+    )
+
+
+# ---------------------------------------------------------------- command line
+def register(subparsers) -> None:
+    """Add the ``simulate`` command to the ``reactionless`` argument parser.
+
+    Args:
+        subparsers: The object returned by ``ArgumentParser.add_subparsers``.
+    """
+    p = subparsers.add_parser(
+        "simulate",
+        help="fly a trajectory on the free-floating dynamics: base attitude, tracking, torques",
+        description=(
+            "Integrate the full free-floating dynamics (Pinocchio ABA, zero gravity, RK4 on the "
+            "manifold) while joint controllers track the trajectory; compute the planned joint "
+            "torques (saved beside the trajectory) and compare peaks with the URDF effort limits. "
+            "Exit code 1 if a torque exceeds an effort limit."
+        ),
+    )
+    p.add_argument("trajectory", type=Path)
+    p.add_argument("--robot", help="URDF (default: the one named in the file)")
+    p.add_argument("--controller", choices=CONTROLLERS, default="computed-torque")
+    p.add_argument(
+        "--noise",
+        type=float,
+        default=0.0,
+        metavar="STD",
+        help="std of Gaussian noise on measured joint positions [rad] and velocities [rad/s]",
+    )
+    p.add_argument("--delay", type=float, default=0.0, metavar="S", help="torque delay [s]")
+    p.add_argument("--dt", type=float, default=DEFAULT_DT, metavar="S", help="integration step [s]")
+    p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
+    p.add_argument("--kp", type=float, default=None, help="proportional gain (see Gains)")
+    p.add_argument("--kd", type=float, default=None, help="derivative gain (see Gains)")
+    p.add_argument(
+        "--feedforward", action="store_true", help="pd: add the planned inverse-dynamics torque"
+    )
+    p.add_argument(
+        "--torques-out",
+        type=Path,
+        default=None,
+        metavar="PATH",
+        help="planned torques (.npz); default: beside the trajectory, NAME_torques.npz",
+    )
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.set_defaults(func=cmd_simulate)
+
+
+def cmd_simulate(args) -> int:
+    """Run ``reactionless simulate``; returns the exit code (1: an effort limit is exceeded)."""
+    traj = Trajectory.load(args.trajectory)
+    urdf = args.robot or traj.meta.get("urdf")
+    if not urdf:
+        raise InputError(f"{args.trajectory} names no URDF in its metadata; pass --robot URDF")
+    robot = SpaceRobot.from_urdf(urdf, planar=traj.meta.get("planar"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", EffortLimitWarning)  # reported below instead
+        profile = joint_torques(robot, traj)
+    torques_file = save_torques(args.torques_out or default_torques_path(args.trajectory), profile)
+    gains = None
+    if args.kp is not None or args.kd is not None:
+        default = DEFAULT_GAINS[args.controller]
+        gains = Gains(
+            default.kp if args.kp is None else args.kp, default.kd if args.kd is None else args.kd
+        )
+    report = simulate(
+        robot,
+        traj,
+        controller=args.controller,
+        dt=args.dt,
+        noise_std=args.noise,
+        torque_delay=args.delay,
+        seed=args.seed,
+        gains=gains,
+        feedforward=args.feedforward,
+    )
+    exceeded = sorted(set(profile.exceeded) | set(report.exceeded))
+    if args.json:
+        out = {
+            "trajectory": str(args.trajectory),
+            "torques_file": str(torques_file),
+            "planned_torques": profile.to_dict(),
+            "simulation": report.to_dict(),
+            "effort_limits_exceeded": exceeded,
+        }
+        print(json.dumps(out, indent=2))
+    else:
+        print(report.format())
+        print(f"torques [N m]     planned (inverse dynamics) -> {torques_file}")
+        print(f"  {'joint':<16} {'planned':>9} {'simulated':>10} {'limit':>8} {'ratio':>6}")
+        for i, name in enumerate(profile.joint_names):
+            lim = profile.effort_limit[i]
+            peak = max(profile.peak[i], report.peak_torque[i])
+            flag = "  EXCEEDED" if peak > lim else ""
+            print(
+                f"  {name:<16} {profile.peak[i]:>9.3f} {report.peak_torque[i]:>10.3f} "
+                f"{lim:>8.3g} {peak / lim:>6.3f}{flag}"
+            )
+        if exceeded:
+            print(
+                f"WARNING: effort limits exceeded by {', '.join(exceeded)}; retime the "
+                f"trajectory to a longer duration or lower the acceleration limits"
+            )
+    return 1 if exceeded else 0
