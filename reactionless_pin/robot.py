@@ -348,6 +348,9 @@ class SpaceRobot:
         Raises:
             FrameNotFound: With the list of frames of the model.
         """
+        if self.model.existFrame(name, pin.BODY):
+            # A link and a fixed joint may share a name: the link is meant.
+            return self.model.getFrameId(name, pin.BODY)
         if not self.model.existFrame(name):
             raise FrameNotFound(name, [f.name for f in self.model.frames][1:])
         return self.model.getFrameId(name)
