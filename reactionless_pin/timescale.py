@@ -1,0 +1,1004 @@
+"""Nonlinear time scaling of a sampled path to a prescribed duration (paper Section IV).
+
+A path θ(t), t ∈ [t_1, t_k], is retimed to a new time τ by the piecewise scaling
+function of eq. (15),
+
+    dt/dτ = s(t) = 1 / (a_r (t - t_r) + b_r),   t ∈ [t_r, t_{r+1}],  r = 1..k-1,
+
+so that the geometric path is unchanged and only the speed along it changes. A
+motion that satisfies a homogeneous constraint A(θ) θ̇ = 0 (reactionless:
+R(θ) θ̇ = 0) keeps satisfying it, since θ̇(τ) = θ'(t) s (eq. 12).
+
+Conventions (read these before comparing with the paper):
+
+* The constants are in *local* segment time, u = t - t_r. This is what makes the
+  paper's total time (18), T = Σ a_r/2 L_r² + b_r L_r with L_r = t_{r+1} - t_r,
+  the exact integral of dτ/dt; the paper's global-time constants are a_r and
+  b_r - a_r t_r.
+* The rate ρ(t) = dτ/dt = 1/s is piecewise *linear* and continuous (continuity of
+  s at the interior boundaries, eq. 19). The optimisation variables are its values
+  ρ_r at the boundaries: b_r = ρ_r, a_r = (ρ_{r+1} - ρ_r)/L_r. Positivity of s
+  everywhere is then ρ_r ≥ 1/max_scale > 0 at the boundaries, and the duration (18)
+  is linear, T = Σ L_r (ρ_r + ρ_{r+1})/2.
+* τ is measured from the path start: τ(t_1) = 0, τ(t_k) = T.
+* With d/dτ = s d/dt, θ_τ = θ' s, θ_ττ = θ'' s² + θ' s ds/dt = (θ'' ρ - θ' a_r)/ρ³
+  (eq. 16) and θ_τττ = (θ''' ρ² - 3 a_r θ'' ρ + 3 a_r² θ')/ρ⁵. The paper's eq. (17)
+  prints the second term over (a_r t + b_r)²; differentiating (16) gives the cube
+  used here (checked against finite differences in the tests).
+
+Segment boundaries and the jerk: s is only C0 at interior boundaries, so θ_ττ jumps
+there by Δ = -θ'(t_r)(a_r - a_{r-1})/ρ_r³ (the paper's design). In continuous time
+the jerk is an impulse at a boundary; in the discrete model, resampled at spacing
+dt, the jump appears as an extra jerk |Δ|/dt over one sample interval. Inside the
+segments the jerk is θ_τττ above; it can be constrained (``enforce_jerk``). The
+jumps are kept small by the objective of :func:`time_scale` and reported.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from .errors import InfeasibleDuration, InputError, SolverError
+from .limits import Limits
+
+#: Relative excess of any limit on the dense check grid that counts as a violation.
+VIOLATION_TOL = 1e-6
+#: Relative excess on the check grid above which a point joins the active set.
+_REFINE_TOL = 1e-8
+#: Local maxima per segment and limit in the first active set.
+_INITIAL_PER_SEGMENT = 3
+#: Exchange rounds (re-solves with more active points) before giving up.
+_MAX_ROUNDS = 30
+#: Dense check grid: every solver-grid interval is split into this many parts.
+_CHECK_FACTOR = 10
+#: Weight of the scaling's own curvature in the smoothness objective (makes it unique).
+_CURVATURE_WEIGHT = 1e-3
+_IPOPT_OPTIONS = {
+    "ipopt.print_level": 0,
+    "ipopt.sb": "yes",
+    "print_time": False,
+    "ipopt.tol": 1e-10,
+    "ipopt.max_iter": 500,
+    "ipopt.mu_strategy": "adaptive",
+}
+_IPOPT_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+#: ``velocity_constraint``: (A_fn, c) with A_fn(θ) -> (m, n) and c (m,) > 0.
+VelocityConstraint = tuple[Callable[[np.ndarray], np.ndarray], Sequence[float]]
+
+
+class TimeScalingFailed(SolverError):
+    """IPOPT did not find a scaling, or its scaling violates the limits on the check grid.
+
+    Attributes:
+        status: IPOPT return status.
+        violation: Largest relative limit excess on the dense check grid.
+        detail: What was being solved and what to change.
+    """
+
+    def __init__(self, status: str, violation: float, detail: str = ""):
+        self.status = status
+        self.violation = float(violation)
+        self.detail = detail
+        msg = f"time scaling failed ({status}): largest relative limit excess {violation:.3g}"
+        super().__init__(f"{msg}; {detail}" if detail else msg)
+
+
+# --------------------------------------------------------------------------- path
+class PathEvaluator:
+    """θ(t) and its derivatives between the knots of the discrete trajectory model.
+
+    On each knot interval [t_i, t_{i+1}] the path is the quintic Hermite polynomial
+    that matches (q, qd, qdd) at both ends. For knots that obey the discrete model
+    (constant jerk between knots, HELPERS.md) this quintic *is* the model's cubic:
+    its u⁴ and u⁵ coefficients vanish, qd is its exact derivative and qdd is linear
+    between knots. For knots that do not obey the model it still interpolates all
+    given data and is C2 across knots (θ'' continuous, θ''' jumps at knots).
+
+    Args:
+        t: Knot times (N,) [s], strictly increasing, N ≥ 2.
+        q: Positions (N, n) [rad].
+        qd: Velocities (N, n) [rad/s].
+        qdd: Accelerations (N, n) [rad/s²].
+
+    Raises:
+        InputError: Shapes disagree, values are not finite, or t is not strictly
+            increasing.
+    """
+
+    def __init__(self, t, q, qd, qdd):
+        t = np.asarray(t, dtype=float)
+        arrays = [np.atleast_2d(np.asarray(x, dtype=float)) for x in (q, qd, qdd)]
+        if t.ndim != 1 or t.size < 2:
+            raise InputError(f"path t must be a 1-D array of at least 2 times, got shape {t.shape}")
+        for name, x in zip(("q", "qd", "qdd"), arrays, strict=True):
+            if x.shape[0] != t.size or x.shape != arrays[0].shape:
+                raise InputError(
+                    f"path {name} has shape {x.shape}; expected ({t.size}, n) like q "
+                    f"{arrays[0].shape}"
+                )
+        if not all(np.all(np.isfinite(x)) for x in (t, *arrays)):
+            raise InputError("path arrays contain NaN or inf")
+        h = np.diff(t)
+        if np.any(h <= 0):
+            i = int(np.argmax(h <= 0))
+            raise InputError(f"path t must be strictly increasing; t[{i + 1}] <= t[{i}]")
+        self.t = t
+        self.q, self.qd, self.qdd = arrays
+        H = h[:, None]
+        c0, c1, c2 = self.q[:-1], self.qd[:-1], 0.5 * self.qdd[:-1]
+        D = self.q[1:] - (c0 + c1 * H + c2 * H**2)
+        Dv = self.qd[1:] - (c1 + 2 * c2 * H)
+        Da = self.qdd[1:] - 2 * c2
+        c3 = (20 * D - 8 * Dv * H + Da * H**2) / (2 * H**3)
+        c4 = (-15 * D + 7 * Dv * H - Da * H**2) / H**4
+        c5 = (12 * D - 6 * Dv * H + Da * H**2) / (2 * H**5)
+        self._coef = np.stack([c0, c1, c2, c3, c4, c5])  # (6, N-1, n), power of u
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return self.q.shape[1]
+
+    @property
+    def t_start(self) -> float:
+        """First knot time [s]."""
+        return float(self.t[0])
+
+    @property
+    def t_end(self) -> float:
+        """Last knot time [s]."""
+        return float(self.t[-1])
+
+    @property
+    def duration(self) -> float:
+        """Duration of the path in its own time [s]."""
+        return float(self.t[-1] - self.t[0])
+
+    def model_residual(self) -> float:
+        """Largest mismatch of the knots with the discrete model's recurrences.
+
+        Returns:
+            max over knots of |θ_{i+1} - θ_i - h w_i - h²/3 a_i - h²/6 a_{i+1}| / h² and
+            |w_{i+1} - w_i - h/2 (a_i + a_{i+1})| / h [rad/s²]; ~1e-12 for knots of the
+            model, where the evaluator is exactly its cubic.
+        """
+        h = np.diff(self.t)[:, None]
+        q, w, a = self.q, self.qd, self.qdd
+        rq = q[1:] - q[:-1] - h * w[:-1] - h**2 / 3 * a[:-1] - h**2 / 6 * a[1:]
+        rw = w[1:] - w[:-1] - h / 2 * (a[:-1] + a[1:])
+        return float(max(np.abs(rq / h**2).max(), np.abs(rw / h).max()))
+
+    def evaluate(self, t, order: int = 2, side: str = "right") -> tuple[np.ndarray, ...]:
+        """θ and its time derivatives up to ``order`` at times t.
+
+        Args:
+            t: Times (M,) [s] inside [t_start, t_end] (round-off outside is clamped).
+            order: Highest derivative, 0..5 (3 = jerk, piecewise constant for knots of
+                the model).
+            side: At a knot, use the interval to its ``"right"`` or ``"left"`` (only
+                matters for the jerk, which jumps at knots).
+
+        Returns:
+            ``order + 1`` arrays (M, n): θ [rad], θ' [rad/s], θ'' [rad/s²], θ''' [rad/s³].
+
+        Raises:
+            InputError: A time is outside the path.
+        """
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        span = self.t[-1] - self.t[0]
+        if np.any(t < self.t[0] - 1e-9 * span) or np.any(t > self.t[-1] + 1e-9 * span):
+            raise InputError(
+                f"time outside the path [{self.t[0]:.6g}, {self.t[-1]:.6g}] s: "
+                f"[{t.min():.6g}, {t.max():.6g}]"
+            )
+        t = np.clip(t, self.t[0], self.t[-1])
+        idx = np.searchsorted(self.t, t, side=side) - 1
+        idx = np.clip(idx, 0, self.t.size - 2)
+        u = (t - self.t[idx])[:, None]
+        c = self._coef[:, idx]  # (6, M, n)
+        out = []
+        for d in range(order + 1):
+            # d-th derivative of Σ c_p u^p by Horner, with falling-factorial weights.
+            acc = np.zeros_like(c[0])
+            for p in range(5, d - 1, -1):
+                weight = float(np.prod(np.arange(p - d + 1, p + 1)))
+                acc = acc * u + weight * c[p]
+            out.append(acc)
+        return tuple(out)
+
+    def __call__(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """θ, θ', θ'' at times t, each (M, n) (see :meth:`evaluate`)."""
+        return self.evaluate(t, order=2)
+
+
+def as_path(path) -> PathEvaluator:
+    """A :class:`PathEvaluator`, or one built from an object with t, q, qd, qdd.
+
+    Raises:
+        InputError: ``path`` is neither.
+    """
+    if isinstance(path, PathEvaluator):
+        return path
+    if all(hasattr(path, key) for key in ("t", "q", "qd", "qdd")):
+        return PathEvaluator(path.t, path.q, path.qd, path.qdd)
+    raise InputError(
+        f"path must be a PathEvaluator or have t, q, qd, qdd arrays, got {type(path).__name__}"
+    )
+
+
+# ------------------------------------------------------------------------ result
+@dataclass(frozen=True, eq=False)
+class TimeScaling:
+    """Piecewise scaling dt/dτ = 1/(a_r (t - t_r) + b_r) of eq. (15), with its report.
+
+    Attributes:
+        a: Slopes of dτ/dt per segment (k-1,) [1/s] (local segment time, see module).
+        b: dτ/dt at each segment start (k-1,) [-].
+        boundaries: Segment boundaries t_1..t_k (k,) [s] in path time.
+        status: IPOPT return status.
+        success: IPOPT reached its full tolerance ("Solve_Succeeded"); a returned
+            scaling has always passed the dense-grid check, success or not.
+        max_violation: Largest relative excess of an enforced limit on a grid 10x
+            denser than the solver's, recomputed here (not IPOPT's number); 0 when every
+            limit holds.
+        violations: That excess per kind: "acceleration", "velocity" (|θ' s| ≤ v_max
+            and A θ' s ≤ c together) and "jerk" if enforced.
+        T: Achieved duration [s], eq. (18) with the solution.
+        requested: Requested duration [s]; None for a minimum-time scaling.
+        solve_time: Wall time of the whole solve (grid, NLP builds, IPOPT, checks) [s].
+        iterations: IPOPT iterations over all exchange rounds.
+        rounds: Exchange rounds: re-solves after adding violated grid points.
+        active_rows: (point, limit) rows IPOPT saw in the last round.
+        grid_points: Points of the solver grid (per segment, ends included); the
+            check grid splits each of its intervals into 10.
+        acceleration_ratio: max |θ_ττ| / a_max over the dense grid [-].
+        jerk_ratio: max |θ_τττ| / j_max inside the segments over the dense grid [-].
+        acceleration_jump: Largest jump of θ_ττ at an interior boundary [rad/s²];
+            resampled at spacing dt it adds |jump|/dt to the jerk over one sample.
+    """
+
+    a: np.ndarray
+    b: np.ndarray
+    boundaries: np.ndarray
+    status: str
+    success: bool
+    max_violation: float
+    violations: dict[str, float]
+    T: float
+    requested: float | None
+    solve_time: float
+    iterations: int
+    rounds: int
+    active_rows: int
+    grid_points: int
+    acceleration_ratio: float
+    jerk_ratio: float
+    acceleration_jump: float
+    tau_boundaries: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self):
+        L = np.diff(self.boundaries)
+        object.__setattr__(
+            self,
+            "tau_boundaries",
+            np.concatenate([[0.0], np.cumsum(self.a / 2 * L**2 + self.b * L)]),
+        )
+
+    @property
+    def k(self) -> int:
+        """Number of boundary points."""
+        return self.boundaries.size
+
+    @property
+    def s1(self) -> float:
+        """dt/dτ at the start [-]."""
+        return float(1.0 / self.b[0])
+
+    @property
+    def s2(self) -> float:
+        """dt/dτ at the end [-]."""
+        L = self.boundaries[-1] - self.boundaries[-2]
+        return float(1.0 / (self.a[-1] * L + self.b[-1]))
+
+    def _segment(self, t: np.ndarray) -> np.ndarray:
+        return np.clip(np.searchsorted(self.boundaries, t, side="right") - 1, 0, self.k - 2)
+
+    def _rate(self, t):
+        t = np.asarray(t, dtype=float)
+        r = self._segment(t)
+        return self.a[r] * (t - self.boundaries[r]) + self.b[r], r
+
+    def tau_of_t(self, t):
+        """New time τ(t) = a_r u²/2 + b_r u + c_r, u = t - t_r (eq. 14) [s].
+
+        c_r = τ(t_r) makes τ continuous; τ(t_1) = 0.
+        """
+        t = np.asarray(t, dtype=float)
+        r = self._segment(t)
+        u = t - self.boundaries[r]
+        return self.a[r] / 2 * u**2 + self.b[r] * u + self.tau_boundaries[r]
+
+    def t_of_tau(self, tau):
+        """Path time t(τ) [s], the positive root of eq. (14) per segment.
+
+        u = 2Δ / (b_r + sqrt(b_r² + 2 a_r Δ)) with Δ = τ - c_r, free of cancellation
+        for a_r → 0 (the square root is the rate ρ(t) > 0). τ is clamped to [0, T].
+        """
+        tau = np.clip(np.asarray(tau, dtype=float), 0.0, self.tau_boundaries[-1])
+        r = np.clip(np.searchsorted(self.tau_boundaries, tau, side="right") - 1, 0, self.k - 2)
+        d = tau - self.tau_boundaries[r]
+        root = np.sqrt(np.maximum(self.b[r] ** 2 + 2 * self.a[r] * d, 0.0))
+        t = self.boundaries[r] + 2 * d / (self.b[r] + root)
+        return np.minimum(t, self.boundaries[r + 1])
+
+    def scale(self, t):
+        """s(t) = dt/dτ = 1/(a_r (t - t_r) + b_r) (eq. 15) [-]."""
+        rho, _ = self._rate(t)
+        return 1.0 / rho
+
+    def dscale(self, t):
+        """ds/dt = -a_r/(a_r (t - t_r) + b_r)² [1/s] (right-sided at a boundary)."""
+        rho, r = self._rate(t)
+        return -self.a[r] / rho**2
+
+
+# -------------------------------------------------------------- boundary choice
+def select_boundaries(path, k: int) -> np.ndarray:
+    """k segment boundaries, preferring local maxima of the joint speed (paper IV-B).
+
+    The speed is ||θ'_j / max|θ'_j| ||₂ at the knots (every moving joint counts
+    alike). The interior boundaries start at k-2 equally spaced times; each moves
+    to the fastest local speed maximum within a third of the spacing, if any, so the
+    boundaries stay spread (at least a third of the spacing apart).
+
+    Args:
+        path: The path (:class:`PathEvaluator` or t, q, qd, qdd).
+        k: Number of boundaries, ≥ 2 (t_1 = path start, t_k = path end).
+
+    Returns:
+        Boundary times (k,) [s], strictly increasing.
+
+    Raises:
+        InputError: k < 2.
+    """
+    path = as_path(path)
+    k = _check_k(k)
+    t = path.t
+    if k == 2:
+        return np.array([t[0], t[-1]])
+    peak = np.abs(path.qd).max(axis=0)
+    v = path.qd[:, peak > 0] / peak[peak > 0]
+    speed = np.linalg.norm(v, axis=1)
+    i = np.arange(1, t.size - 1)
+    peaks = i[(speed[i] >= speed[i - 1]) & (speed[i] > speed[i + 1])]
+    spacing = path.duration / (k - 1)
+    chosen = []
+    for target in t[0] + spacing * np.arange(1, k - 1):
+        near = peaks[np.abs(t[peaks] - target) <= spacing / 3]
+        chosen.append(t[near[np.argmax(speed[near])]] if near.size else target)
+    return np.concatenate([[t[0]], chosen, [t[-1]]])
+
+
+# ------------------------------------------------------------- the NLP (eq. 19)
+def _check_k(k) -> int:
+    try:
+        ok = int(k) == k and k >= 2
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise InputError(f"k = {k!r} segment boundaries: give an integer k >= 2")
+    return int(k)
+
+
+@dataclass
+class _Settings:
+    path: PathEvaluator
+    limits: Limits
+    boundaries: np.ndarray
+    s1: float | None
+    s2: float
+    velocity_constraint: VelocityConstraint | None
+    grid_per_segment: int
+    enforce_jerk: bool
+    max_scale: float
+
+
+def _settings(
+    path,
+    limits,
+    k,
+    *,
+    boundaries,
+    s1,
+    s2,
+    velocity_constraint,
+    grid_per_segment,
+    enforce_jerk,
+    max_scale,
+) -> _Settings:
+    """Validate the options shared by :func:`time_scale` and :func:`minimum_time_scaling`."""
+    path = as_path(path)
+    if not isinstance(limits, Limits):
+        raise InputError(f"limits must be a Limits, got {type(limits).__name__}")
+    if limits.acceleration.shape != (path.n,):
+        raise InputError(f"limits are for {limits.acceleration.size} joints, the path has {path.n}")
+    if boundaries is None:
+        boundaries = select_boundaries(path, k)
+    else:
+        boundaries = np.asarray(boundaries, dtype=float)
+        _check_k(boundaries.size)
+        span = 1e-12 * max(path.duration, 1.0)
+        if abs(boundaries[0] - path.t_start) > span or abs(boundaries[-1] - path.t_end) > span:
+            raise InputError(
+                f"boundaries must start at the path start {path.t_start:.6g} s and end at its end "
+                f"{path.t_end:.6g} s, got {boundaries[0]:.6g} .. {boundaries[-1]:.6g}"
+            )
+        if np.any(np.diff(boundaries) <= 0):
+            raise InputError("boundaries must be strictly increasing")
+        boundaries = boundaries.copy()
+        boundaries[[0, -1]] = path.t_start, path.t_end
+    for name, value in (("s2", s2), ("s1", s1)):
+        if value is not None and not (np.isfinite(value) and value > 0):
+            raise InputError(f"{name} = {value} must be a positive scaling value dt/dτ")
+    if s1 is None and np.abs(path.qd[0]).max() > 1e-9 * max(np.abs(path.qd).max(), 1e-300):
+        raise InputError(
+            "s1=None (free start scaling) needs a path that starts at rest; give s1 "
+            "(1.0 keeps the start velocity)"
+        )
+    if not (max_scale > 1.0 and np.isfinite(max_scale)):
+        raise InputError(f"max_scale = {max_scale} must be finite and > 1")
+    if int(grid_per_segment) != grid_per_segment or grid_per_segment < 0:
+        raise InputError(f"grid_per_segment = {grid_per_segment} must be an integer >= 0")
+    if velocity_constraint is not None:
+        A_fn, c = velocity_constraint
+        c = np.asarray(c, dtype=float).ravel()
+        if not callable(A_fn) or not np.all(c > 0):
+            raise InputError(
+                "velocity_constraint must be (A_fn, c) with A_fn(theta) -> (m, n) and every "
+                "c > 0; rows with c = 0 (A θ̇ = 0) are invariant under time scaling: check "
+                "them on the path instead"
+            )
+        velocity_constraint = (A_fn, c)
+    if s1 is not None and boundaries.size == 2:
+        raise InputError(
+            "k = 2 with s1 given leaves nothing to choose (s1, s2 fix the duration); use k >= 3 "
+            "or s1=None"
+        )
+    return _Settings(
+        path,
+        limits,
+        boundaries,
+        None if s1 is None else float(s1),
+        float(s2),
+        velocity_constraint,
+        int(grid_per_segment),
+        bool(enforce_jerk),
+        float(max_scale),
+    )
+
+
+def _solver_grid(cfg: _Settings) -> tuple[np.ndarray, np.ndarray]:
+    """Solver grid: per segment its two ends, the path knots inside, uniform points.
+
+    Returns:
+        times (G,) and segment index (G,), ordered by segment then time; an interior
+        boundary appears twice, once per adjacent segment (the acceleration jumps there).
+    """
+    times, segs = [], []
+    knots = cfg.path.t
+    for r, (lo, hi) in enumerate(zip(cfg.boundaries[:-1], cfg.boundaries[1:], strict=True)):
+        inside = knots[(knots > lo) & (knots < hi)]
+        pts = np.unique(np.concatenate([np.linspace(lo, hi, cfg.grid_per_segment + 2), inside]))
+        times.append(pts)
+        segs.append(np.full(pts.size, r))
+    return np.concatenate(times), np.concatenate(segs)
+
+
+@dataclass
+class _Grid:
+    """The check grid (solver grid split 10x) with the path quantities on it."""
+
+    t: np.ndarray  # (D,) [s]
+    seg: np.ndarray  # (D,) segment index
+    u: np.ndarray  # (D,) t - t_r [s]
+    d1: np.ndarray  # θ' (D, n)
+    d2: np.ndarray  # θ''
+    d3: tuple[np.ndarray, np.ndarray]  # θ''' from the right and from the left of knots
+    rate_min: np.ndarray  # (D,) ρ ≥ rate_min ⇔ |θ' s| ≤ v_max and A θ' s ≤ c
+    solver_points: int  # size of the solver grid it splits
+
+    @property
+    def columns(self) -> int:
+        """Limit columns: n accelerations, 1 velocity, 2n jerks (right, left)."""
+        return 3 * self.d1.shape[1] + 1
+
+
+def _grid(cfg: _Settings) -> _Grid:
+    times, segs = _solver_grid(cfg)
+    same = segs[1:] == segs[:-1]
+    lo, hi = times[:-1][same], times[1:][same]
+    frac = np.arange(_CHECK_FACTOR) / _CHECK_FACTOR
+    t = np.concatenate(
+        [(lo[:, None] + (hi - lo)[:, None] * frac).ravel(), times[np.append(~same, True)]]
+    )
+    seg = np.concatenate([np.repeat(segs[:-1][same], _CHECK_FACTOR), segs[np.append(~same, True)]])
+    order = np.lexsort((t, seg))
+    t, seg = t[order], seg[order]
+    theta, d1, d2, d3 = cfg.path.evaluate(t, order=3, side="right")
+    d3_left = cfg.path.evaluate(t, order=3, side="left")[3]
+    lim = cfg.limits
+    rate_min = np.zeros(t.size)
+    finite = np.isfinite(lim.velocity)
+    if finite.any():
+        rate_min = np.max(np.abs(d1[:, finite]) / lim.velocity[finite], axis=1)
+    if cfg.velocity_constraint is not None:
+        A_fn, c = cfg.velocity_constraint
+        Av = np.array(
+            [np.asarray(A_fn(th), dtype=float) @ w for th, w in zip(theta, d1, strict=True)]
+        )
+        rate_min = np.maximum(rate_min, np.max(Av / c, axis=1))
+    fixed = [("end", -1, cfg.s2)] + ([] if cfg.s1 is None else [("start", 0, cfg.s1)])
+    for where, i, s in fixed:
+        if rate_min[i] * s > 1.0 + VIOLATION_TOL:
+            raise InputError(
+                f"the path's {where} velocity scaled by s = {s:g} exceeds the velocity limits "
+                f"(or velocity_constraint) {rate_min[i] * s:.4g} times; no scaling with this "
+                f"s{1 if i == 0 else 2} can meet them: change s{1 if i == 0 else 2} or the limits"
+            )
+    return _Grid(t, seg, t - cfg.boundaries[seg], d1, d2, (d3, d3_left), rate_min, times.size)
+
+
+def _node_rates(cfg: _Settings, x):
+    """Boundary rates ρ_1..ρ_k from the free variables (CasADi or numpy)."""
+    head = [] if cfg.s1 is None else [1.0 / cfg.s1]
+    if isinstance(x, np.ndarray):
+        return np.concatenate([head, x, [1.0 / cfg.s2]])
+    return ca.vertcat(*head, x, 1.0 / cfg.s2)
+
+
+def _n_free(cfg: _Settings) -> int:
+    return cfg.boundaries.size - 1 - (cfg.s1 is not None)
+
+
+def _duration_weights(cfg: _Settings) -> np.ndarray:
+    """w with T = w · ρ_nodes (eq. 18 for a continuous piecewise-linear rate)."""
+    L = np.diff(cfg.boundaries)
+    w = np.zeros(cfg.boundaries.size)
+    w[:-1] += L / 2
+    w[1:] += L / 2
+    return w
+
+
+def _ratios(cfg: _Settings, grid: _Grid, rho_nodes: np.ndarray) -> np.ndarray:
+    """|limit quantity| / limit on the grid (D, 3n+1): θ_ττ, velocity, θ_τττ (right, left)."""
+    lim = cfg.limits
+    slope = (np.diff(rho_nodes) / np.diff(cfg.boundaries))[grid.seg][:, None]
+    rho = rho_nodes[grid.seg][:, None] + slope * grid.u[:, None]
+    acc = np.abs(grid.d2 * rho - grid.d1 * slope) / rho**3 / lim.acceleration
+    jerks = [
+        np.abs(d3 * rho**2 - 3 * slope * grid.d2 * rho + 3 * slope**2 * grid.d1) / rho**5 / lim.jerk
+        for d3 in grid.d3
+    ]
+    return np.hstack([acc, grid.rate_min[:, None] / rho, *jerks])
+
+
+def _enforced(cfg: _Settings, grid: _Grid) -> np.ndarray:
+    """Which of the 3n+1 ratio columns are constraints."""
+    n = cfg.path.n
+    cols = np.zeros(grid.columns, dtype=bool)
+    cols[: n + 1] = True
+    cols[n + 1 :] = cfg.enforce_jerk
+    return cols
+
+
+def _local_maxima(grid: _Grid, values: np.ndarray) -> np.ndarray:
+    """Points that are local maxima along t within their segment, per column (D, C)."""
+    neg = np.full((1, values.shape[1]), -np.inf)
+    prev = np.vstack([neg, values[:-1]])
+    nxt = np.vstack([values[1:], neg])
+    new_seg = np.append(True, grid.seg[1:] != grid.seg[:-1])[:, None]
+    end_seg = np.append(grid.seg[1:] != grid.seg[:-1], True)[:, None]
+    prev = np.where(new_seg, -np.inf, prev)
+    nxt = np.where(end_seg, -np.inf, nxt)
+    return (values >= prev) & (values >= nxt)
+
+
+def _initial_active(cfg: _Settings, grid: _Grid, ratio: np.ndarray) -> np.ndarray:
+    """Start set: the _INITIAL_PER_SEGMENT largest local maxima per segment and limit."""
+    peaks = _local_maxima(grid, ratio) & _enforced(cfg, grid)[None, :] & (ratio > 0)
+    active = np.zeros_like(peaks)
+    for r in range(cfg.boundaries.size - 1):
+        rows = np.flatnonzero(grid.seg == r)
+        for c in np.flatnonzero(peaks[rows].any(axis=0)):
+            cand = rows[peaks[rows, c]]
+            active[cand[np.argsort(ratio[cand, c])[-_INITIAL_PER_SEGMENT:]], c] = True
+    return active
+
+
+def _violated_samples(grid: _Grid, violated: np.ndarray, ratio: np.ndarray) -> np.ndarray:
+    """Points to add for each run of consecutive violated points (per segment and limit).
+
+    A run gets its two ends, its worst point and its quartiles: the violated bump is
+    then pinned down across its width, so the next solution does not just move it.
+    """
+    add = np.zeros_like(violated)
+    breaks = np.append(True, grid.seg[1:] != grid.seg[:-1])
+    for c in np.flatnonzero(violated.any(axis=0)):
+        col = violated[:, c]
+        starts = np.flatnonzero(col & (breaks | ~np.append(False, col[:-1])))
+        for i0 in starts:
+            i1 = i0
+            while i1 + 1 < col.size and col[i1 + 1] and not breaks[i1 + 1]:
+                i1 += 1
+            picks = np.rint(np.linspace(i0, i1, 5)).astype(int)
+            add[picks, c] = True
+            add[i0 + np.argmax(ratio[i0 : i1 + 1, c]), c] = True
+    return add
+
+
+def _build_nlp(cfg: _Settings, grid: _Grid, active: np.ndarray, minimise_time: bool):
+    """CasADi NLP of eq. (19) with the constraint rows of the active (point, limit) pairs."""
+    n = cfg.path.n
+    lim = cfg.limits
+    x = ca.SX.sym("rho", _n_free(cfg))
+    rho_n = _node_rates(cfg, x)
+    L = np.diff(cfg.boundaries)
+    slopes = (rho_n[1:] - rho_n[:-1]) / ca.DM(L)
+    g, lbg, ubg = [], [], []
+    for c in np.flatnonzero(active.any(axis=0)):
+        idx = np.flatnonzero(active[:, c])
+        seg = grid.seg[idx].tolist()
+        a = slopes[seg]
+        rho = rho_n[seg] + a * ca.DM(grid.u[idx])
+        if c == n:  # velocity: ρ ≥ rate_min, linear
+            g.append(rho)
+            lbg.append(grid.rate_min[idx])
+            ubg.append(np.full(idx.size, np.inf))
+            continue
+        if c < n:
+            expr = (ca.DM(grid.d2[idx, c]) * rho - ca.DM(grid.d1[idx, c]) * a) / (
+                lim.acceleration[c] * rho**3
+            )
+        else:
+            side, j = divmod(int(c) - n - 1, n)
+            d3 = grid.d3[side][idx, j]
+            expr = (
+                ca.DM(d3) * rho**2
+                - 3 * a * ca.DM(grid.d2[idx, j]) * rho
+                + 3 * a**2 * ca.DM(grid.d1[idx, j])
+            ) / (lim.jerk[j] * rho**5)
+        g.append(expr)
+        lbg.append(-np.ones(idx.size))
+        ubg.append(np.ones(idx.size))
+    T_expr = ca.dot(ca.DM(_duration_weights(cfg)), rho_n)
+    if minimise_time:
+        f = T_expr
+    else:
+        g.append(T_expr)
+        lbg.append(np.zeros(1))  # set to the requested duration by the caller
+        ubg.append(np.zeros(1))
+        f = _smoothness(cfg, rho_n, L)
+    nlp = {"x": x, "f": f, "g": ca.vertcat(*g)}
+    solver = ca.nlpsol("timescale", "ipopt", nlp, _IPOPT_OPTIONS)
+    return solver, np.concatenate(lbg), np.concatenate(ubg)
+
+
+def _smoothness(cfg: _Settings, rho_n, L):
+    """Σ (θ_ττ jump / a_max)² at interior boundaries + small curvature of the rate."""
+    if cfg.boundaries.size < 3:
+        return ca.SX(0)
+    beta_b = cfg.path.evaluate(cfg.boundaries[1:-1], order=1)[1] / cfg.limits.acceleration
+    slopes = (rho_n[1:] - rho_n[:-1]) / ca.DM(L)
+    dslope = slopes[1:] - slopes[:-1]
+    jump = ca.repmat(dslope / rho_n[1:-1] ** 3, 1, cfg.path.n) * ca.DM(beta_b)
+    span = (L[1:] + L[:-1]) / 2
+    return ca.sumsqr(jump) + _CURVATURE_WEIGHT * ca.sumsqr(dslope * ca.DM(span))
+
+
+def _acceleration_jump(cfg: _Settings, rho_nodes: np.ndarray) -> float:
+    """Largest |Δθ_ττ| at an interior boundary [rad/s²]."""
+    if cfg.boundaries.size < 3:
+        return 0.0
+    slopes = np.diff(rho_nodes) / np.diff(cfg.boundaries)
+    d1 = cfg.path.evaluate(cfg.boundaries[1:-1], order=1)[1]
+    return float(np.abs(d1 * (np.diff(slopes) / rho_nodes[1:-1] ** 3)[:, None]).max())
+
+
+# ------------------------------------------------------------------- solving
+def _initial_rates(cfg: _Settings, duration: float | None) -> np.ndarray:
+    """A constant rate on the free nodes that meets the duration (or 1 for min time)."""
+    nfree = _n_free(cfg)
+    if duration is None:
+        return np.ones(nfree)
+    w = _duration_weights(cfg)
+    fixed = np.zeros(cfg.boundaries.size)
+    fixed[-1] = 1.0 / cfg.s2
+    if cfg.s1 is not None:
+        fixed[0] = 1.0 / cfg.s1
+    free_w = w[0 if cfg.s1 is None else 1 : -1]
+    level = (duration - w @ fixed) / free_w.sum()
+    return np.full(nfree, max(level, 2.0 / cfg.max_scale))
+
+
+def _polish_duration(cfg: _Settings, x: np.ndarray, duration: float) -> np.ndarray:
+    """Shift the free rates equally so that eq. (18) gives exactly the duration."""
+    w = _duration_weights(cfg)
+    free_w = w[0 if cfg.s1 is None else 1 : -1]
+    return x + (duration - w @ _node_rates(cfg, x)) / free_w.sum()
+
+
+def _solve(cfg: _Settings, duration: float | None) -> TimeScaling:
+    """Solve eq. (19) (min T if duration is None) by exchange of violated grid points."""
+    start = time.perf_counter()
+    grid = _grid(cfg)
+    enforced = _enforced(cfg, grid)
+    floor = 1.0 / cfg.max_scale
+    x = _initial_rates(cfg, duration)
+    ratio = _ratios(cfg, grid, _node_rates(cfg, x))
+    active = _initial_active(cfg, grid, ratio)
+    iterations = rounds = 0
+    while True:
+        solver, lbg, ubg = _build_nlp(cfg, grid, active, minimise_time=duration is None)
+        if duration is not None:
+            lbg[-1] = ubg[-1] = duration
+        sol = solver(x0=np.maximum(x, floor), lbx=np.full(x.size, floor), lbg=lbg, ubg=ubg)
+        stats = solver.stats()
+        status = str(stats["return_status"])
+        iterations += int(stats.get("iter_count", 0))
+        x = np.maximum(np.asarray(sol["x"]).ravel(), floor)
+        if duration is not None:
+            x = _polish_duration(cfg, x, duration)
+        ratio = _ratios(cfg, grid, _node_rates(cfg, x))
+        if status not in _IPOPT_SUCCESS or rounds == _MAX_ROUNDS:
+            break
+        new = _violated_samples(grid, (ratio > 1.0 + _REFINE_TOL) & enforced[None, :], ratio)
+        if not (new & ~active).any():
+            break
+        active |= new
+        rounds += 1
+    rho_nodes = _node_rates(cfg, x)
+    excess = ratio - 1.0
+    n = cfg.path.n
+    violations = {
+        "acceleration": float(max(excess[:, :n].max(), 0.0)),
+        "velocity": float(max(excess[:, n].max(), 0.0)),
+    }
+    if cfg.enforce_jerk:
+        violations["jerk"] = float(max(excess[:, n + 1 :].max(), 0.0))
+    L = np.diff(cfg.boundaries)
+    a = np.diff(rho_nodes) / L
+    b = rho_nodes[:-1].copy()
+    return TimeScaling(
+        a=a,
+        b=b,
+        boundaries=cfg.boundaries.copy(),
+        status=status,
+        success=status == "Solve_Succeeded",
+        max_violation=max(violations.values()),
+        violations=violations,
+        T=float(np.sum(a / 2 * L**2 + b * L)),
+        requested=duration,
+        solve_time=time.perf_counter() - start,
+        iterations=iterations,
+        rounds=rounds,
+        active_rows=int(active.sum()),
+        grid_points=grid.solver_points,
+        acceleration_ratio=float(ratio[:, :n].max()),
+        jerk_ratio=float(ratio[:, n + 1 :].max()),
+        acceleration_jump=_acceleration_jump(cfg, rho_nodes),
+    )
+
+
+def _ok(result: TimeScaling) -> bool:
+    return result.status in _IPOPT_SUCCESS and result.max_violation <= VIOLATION_TOL
+
+
+def minimum_time_scaling(
+    path,
+    limits: Limits,
+    k: int = 10,
+    boundaries: Sequence[float] | None = None,
+    s1: float | None = None,
+    s2: float = 1.0,
+    velocity_constraint: VelocityConstraint | None = None,
+    grid_per_segment: int = 16,
+    enforce_jerk: bool = False,
+    max_scale: float = 100.0,
+) -> TimeScaling:
+    """The fastest scaling of this family: eq. (19) with min T (eq. 18) as the objective.
+
+    Same constraints as :func:`time_scale` without the duration equality. The result
+    is checked on the dense grid like any other.
+
+    Returns:
+        The minimum-time scaling; its ``T`` is the minimum duration [s] for these
+        limits, boundaries (or k) and end values.
+
+    Raises:
+        InputError: As :func:`time_scale`.
+        TimeScalingFailed: IPOPT failed or the check found a violation.
+    """
+    cfg = _settings(
+        path,
+        limits,
+        k,
+        boundaries=boundaries,
+        s1=s1,
+        s2=s2,
+        velocity_constraint=velocity_constraint,
+        grid_per_segment=grid_per_segment,
+        enforce_jerk=enforce_jerk,
+        max_scale=max_scale,
+    )
+    result = _solve(cfg, None)
+    if not _ok(result):
+        raise TimeScalingFailed(
+            result.status,
+            result.max_violation,
+            "minimum-time problem; check that the path itself is within the limits near its end "
+            "(s2 fixes the end speed) or relax the limits",
+        )
+    return result
+
+
+def minimum_duration(path, limits: Limits, k: int = 10, **options) -> float:
+    """Shortest duration [s] this family of scalings reaches (see :func:`minimum_time_scaling`)."""
+    return minimum_time_scaling(path, limits, k, **options).T
+
+
+def time_scale(
+    path,
+    duration: float,
+    limits: Limits,
+    k: int = 10,
+    boundaries: Sequence[float] | None = None,
+    s1: float | None = None,
+    s2: float = 1.0,
+    velocity_constraint: VelocityConstraint | None = None,
+    grid_per_segment: int = 16,
+    enforce_jerk: bool = False,
+    max_scale: float = 100.0,
+) -> TimeScaling:
+    """Scale a path to traverse it in exactly ``duration`` (paper eq. 13-19).
+
+    Feasibility program (19) over the boundary rates ρ_r = dτ/dt(t_r):
+    eq. (18) T = duration; continuity of dt/dτ at interior boundaries (built in);
+    dt/dτ(t_1) = s1 (free if None), dt/dτ(t_k) = s2 (exact); 0 < dt/dτ ≤ max_scale;
+    |θ_ττ| ≤ a_max (eq. 16/17, with the derived 1/ρ³) and |θ' s| ≤ v_max, and
+    A(θ) θ' s ≤ c if given; optionally |θ_τττ| ≤ j_max inside the segments. The
+    limits hold on the check grid: the solver grid (per segment its ends, the path
+    knots inside it and ``grid_per_segment`` uniform points) with every interval
+    split into 10. IPOPT sees only an active set of (point, limit) rows (exchange
+    method): first the 3 largest local maxima of each limit per segment at the
+    initial scaling; after each solve every limit is recomputed on the check grid,
+    each run of violated points adds its ends, quartiles and worst point, and IPOPT
+    solves again from the last solution, until no point exceeds a limit by more than
+    1e-8 (relative). This keeps the NLP small (tens to hundreds of rows) whatever
+    the path length.
+
+    Objective (the paper's is min 0): the smoothest scaling, Σ (jump of θ_ττ at an
+    interior boundary / a_max)² + 1e-3 Σ (jump of dρ/dt · mean adjacent segment
+    length)². It vanishes for a single linear rate, so when that is feasible the
+    result has no acceleration jump at all; otherwise it bends only where the limits
+    force it, which keeps the jerk impulses at the boundaries (see module
+    docstring) as small as the limits allow.
+
+    Args:
+        path: The path (:class:`PathEvaluator` or an object with t, q, qd, qdd).
+        duration: Requested duration T [s] > 0.
+        limits: Per-joint limits; acceleration (and jerk if enforced) must be
+            finite, velocity may be inf.
+        k: Number of boundaries (k-1 segments), ≥ 2; ignored if ``boundaries``.
+        boundaries: Segment boundaries t_1..t_k [s] (first = path start, last =
+            path end); default :func:`select_boundaries`.
+        s1: dt/dτ at the start; None leaves it free (only allowed for a path that
+            starts at rest, where it only shapes the departure).
+        s2: dt/dτ at the end; 1 keeps the end (capture) velocity.
+        velocity_constraint: (A_fn, c): A_fn(θ) -> (m, n), c (m,) > 0, enforced as
+            A θ' s ≤ c on the grid.
+        grid_per_segment: Uniform grid points per segment besides the knots.
+        enforce_jerk: Also bound the scaled jerk inside the segments.
+        max_scale: Upper bound of dt/dτ (the positivity margin 1/max_scale on dτ/dt).
+
+    Returns:
+        The scaling; T equals ``duration`` to round-off and max_violation ≤ 1e-6.
+
+    Raises:
+        InputError: duration ≤ 0, k < 2, bad boundaries, s1/s2 ≤ 0, limits of the wrong
+            size, s1=None for a path that does not start at rest, k = 2 with s1 given,
+            c ≤ 0 in velocity_constraint, or an end velocity (fixed by s2, or s1)
+            beyond the velocity limits.
+        InfeasibleDuration: The duration is shorter than the minimum this family
+            reaches (computed by :func:`minimum_time_scaling`); it carries it.
+        TimeScalingFailed: IPOPT failed for a duration above the minimum, or the
+            dense-grid check found a violation.
+    """
+    if not (np.isfinite(duration) and duration > 0):
+        raise InputError(f"duration = {duration} s must be a positive number of seconds")
+    cfg = _settings(
+        path,
+        limits,
+        k,
+        boundaries=boundaries,
+        s1=s1,
+        s2=s2,
+        velocity_constraint=velocity_constraint,
+        grid_per_segment=grid_per_segment,
+        enforce_jerk=enforce_jerk,
+        max_scale=max_scale,
+    )
+    result = _solve(cfg, float(duration))
+    if _ok(result):
+        return result
+    fastest = _solve(cfg, None)
+    if _ok(fastest) and duration < fastest.T:
+        raise InfeasibleDuration(duration, fastest.T, f"k = {cfg.boundaries.size}")
+    detail = (
+        f"duration {duration:.6g} s, minimum {fastest.T:.6g} s for k = {cfg.boundaries.size}; a "
+        f"duration far above the path's own ({cfg.path.duration:.6g} s) needs a steep slow-down "
+        f"before the fixed end speed: use more segments or a shorter duration"
+        if _ok(fastest)
+        else "the minimum-time problem failed too: check the path against the limits"
+    )
+    raise TimeScalingFailed(result.status, result.max_violation, detail)
+
+
+# ------------------------------------------------------------------ resampling
+def retime_samples(
+    path,
+    scaling: TimeScaling,
+    dt: float = 0.01,
+    project: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Resample the retimed path on a uniform grid in τ.
+
+    τ_i = i T/M, M = ceil(T/dt) (spacing ≤ dt, last sample exactly at T). Positions
+    are the path's, θ(t(τ)), so the geometric path is unchanged. Velocities and
+    accelerations by the chain rule (eq. 12, 16) with d/dτ = s d/dt:
+    qd = θ'(t) s, qdd = θ''(t) s² + θ'(t) s ds/dt = (θ'' ρ - θ' a_r)/ρ³. At an
+    interior boundary the acceleration of the segment that starts there is used.
+
+    Args:
+        path: The path the scaling was computed for.
+        scaling: Result of :func:`time_scale` or :func:`minimum_time_scaling`.
+        dt: Largest sample spacing [s] > 0.
+        project: Optional (θ, θ') -> θ' applied to θ'(t) before scaling (e.g.
+            ``robot.project`` to put interpolated velocities exactly into the
+            reactionless null space; between knots the interpolant is only
+            approximately in it). The projected θ' is used in qd and in the θ' s ds/dt
+            term of qdd; θ'' is not projected.
+
+    Returns:
+        tau (M+1,) [s] from 0, q (M+1, n) [rad], qd [rad/s], qdd [rad/s²].
+
+    Raises:
+        InputError: dt ≤ 0, or the scaling's boundaries do not span the path.
+    """
+    path = as_path(path)
+    if not (np.isfinite(dt) and dt > 0):
+        raise InputError(f"dt = {dt} s must be a positive sample spacing")
+    span = 1e-9 * max(path.duration, 1.0)
+    if (
+        abs(scaling.boundaries[0] - path.t_start) > span
+        or abs(scaling.boundaries[-1] - path.t_end) > span
+    ):
+        raise InputError(
+            "the scaling was computed for another path (its boundaries do not span it)"
+        )
+    T = scaling.T
+    m = int(np.ceil(T / dt * (1 - 1e-12)))
+    tau = np.linspace(0.0, T, max(m, 1) + 1)
+    t = scaling.t_of_tau(tau)
+    t[0], t[-1] = path.t_start, path.t_end
+    theta, d1, d2 = path(t)
+    if project is not None:
+        d1 = np.array([project(th, w) for th, w in zip(theta, d1, strict=True)])
+    s = scaling.scale(t)[:, None]
+    ds = scaling.dscale(t)[:, None]
+    return tau, theta, d1 * s, d2 * s**2 + d1 * s * ds
