@@ -39,6 +39,8 @@ from .robot import SpaceRobot
 #: null-space projection after the solve (a change of the order of the QP's
 #: tolerance) can never push a knot past a true limit.
 LIMIT_TIGHTENING = 1e-6
+#: Most passes of the QP with R re-evaluated at the knot reached.
+_RELINEARISATIONS = 4
 
 
 @dataclass(frozen=True)
@@ -133,8 +135,19 @@ class Extender:
         # projection that follows stays inside the true limits.
         self._qp.settings.eps_abs = 1e-12
         self._qp.settings.eps_rel = 1e-12
-        self._qp.settings.max_iter = 200
+        self._qp.settings.max_iter = 1000
+        # Infeasibility certificates must be as strict as the optimality test:
+        # with the default 1e-4 ProxQP declared tight-but-feasible boxes (a
+        # jerk-limited acceleration at its bound) primal infeasible.
+        self._qp.settings.eps_primal_inf = 1e-12
+        self._qp.settings.eps_dual_inf = 1e-12
         self._qp.settings.verbose = False
+        # Each knot's QP starts from the equality-constrained least-squares point:
+        # warm-starting from the previous knot's duals misled the solver into
+        # false infeasibility certificates on spatial robots.
+        self._qp.settings.initial_guess = (
+            proxsuite.proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
+        )
         self._qp_ready = False
         self._H = np.eye(self.n)
         self._empty = np.zeros((0, self.n))
@@ -155,24 +168,30 @@ class Extender:
         cap_dn = np.sqrt(self._acc * room_dn)
         return np.clip(w, -cap_dn, cap_up)
 
-    def _solve(self, R, c, w_req, lo, hi, x0):
+    def _solve(self, R, c, w_req, lo, hi):
         beta = 0.5 * self.h + self.lookahead
         g = (c - w_req) / beta
-        A = R
-        b = -(2.0 / self.h) * (R @ c)
-        if not self._qp_ready:
-            self._qp.init(self._H * 1.0, g, A, b, self._empty, None, None, lo, hi)
-            self._qp_ready = True
-        else:
-            self._qp.update(g=g, A=A, b=b, l_box=lo, u_box=hi, update_preconditioner=True)
-        self._qp.solve(x0, None, None)
-        res = self._qp.results
-        if res.info.status != proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
-            return None
-        x = res.x
-        if np.any(x < lo - 1e-9) or np.any(x > hi + 1e-9):
-            return None
-        return np.clip(x, lo, hi)
+        # Rows of R scaled to unit norm: the equality keeps its meaning and the
+        # QP's absolute tolerance becomes relative to the reaction matrix.
+        scale = np.linalg.norm(R, axis=1, keepdims=True)
+        A = R / scale
+        b = -(2.0 / self.h) * (A @ c)
+        for fresh in (False, True):
+            if fresh or not self._qp_ready:
+                # (Re-)initialise: after a failed solve the warm start and the
+                # preconditioner of the previous problem are worth nothing.
+                self._qp.init(self._H, g, A, b, self._empty, None, None, lo, hi)
+                self._qp_ready = True
+            else:
+                self._qp.update(g=g, A=A, b=b, l_box=lo, u_box=hi, update_preconditioner=True)
+            self._qp.solve()
+            res = self._qp.results
+            if res.info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
+                x = res.x
+                if np.all(x >= lo - 1e-9) and np.all(x <= hi + 1e-9):
+                    return np.clip(x, lo, hi)
+            self._qp_ready = False
+        return None
 
     def step(self, state: KnotState, target: np.ndarray) -> KnotState | None:
         """One knot of the edge; None if no admissible acceleration exists."""
@@ -191,13 +210,19 @@ class Extender:
         if np.any(lo > hi):
             return None
         x = np.clip(a, lo, hi)
-        for _ in range(2):  # re-linearise R at the knot actually reached
+        # R is evaluated at the knot the solution reaches, which depends on the
+        # solution only through h²/6 x: a fixed point that contracts by ~h²|∂R|
+        # per pass, so a few warm-started passes reach round-off.
+        for _ in range(_RELINEARISATIONS):
             theta_next = base + (h * h / 6.0) * x
             R = self.robot.reaction_matrix(theta_next)
-            x_new = self._solve(R, c, w_req, lo, hi, x)
+            x_new = self._solve(R, c, w_req, lo, hi)
             if x_new is None:
                 return None
+            converged = np.abs(x_new - x).max() <= 1e-12 * (1.0 + np.abs(x).max())
             x = x_new
+            if converged:
+                break
         theta_next = base + (h * h / 6.0) * x
         w_next = self.robot.project(theta_next, c + 0.5 * h * x)
         x = (w_next - c) * (2.0 / h)
