@@ -59,16 +59,82 @@ def cmd_check(args) -> int:
     from .trajectory import Trajectory
 
     traj = Trajectory.load(args.trajectory)
-    urdf = args.robot or traj.meta.get("urdf")
-    if not urdf:
-        raise InputError(f"{args.trajectory} names no URDF in its metadata; pass --robot URDF")
-    robot = SpaceRobot.from_urdf(urdf, planar=traj.meta.get("planar"))
+    robot = SpaceRobot.from_urdf(
+        args.robot or _urdf_of(traj, args.trajectory), planar=traj.meta.get("planar")
+    )
     report = traj.check(robot)
     if args.json:
         print(json.dumps(report.to_dict(), indent=2, default=_json_default))
     else:
         print(report.format())
     return 0 if report.limits_ok else 1
+
+
+def cmd_retime(args) -> int:
+    from .retime import retime_trajectory
+    from .robot import SpaceRobot
+    from .trajectory import Trajectory
+
+    traj = Trajectory.load(args.trajectory)
+    robot = SpaceRobot.from_urdf(
+        args.robot or _urdf_of(traj, args.trajectory), planar=traj.meta.get("planar")
+    )
+    duration = None if args.min_duration else args.duration
+    result = retime_trajectory(
+        robot, traj, duration, k=args.k, enforce_jerk=args.enforce_jerk, original=args.trajectory
+    )
+    result.trajectory.save(args.out)
+    scaling = result.scaling
+    summary = {
+        "out": str(args.out),
+        "duration": scaling.T,
+        "original_duration": traj.duration,
+        "k": scaling.k,
+        "status": scaling.status,
+        "max_violation": scaling.max_violation,
+        "acceleration_ratio": scaling.acceleration_ratio,
+        "jerk_ratio": scaling.jerk_ratio,
+        "solve_time": scaling.solve_time,
+    }
+    if args.json:
+        print(json.dumps(summary, indent=2, default=_json_default))
+    else:
+        print(
+            f"retimed {args.trajectory} from {traj.duration:.4f} s to {scaling.T:.9f} s "
+            f"(k = {scaling.k}, {scaling.status}, max violation {scaling.max_violation:.1e}, "
+            f"solved in {scaling.solve_time:.3f} s)\nwrote {args.out}"
+        )
+    return 0
+
+
+def cmd_compose(args) -> int:
+    from .compose import compose_dual_arm
+    from .robot import SpaceRobot
+
+    if len(args.arm) > 2:
+        raise InputError(f"compose mounts one or two arms, got {len(args.arm)}: {args.arm}")
+    arm = args.arm[0] if len(args.arm) == 1 else tuple(args.arm)
+    path = compose_dual_arm(
+        arm,
+        out=args.out,
+        base_size=tuple(args.base_size),
+        base_mass=args.base_mass,
+        mount=args.mount,
+        name=args.name,
+    )
+    robot = SpaceRobot.from_urdf(path)
+    print(
+        f"wrote {path}: {robot.n} joints, null space dimension "
+        f"{robot.null_space_dimension(np.zeros(robot.n))}, total mass {robot.total_mass:.2f} kg"
+    )
+    return 0
+
+
+def _urdf_of(traj, path) -> str:
+    urdf = traj.meta.get("urdf")
+    if not urdf:
+        raise InputError(f"{path} names no URDF in its metadata; pass --robot URDF")
+    return urdf
 
 
 def cmd_info(args) -> int:
@@ -153,6 +219,38 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--robot", help="URDF (default: the one named in the file)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_check)
+
+    p = sub.add_parser("retime", help="retime a trajectory to a capture time (paper Section IV)")
+    p.add_argument("trajectory", type=Path)
+    group = p.add_mutually_exclusive_group(required=True)
+    group.add_argument("--duration", type=float, help="capture time T [s]")
+    group.add_argument("--min-duration", action="store_true", help="the shortest reachable T")
+    p.add_argument("--out", required=True, type=Path)
+    p.add_argument("-k", type=int, default=10, help="segment boundaries (k - 1 segments), >= 2")
+    p.add_argument("--enforce-jerk", action="store_true", help="bound the jerk inside segments")
+    p.add_argument("--robot", help="URDF (default: the one named in the file)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_retime)
+
+    from .compose import MOUNTS
+    from .robot_data import ARMS
+
+    p = sub.add_parser("compose", help="mount two example-robot-data arms on a box bus (URDF)")
+    p.add_argument("arm", nargs="+", choices=sorted(ARMS), metavar="ARM", help="ARM or ARM1 ARM2")
+    p.add_argument("--out", "-o", type=Path, required=True)
+    p.add_argument(
+        "--base-size", type=float, nargs=3, metavar=("X", "Y", "Z"), default=(0.6, 0.6, 0.6)
+    )
+    p.add_argument("--base-mass", type=float, default=60.0, help="bus mass [kg]")
+    p.add_argument(
+        "--mount", choices=sorted(MOUNTS), default="y", help="axis of the mounting faces"
+    )
+    p.add_argument("--name")
+    p.set_defaults(func=cmd_compose)
+
+    from .simulate import register as register_simulate
+
+    register_simulate(sub)
 
     p = sub.add_parser("info", help="joints, masses and null-space dimension of a URDF")
     p.add_argument("urdf", help="URDF file or built-in robot name")

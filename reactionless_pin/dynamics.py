@@ -241,7 +241,7 @@ def free_floating_states(robot: SpaceRobot, traj: Trajectory) -> FreeFloatingSta
         InputError: The robot's joints do not match the trajectory's (the message
             names the missing ones).
     """
-    traj._match_robot(robot)
+    traj.match_robot(robot)
     ffm = FreeFloatingModel(robot)
     N = traj.t.size
     qs = np.empty((N, ffm.model.nq))

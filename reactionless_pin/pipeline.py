@@ -58,10 +58,14 @@ def plan_scenario(
         seed: Overrides ``planner.seed``.
         progress: Progress callback of :func:`reactionless_pin.planner.plan`.
 
+    With ``[timing] duration`` the planned trajectory is retimed to arrive at
+    the capture state at exactly that time (paper Section IV).
+
     Raises:
         ScenarioError: The scenario is invalid.
         CaptureUnreachable: The capture state cannot be attained.
         PlanningFailed: The planner ran out of budget.
+        InfeasibleDuration: ``[timing] duration`` is below the minimum reachable.
     """
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     robot = SpaceRobot.from_urdf(sc.robot.urdf, planar=sc.robot.planar)
@@ -97,5 +101,12 @@ def plan_scenario(
         "version": __version__,
     }
     result = plan(robot, sc.start, capture, limits, settings, progress=progress, meta=meta)
-    report = result.trajectory.check(robot, limits)
-    return Outcome(sc, robot, result, result.trajectory, report)
+    trajectory = result.trajectory
+    if sc.timing.duration is not None:
+        from .retime import retime_trajectory
+
+        trajectory = retime_trajectory(
+            robot, trajectory, sc.timing.duration, limits=limits
+        ).trajectory
+    report = trajectory.check(robot, limits)
+    return Outcome(sc, robot, result, trajectory, report)

@@ -385,7 +385,7 @@ def simulate(
             negative noise or delay, malformed gains, or a robot whose joints
             do not match the trajectory's (naming the missing joints).
     """
-    traj._match_robot(robot)
+    traj.match_robot(robot)
     if controller not in CONTROLLERS:
         raise InputError(f"unknown controller {controller!r}; choose one of {list(CONTROLLERS)}")
     if integrator not in INTEGRATORS:

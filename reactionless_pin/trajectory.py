@@ -222,8 +222,8 @@ class Trajectory:
         Raises:
             InputError: The robot does not match the file's joints.
         """
-        self._match_robot(robot)
-        limits = limits or _limits_from_meta(self.meta, robot)
+        self.match_robot(robot)
+        limits = limits or limits_from_meta(self.meta, robot)
         if start is None and "start" in self.meta:
             start = np.asarray(self.meta["start"], float)
         if capture is None and "capture" in self.meta:
@@ -281,7 +281,7 @@ class Trajectory:
 
     def base_angular_velocity(self, robot) -> np.ndarray:
         """Base angular velocity (N, 3) [rad/s, base frame] from the CRBA momentum equations."""
-        self._match_robot(robot)
+        self.match_robot(robot)
         model, data = robot.model, robot.data
         out = np.empty((self.t.size, 3))
         idx = np.array([model.joints[model.getJointId(n)].idx_v for n in self.joint_names])
@@ -294,7 +294,8 @@ class Trajectory:
             out[j] = v_base[3:6]
         return out
 
-    def _match_robot(self, robot) -> None:
+    def match_robot(self, robot) -> None:
+        """Raise :class:`InputError` unless the robot has exactly the file's joints, in order."""
         if list(robot.joint_names) != list(self.joint_names):
             missing = [n for n in self.joint_names if n not in robot.joint_names]
             extra = [n for n in robot.joint_names if n not in self.joint_names]
@@ -372,7 +373,8 @@ def _integrated_attitude_change(t: np.ndarray, omega: np.ndarray) -> float:
     return float(np.linalg.norm(pin.log3(rot)))
 
 
-def _limits_from_meta(meta: dict, robot) -> Limits:
+def limits_from_meta(meta: dict, robot) -> Limits:
+    """Limits recorded in a trajectory's metadata, with the robot's position limits."""
     lim = meta.get("limits")
     if not lim:
         raise InputError(

@@ -1,0 +1,90 @@
+"""Retime a :class:`~reactionless_pin.trajectory.Trajectory` to a prescribed capture time.
+
+The scaling itself is :mod:`reactionless_pin.timescale` (paper Section IV); this
+module applies it to trajectory files: the limits come from the file's metadata,
+interpolated velocities are projected exactly onto the reactionless null space,
+and the result records the scaling in ``meta["time_scaling"]``:
+
+    {"a": [...], "b": [...], "boundaries": [...], "k": int, "T": float,
+     "original_duration": float, "status": str, "max_violation": float,
+     "acceleration_jump": float}
+
+plus ``meta["original"]`` (path of the original file) when known.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .limits import Limits
+from .robot import SpaceRobot
+from .timescale import TimeScaling, as_path, minimum_time_scaling, retime_samples, time_scale
+from .trajectory import MAX_SPACING, Trajectory, limits_from_meta
+
+
+@dataclass
+class Retimed:
+    """A retimed trajectory and the scaling that produced it."""
+
+    trajectory: Trajectory
+    scaling: TimeScaling
+
+
+def retime_trajectory(
+    robot: SpaceRobot,
+    traj: Trajectory,
+    duration: float | None,
+    k: int = 10,
+    limits: Limits | None = None,
+    enforce_jerk: bool = False,
+    original: str | Path | None = None,
+) -> Retimed:
+    """Retime a trajectory to ``duration`` [s], or to the shortest this family reaches.
+
+    The capture velocity is kept (s2 = 1, eq. 19); the start is at rest, so the
+    departure scaling s1 is free. The joint path is unchanged; velocities and
+    accelerations follow from the chain rule (eq. 12, 16), the velocities
+    projected onto the null space of R(θ) so that the base stays still.
+
+    Args:
+        robot: The robot the trajectory was planned for.
+        traj: The trajectory (rest at t = 0).
+        duration: Requested capture time T [s]; None for the minimum duration.
+        k: Segment boundaries of the piecewise scaling (k - 1 segments), ≥ 2.
+        limits: Limits; from the file's metadata if None.
+        enforce_jerk: Also bound the jerk inside the segments.
+        original: Path of the original file, recorded in the metadata.
+
+    Raises:
+        InputError: duration ≤ 0, k < 2, or limits missing.
+        InfeasibleDuration: ``duration`` is shorter than the minimum (stated).
+        TimeScalingFailed: IPOPT failed.
+    """
+    limits = limits or limits_from_meta(traj.meta, robot)
+    path = as_path(traj)
+    options = dict(k=k, enforce_jerk=enforce_jerk)
+    if duration is None:
+        scaling = minimum_time_scaling(path, limits, **options)
+    else:
+        scaling = time_scale(path, duration, limits, **options)
+    tau, q, qd, qdd = retime_samples(path, scaling, dt=MAX_SPACING, project=robot.project)
+    com = np.asarray(traj.meta.get("com", robot.com_offset(traj.q[0])), float)
+    meta = dict(traj.meta)
+    meta["time_scaling"] = {
+        "a": scaling.a.tolist(),
+        "b": scaling.b.tolist(),
+        "boundaries": scaling.boundaries.tolist(),
+        "k": int(scaling.k),
+        "T": float(scaling.T),
+        "original_duration": traj.duration,
+        "status": scaling.status,
+        "max_violation": float(scaling.max_violation),
+        "acceleration_jump": float(scaling.acceleration_jump),
+    }
+    if original is not None:
+        meta["original"] = str(original)
+    retimed = Trajectory.from_knots(robot, tau, q, qd, qdd, com, meta)
+    return Retimed(retimed, scaling)
