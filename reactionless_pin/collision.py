@@ -1,0 +1,655 @@
+"""Collision checking: URDF collision geometry, Pinocchio poses, python-fcl queries.
+
+A :class:`CollisionModel` holds one python-fcl object per ``<collision>`` element
+of the robot's URDF (read with yourdfpy; meshes loaded with trimesh into BVH
+models) and one per static obstacle of the scenario. For a state (θ, COM) it
+places the robot geometry by Pinocchio forward kinematics, with the base
+position that keeps the system COM fixed (paper eq. 4, base attitude the
+identity), and queries python-fcl broadphase managers (robot against itself,
+robot against obstacles) whose callbacks skip the pairs that are not checked
+(issue 3).
+
+Checked pairs: every pair of robot links except links of the same rigid body
+(links joined by fixed joints), bodies joined by a movable joint (adjacent), and
+the user's ``ignore_pairs``; plus every robot link against every obstacle.
+Obstacles are never checked against each other. A state is *free* iff every
+checked distance is ≥ ``margin`` [m].
+
+Distances are signed. Separated pairs get fcl's unsigned distance, with boxes
+as 12-triangle meshes (fcl's GJK box–box distance is wrong by up to 0.2 m when
+faces are parallel, fcl issue #508, which is every other pose of a planar
+robot). Whether a pair intersects is decided by fcl's collision query on the
+primitives (exact separating-axis test for boxes, containment included), and an
+intersecting pair gets minus its penetration depth: the contact depth fcl
+reports for two primitives (exact for boxes and spheres, a rough MPR estimate
+with a cylinder), or ``CONTACT_DEPTH`` (2.2e-16 m: depth unknown) for a pair
+involving a mesh. Either way an intersecting pair is below every margin ≥ 0.
+(fcl's signed-distance mode is not used: it errs by 3e-4 m for a sphere and its
+EPA can abort the process, fcl issues #493, #578.)
+
+The free-state test is the fast path: with no margin a collision query; with a
+margin a collision query on every shape grown by margin/2 (a superset of the
+shape's margin/2 neighbourhood), where only the pairs that touch are measured,
+stopping at the first one closer than the margin.
+
+Conventions: python-fcl quaternions are (w, x, y, z), Pinocchio's and the
+scenario's (x, y, z, w); this module hands fcl rotation *matrices* only.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from urllib.parse import unquote
+
+import fcl
+import numpy as np
+import pinocchio as pin
+import trimesh
+import yourdfpy
+
+from .errors import CollisionError, InputError, RobotError
+from .robot import SpaceRobot
+from .scenario import ObstacleSpec
+
+#: Depth [m] reported for an intersecting pair whose depth fcl cannot compute
+#: (meshes), and the least depth reported for any intersecting pair.
+CONTACT_DEPTH = float(np.finfo(float).eps)
+
+#: Broadphase pruning floor [m] of distance queries. fcl visits a pair only if
+#: its bounding boxes are closer than the pruning distance; once a pair
+#: penetrates, pairs with overlapping boxes (box distance 0) must still be
+#: visited to find the deepest, so the pruning distance never drops below this.
+_PRUNE_FLOOR = 1e-12
+
+#: Number of ``size`` values of each obstacle shape and their meaning [m].
+_OBSTACLE_SIZES = {
+    "box": (3, "[x, y, z] full extents"),
+    "sphere": (1, "[radius]"),
+    "cylinder": (2, "[radius, length]"),
+}
+
+#: A quaternion whose norm is this close to 1 is normalised; farther is an error.
+_UNIT_TOL = 1e-6
+
+
+@dataclass(frozen=True)
+class Clearance:
+    """Smallest signed distance over the checked pairs of one state.
+
+    Attributes:
+        distance: Minimum signed distance [m]. Negative: the pair penetrates, by
+            ``-distance`` for boxes and spheres, by a rough estimate with a
+            cylinder, by an unknown depth for a mesh pair (then
+            ``distance = -CONTACT_DEPTH``). ``inf`` when no pair is checked,
+            and then ``pair`` is ``("", "")``.
+        pair: Names of the two links, or the link and the obstacle, attaining it.
+    """
+
+    distance: float
+    pair: tuple[str, str]
+
+
+@dataclass(frozen=True)
+class _Shape:
+    """The fcl geometries of one element, in its own frame.
+
+    ``collide`` is what the broadphase managers hold (tight bounding boxes) and
+    answers collision queries: a primitive (exact separating-axis box test,
+    containment included) or a mesh's BVH. ``distance`` measures separated
+    pairs: a box's 12-triangle BVH (fcl's GJK box–box distance is wrong by up
+    to 0.2 m for boxes with parallel faces, fcl issue #508), else the same
+    object as ``collide``.
+    """
+
+    kind: str  # "box" | "sphere" | "cylinder" | "mesh"
+    size: np.ndarray  # box / mesh bounding box: extents; sphere: [r]; cylinder: [r, length]
+    centre: np.ndarray  # centre of the mesh's bounding box; zeros for primitives
+    collide: fcl.CollisionGeometry
+    distance: fcl.CollisionGeometry
+
+    def grown(self, margin: float) -> fcl.CollisionGeometry:
+        """A shape containing every point within margin/2 of this one (centred at ``centre``)."""
+        half = margin / 2
+        if self.kind == "sphere":
+            return fcl.Sphere(self.size[0] + half)
+        if self.kind == "cylinder":
+            return fcl.Cylinder(self.size[0] + half, self.size[1] + margin)
+        return fcl.Box(*(self.size + margin))  # a box, or a mesh's bounding box
+
+
+@dataclass(frozen=True)
+class _RobotGeometry:
+    """One ``<collision>`` element of the URDF."""
+
+    shape: _Shape
+    link: str
+    body: int  # rigid body index: links joined by fixed joints share one
+    frame: int  # Pinocchio BODY frame of the link
+    offset: pin.SE3  # the element's origin in the link frame
+
+
+@dataclass(frozen=True)
+class _Obstacle:
+    """A static obstacle, validated, in the world frame."""
+
+    name: str
+    shape: _Shape
+    rotation: np.ndarray  # (3, 3)
+    position: np.ndarray  # (3,) m
+
+
+class _Objects:
+    """fcl objects of a set of elements, and broadphase managers over them.
+
+    ``manager`` holds the collide objects; ``grown_manager`` (margin > 0 only)
+    holds the shapes grown by margin/2.
+    """
+
+    def __init__(self, shapes: Sequence[_Shape], margin: float):
+        self.collide = [fcl.CollisionObject(s.collide, fcl.Transform()) for s in shapes]
+        self.distance = [
+            c if s.distance is s.collide else fcl.CollisionObject(s.distance, fcl.Transform())
+            for s, c in zip(shapes, self.collide, strict=True)
+        ]
+        self.grown_geometries = [s.grown(margin) for s in shapes] if margin > 0 else []
+        self.grown = [fcl.CollisionObject(g, fcl.Transform()) for g in self.grown_geometries]
+        self._centres = [s.centre if s.centre.any() else None for s in shapes]
+        self.manager = self._manager(self.collide)
+        self.grown_manager = self._manager(self.grown) if self.grown else None
+
+    @staticmethod
+    def _manager(objects: list[fcl.CollisionObject]) -> fcl.DynamicAABBTreeCollisionManager:
+        manager = fcl.DynamicAABBTreeCollisionManager()
+        manager.registerObjects(objects)
+        manager.setup()
+        return manager
+
+    def move(self, k: int, rotation: np.ndarray, translation: np.ndarray) -> None:
+        """Place element k's frame at (rotation, translation) [world]."""
+        pose = fcl.Transform(rotation, translation)
+        self.collide[k].setTransform(pose)
+        if self.distance[k] is not self.collide[k]:
+            self.distance[k].setTransform(pose)
+        if self.grown:
+            centre = self._centres[k]
+            if centre is not None:
+                pose = fcl.Transform(rotation, translation + rotation @ centre)
+            self.grown[k].setTransform(pose)
+
+    def refit(self) -> None:
+        """Update the managers after :meth:`move`."""
+        self.manager.update()
+        if self.grown_manager is not None:
+            self.grown_manager.update()
+
+
+class CollisionModel:
+    """Collision geometry of a robot and static obstacles, with fast state queries.
+
+    Build it with :meth:`from_robot`. Every query takes joint coordinates θ (n,)
+    [rad or m] and the system COM ``com`` (3,) [m, world]; the base is placed at
+    ``robot.base_position(theta, com)`` with the identity attitude.
+
+    Accuracy: distances between boxes, spheres and meshes are exact to
+    round-off (closed forms and triangle distances); with a cylinder they are
+    fcl's GJK: ~1e-5 m against a box or mesh, ~1e-4 m against another cylinder
+    (an over-estimate), exact against a sphere. A shape wholly inside a mesh is
+    not detected (fcl tests a mesh's surface).
+
+    Not thread-safe (the fcl objects hold the last queried state): one model per
+    thread or process.
+
+    Attributes:
+        robot: The robot.
+        margin: Required clearance [m].
+        links: Link of each robot collision element, in URDF order.
+        obstacle_names: Names of the obstacles, in the order given.
+        checked_pairs: Robot link pairs checked for self-collision, each sorted,
+            sorted.
+    """
+
+    def __init__(
+        self,
+        robot: SpaceRobot,
+        geometries: Sequence[_RobotGeometry],
+        obstacles: Sequence[_Obstacle],
+        checked_bodies: set[tuple[int, int]],
+        margin: float,
+    ):
+        """Use :meth:`from_robot`; this takes already validated parts."""
+        self.robot = robot
+        self.margin = float(margin)
+        self._data = robot.model.createData()
+        self._geoms = list(geometries)
+        self.links = [g.link for g in self._geoms]
+        self.obstacle_names = [o.name for o in obstacles]
+        m = len(self._geoms)
+        self._robot = _Objects([g.shape for g in self._geoms], self.margin)
+        self._obstacles = _Objects([o.shape for o in obstacles], self.margin)
+        for k, o in enumerate(obstacles):
+            self._obstacles.move(k, o.rotation, o.position)
+        self._obstacles.refit()
+        # Elements are indexed 0..m-1 (robot), m.. (obstacles). python-fcl hands
+        # the callbacks wrappers of the objects; the geometries identify them.
+        shapes = [g.shape for g in self._geoms] + [o.shape for o in obstacles]
+        self._names = self.links + self.obstacle_names
+        self._collide = self._robot.collide + self._obstacles.collide
+        self._distance = self._robot.distance + self._obstacles.distance
+        grown = self._robot.grown_geometries + self._obstacles.grown_geometries
+        self._index = {id(s.collide): i for i, s in enumerate(shapes)}
+        self._index.update({id(g): i for i, g in enumerate(grown)})
+        kinds = [s.kind for s in shapes]
+        self._mesh = [k == "mesh" for k in kinds]
+        # A separated pair is re-measured on the distance objects when a box is
+        # involved, unless the other is a sphere (fcl's sphere–box is closed form).
+        self._refine = [
+            [("box" in (a, b)) and "sphere" not in (a, b) for b in kinds] for a in kinds
+        ]
+        total = len(shapes)
+        self._checked = [[(i < m) != (j < m) for j in range(total)] for i in range(total)]
+        for i in range(m):
+            for j in range(m):
+                a, b = sorted((self._geoms[i].body, self._geoms[j].body))
+                self._checked[i][j] = (a, b) in checked_bodies
+        self.checked_pairs = sorted(
+            {
+                tuple(sorted((self.links[i], self.links[j])))
+                for i in range(m)
+                for j in range(i + 1, m)
+                if self._checked[i][j]
+            }
+        )
+        self._distance_request = fcl.DistanceRequest()
+        self._collision_request = fcl.CollisionRequest()
+        self._contact_request = fcl.CollisionRequest(enable_contact=True)
+        # Query state shared with the fcl callbacks.
+        self._hit = False
+        self._best = math.inf
+        self._best_pair: tuple[int, int] | None = None
+
+    # ------------------------------------------------------------------ loading
+    @classmethod
+    def from_robot(
+        cls,
+        robot: SpaceRobot,
+        obstacles: Sequence[ObstacleSpec] = (),
+        margin: float = 0.0,
+        ignore_pairs: Sequence[tuple[str, str]] = (),
+        package_dirs: Sequence[Path] = (),
+    ) -> CollisionModel:
+        """Read the robot's ``<collision>`` geometry and build the checker.
+
+        Args:
+            robot: The robot; its URDF (``robot.urdf_path``) is read again for the
+                collision elements.
+            obstacles: Static obstacles in the world frame.
+            margin: Required clearance [m], ≥ 0.
+            ignore_pairs: Link pairs never checked (order-insensitive). A link
+                rigidly attached through fixed joints stands for its whole body.
+            package_dirs: Folders that ``package://pkg/rel`` mesh names are
+                looked up in (``<dir>/pkg/rel``); meshes may also lie anywhere
+                below the URDF's folder.
+
+        Returns:
+            The collision model.
+
+        Raises:
+            InputError: margin < 0 or not finite; an obstacle with an unknown
+                shape, a non-positive or non-finite size, a bad pose or a
+                duplicate name; an ``ignore_pairs`` entry naming an unknown link.
+            RobotError: The URDF does not parse; a collision element has no
+                geometry; a mesh is missing, unreadable or outside the allowed
+                folders.
+        """
+        margin = float(margin)
+        if not (math.isfinite(margin) and margin >= 0.0):
+            raise InputError(f"collision margin must be a finite number >= 0 [m], got {margin:g}")
+        urdf_path = Path(robot.urdf_path).resolve()
+        try:
+            urdf = yourdfpy.URDF.load(
+                str(urdf_path),
+                build_scene_graph=False,
+                build_collision_scene_graph=False,
+                load_meshes=False,
+                load_collision_meshes=False,
+            )
+        except Exception as exc:  # yourdfpy raises lxml, KeyError, ValueError, ...
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise RobotError(f"URDF {urdf_path} does not parse for collision: {first}") from exc
+        body = _rigid_bodies(urdf.robot)
+        adjacent = {
+            tuple(sorted((body[j.parent], body[j.child])))
+            for j in urdf.robot.joints
+            if j.type != "fixed"
+        }
+        ignored = set()
+        for pair in ignore_pairs:
+            if len(pair) != 2:
+                raise InputError(f"ignore_pairs entries are [link, link] pairs, got {pair!r}")
+            for link in pair:
+                if link not in body:
+                    raise InputError(
+                        f"ignore_pairs names {link!r}, which is not a link of {urdf_path.name}; "
+                        f"links: {', '.join(body)}"
+                    )
+            ignored.add(tuple(sorted((body[pair[0]], body[pair[1]]))))
+        n_bodies = max(body.values()) + 1
+        checked = (
+            {(a, b) for a in range(n_bodies) for b in range(a + 1, n_bodies)} - adjacent - ignored
+        )
+        roots = [urdf_path.parent] + [Path(d).resolve() for d in package_dirs]
+        geometries = []
+        for link in urdf.robot.links:
+            if not link.collisions:
+                continue
+            if not robot.model.existFrame(link.name, pin.BODY):
+                raise RobotError(f"link {link.name!r} of {urdf_path.name} is not in the model")
+            frame = robot.model.getFrameId(link.name, pin.BODY)
+            for element in link.collisions:
+                shape = _urdf_shape(element.geometry, link.name, urdf_path, roots)
+                origin = np.eye(4) if element.origin is None else np.asarray(element.origin)
+                offset = pin.SE3(origin[:3, :3].copy(), origin[:3, 3].copy())
+                geometries.append(_RobotGeometry(shape, link.name, body[link.name], frame, offset))
+        parsed = [_obstacle(spec, i) for i, spec in enumerate(obstacles)]
+        names = [o.name for o in parsed]
+        clash = sorted({n for n in names if names.count(n) > 1} | (set(names) & set(body)))
+        if clash:
+            raise InputError(
+                f"obstacle names must be unique and differ from the link names; "
+                f"rename {', '.join(map(repr, clash))}"
+            )
+        return cls(robot, geometries, parsed, checked, margin)
+
+    # ------------------------------------------------------------------ queries
+    def clearance(self, theta: np.ndarray, com: np.ndarray) -> Clearance:
+        """Minimum signed distance over all checked pairs, and the pair attaining it.
+
+        Args:
+            theta: Joint coordinates (n,).
+            com: System COM (3,) [m, world].
+
+        Returns:
+            The clearance (see :class:`Clearance` for the sign convention).
+
+        Raises:
+            InputError: θ or com has the wrong shape.
+        """
+        self._place(theta, com)
+        self._best, self._best_pair = math.inf, None
+        robot = self._robot.manager
+        robot.distance(None, self._distance_callback)
+        if self._obstacles.collide:
+            robot.distance(self._obstacles.manager, None, self._distance_callback)
+        if self._best_pair is None:
+            return Clearance(math.inf, ("", ""))
+        i, j = sorted(self._best_pair)
+        return Clearance(float(self._best), (self._names[i], self._names[j]))
+
+    def is_free(self, theta: np.ndarray, com: np.ndarray) -> bool:
+        """Whether every checked distance is ≥ :attr:`margin` (the fast path).
+
+        With ``margin == 0`` this runs collision queries only. With a margin it
+        runs collision queries on the shapes grown by margin/2 and measures only
+        the checked pairs whose grown shapes touch, stopping at the first pair
+        closer than the margin.
+
+        Args:
+            theta: Joint coordinates (n,).
+            com: System COM (3,) [m, world].
+
+        Raises:
+            InputError: θ or com has the wrong shape.
+        """
+        self._place(theta, com)
+        return self._free()
+
+    def first_collision(self, thetas: np.ndarray, com: np.ndarray) -> int | None:
+        """Index of the first state of a sequence that is not free, or None if all are.
+
+        Args:
+            thetas: Joint coordinates (N, n), e.g. every integration sub-step of
+                an edge.
+            com: System COM (3,) [m, world], the same for every state.
+
+        Raises:
+            InputError: thetas is not (N, n) or com not (3,).
+        """
+        thetas = np.asarray(thetas, dtype=float)
+        if thetas.ndim != 2 or thetas.shape[1] != self.robot.n:
+            raise InputError(f"thetas must have shape (N, {self.robot.n}), got {thetas.shape}")
+        for k, theta in enumerate(thetas):
+            self._place(theta, com)
+            if not self._free():
+                return k
+        return None
+
+    def check_state(self, theta: np.ndarray, com: np.ndarray, what: str) -> None:
+        """Raise if a given state (e.g. the start or the capture) is not free.
+
+        Args:
+            theta: Joint coordinates (n,).
+            com: System COM (3,) [m, world].
+            what: Name of the state in the message, e.g. ``"start"``.
+
+        Raises:
+            CollisionError: With the pair attaining the clearance and
+                ``depth = margin - distance`` [m].
+            InputError: θ or com has the wrong shape.
+        """
+        if self.is_free(theta, com):
+            return
+        worst = self.clearance(theta, com)
+        raise CollisionError(what, worst.pair, self.margin - worst.distance)
+
+    # ---------------------------------------------------------------- internals
+    def _place(self, theta: np.ndarray, com: np.ndarray) -> None:
+        """Move the robot geometry to state (θ, com): world pose = oMf[link] · offset."""
+        theta = np.asarray(theta, dtype=float)
+        com = np.asarray(com, dtype=float)
+        if theta.shape != (self.robot.n,) or com.shape != (3,):
+            raise InputError(
+                f"theta must have shape ({self.robot.n},) and com (3,), "
+                f"got {theta.shape} and {com.shape}"
+            )
+        q = self.robot.configuration(theta, self.robot.base_position(theta, com))
+        pin.framesForwardKinematics(self.robot.model, self._data, q)
+        oMf = self._data.oMf
+        for k, g in enumerate(self._geoms):
+            M = oMf[g.frame] * g.offset
+            self._robot.move(k, M.rotation, M.translation)
+        self._robot.refit()
+
+    def _free(self) -> bool:
+        self._hit = False
+        if self.margin == 0.0:
+            robot, obstacles = self._robot.manager, self._obstacles.manager
+            callback = self._collide_callback
+        else:
+            robot, obstacles = self._robot.grown_manager, self._obstacles.grown_manager
+            callback = self._margin_callback
+        robot.collide(None, callback)
+        if not self._hit and obstacles is not None and self._obstacles.collide:
+            robot.collide(obstacles, None, callback)
+        return not self._hit
+
+    def _signed_distance(self, i: int, j: int, d: float | None = None) -> float:
+        """Signed distance [m] of elements i and j; ``d``: fcl's distance of their collide objects.
+
+        The collision query decides whether the pair intersects and gives a
+        primitive pair's depth; a separated pair with a box is measured on the
+        triangles.
+        """
+        contact = fcl.CollisionResult()
+        if fcl.collide(self._collide[i], self._collide[j], self._contact_request, contact):
+            depth = 0.0 if self._mesh[i] or self._mesh[j] else contact.contacts[0].penetration_depth
+            return -max(depth, CONTACT_DEPTH)
+        if d is None or self._refine[i][j]:
+            d = fcl.distance(self._distance[i], self._distance[j], self._distance_request)
+        return max(d, 0.0)
+
+    def _distance_callback(self, o1, o2, _data) -> tuple[bool, float]:
+        # The distance query identifies the objects (python-fcl hands over wrappers).
+        result = fcl.DistanceResult()
+        d = fcl.distance(o1, o2, self._distance_request, result)
+        i, j = self._index[id(result.o1)], self._index[id(result.o2)]
+        if self._checked[i][j]:
+            d = self._signed_distance(i, j, d)
+            if d < self._best:
+                self._best, self._best_pair = d, (i, j)
+        return False, max(self._best, _PRUNE_FLOOR)
+
+    def _margin_callback(self, o1, o2, _data) -> bool:
+        result = fcl.CollisionResult()
+        if fcl.collide(o1, o2, self._collision_request, result):  # grown shapes touch
+            contact = result.contacts[0]
+            i, j = self._index[id(contact.o1)], self._index[id(contact.o2)]
+            if self._checked[i][j] and self._signed_distance(i, j) < self.margin:
+                self._hit = True
+        return self._hit
+
+    def _collide_callback(self, o1, o2, _data) -> bool:
+        result = fcl.CollisionResult()
+        if fcl.collide(o1, o2, self._collision_request, result):
+            contact = result.contacts[0]
+            if self._checked[self._index[id(contact.o1)]][self._index[id(contact.o2)]]:
+                self._hit = True
+        return self._hit
+
+    def __repr__(self) -> str:
+        return (
+            f"CollisionModel({self.robot.urdf_path.name!r}, {len(self._geoms)} elements, "
+            f"{len(self.checked_pairs)} self pairs, {len(self.obstacle_names)} obstacles, "
+            f"margin={self.margin:g} m)"
+        )
+
+
+def _rigid_bodies(robot: yourdfpy.Robot) -> dict[str, int]:
+    """Rigid body index of every link: links joined by fixed joints share one."""
+    parent = {link.name: link.name for link in robot.links}
+
+    def root(name: str) -> str:
+        while parent[name] != name:
+            name = parent[name]
+        return name
+
+    for joint in robot.joints:
+        if joint.type == "fixed":
+            parent[root(joint.child)] = root(joint.parent)
+    index: dict[str, int] = {}
+    body = {}
+    for link in robot.links:
+        body[link.name] = index.setdefault(root(link.name), len(index))
+    return body
+
+
+def _urdf_shape(
+    geometry: yourdfpy.Geometry, link: str, urdf_path: Path, roots: Sequence[Path]
+) -> _Shape:
+    """fcl shape of a URDF ``<geometry>``."""
+    if geometry.box is not None:
+        return _primitive("box", np.asarray(geometry.box.size, dtype=float))
+    if geometry.cylinder is not None:  # URDF and fcl cylinders both lie along z
+        size = np.array([geometry.cylinder.radius, geometry.cylinder.length], dtype=float)
+        return _primitive("cylinder", size)
+    if geometry.sphere is not None:
+        return _primitive("sphere", np.array([geometry.sphere.radius], dtype=float))
+    if geometry.mesh is not None:
+        path = _resolve_mesh(geometry.mesh.filename, link, urdf_path, roots)
+        scale = 1.0 if geometry.mesh.scale is None else geometry.mesh.scale
+        mesh = _load_mesh(path, link)
+        vertices = np.asarray(mesh.vertices, dtype=float) * np.asarray(scale, dtype=float)
+        bvh = _bvh(vertices, np.asarray(mesh.faces))
+        low, high = vertices.min(axis=0), vertices.max(axis=0)
+        return _Shape("mesh", high - low, (low + high) / 2, bvh, bvh)
+    raise RobotError(
+        f"link {link!r} of {urdf_path.name} has a <collision> without box, cylinder, sphere or "
+        f"mesh; add a geometry or remove the element"
+    )
+
+
+def _primitive(kind: str, size: np.ndarray) -> _Shape:
+    """A box (full extents), sphere ([r]) or cylinder ([r, length]) [m]."""
+    if kind == "box":  # primitive for collisions, triangles for distances
+        triangles = trimesh.creation.box(extents=size)
+        distance = _bvh(triangles.vertices, triangles.faces)
+        return _Shape(kind, size, np.zeros(3), fcl.Box(*size), distance)
+    primitive = fcl.Sphere(size[0]) if kind == "sphere" else fcl.Cylinder(*size)
+    return _Shape(kind, size, np.zeros(3), primitive, primitive)
+
+
+def _resolve_mesh(filename: str, link: str, urdf_path: Path, roots: Sequence[Path]) -> Path:
+    """Absolute path of a mesh below the URDF's folder or a package folder.
+
+    ``roots[0]`` is the URDF's folder, the others the package folders.
+    """
+    allowed = ", ".join(str(r) for r in roots)
+    where = f"link {link!r} of {urdf_path.name}: collision mesh {filename!r}"
+    if filename.startswith("package://"):
+        relative = filename[len("package://") :]
+        if len(roots) == 1:
+            raise RobotError(
+                f"{where} needs a package folder; pass package_dirs (allowed folders: {allowed})"
+            )
+        candidates = [root / relative for root in roots[1:]]
+    else:
+        name = unquote(filename[len("file://") :]) if filename.startswith("file://") else filename
+        candidates = [roots[0] / name]  # an absolute name replaces the folder
+    for candidate in candidates:
+        resolved = candidate.resolve()
+        if not any(resolved.is_relative_to(root) for root in roots):
+            raise RobotError(
+                f"{where} resolves to {resolved}, outside the allowed folders ({allowed}); "
+                f"move the mesh below one of them or add its package folder to package_dirs"
+            )
+        if resolved.is_file():
+            return resolved
+    looked = ", ".join(str(c.resolve()) for c in candidates)
+    raise RobotError(f"{where} not found (looked at {looked}; allowed folders: {allowed})")
+
+
+def _load_mesh(path: Path, link: str) -> trimesh.Trimesh:
+    try:
+        mesh = trimesh.load(str(path), force="mesh")
+    except Exception as exc:  # trimesh raises ValueError, KeyError, ... by format
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise RobotError(f"link {link!r}: collision mesh {path} cannot be read: {first}") from exc
+    if len(getattr(mesh, "faces", ())) == 0:
+        raise RobotError(f"link {link!r}: collision mesh {path} has no triangles")
+    return mesh
+
+
+def _bvh(vertices: np.ndarray, faces: np.ndarray) -> fcl.BVHModel:
+    model = fcl.BVHModel()
+    model.beginModel(len(faces), len(vertices))
+    model.addSubModel(np.asarray(vertices, dtype=float), np.asarray(faces, dtype=np.int64))
+    model.endModel()
+    return model
+
+
+def _obstacle(spec: ObstacleSpec, i: int) -> _Obstacle:
+    """Validate one obstacle and build its fcl geometry and world pose."""
+    name = spec.name or f"obstacle{i}"
+    where = f"obstacle {name!r}"
+    if spec.shape not in _OBSTACLE_SIZES:
+        raise InputError(f"{where}: unknown shape {spec.shape!r}; use one of box, sphere, cylinder")
+    count, meaning = _OBSTACLE_SIZES[spec.shape]
+    size = np.atleast_1d(np.asarray(spec.size, dtype=float))
+    if size.shape != (count,) or not np.all(np.isfinite(size)) or np.any(size <= 0):
+        raise InputError(
+            f"{where}: a {spec.shape} needs size = {meaning}, {count} finite values > 0 [m], "
+            f"got {size.tolist()}"
+        )
+    position = np.asarray(spec.position, dtype=float)
+    if position.shape != (3,) or not np.all(np.isfinite(position)):
+        raise InputError(f"{where}: position must be 3 finite numbers [m], got {position.tolist()}")
+    quat = np.asarray(spec.orientation, dtype=float)
+    norm = float(np.linalg.norm(quat)) if quat.shape == (4,) else math.nan
+    if not abs(norm - 1.0) <= _UNIT_TOL:
+        raise InputError(
+            f"{where}: orientation must be a unit quaternion [qx, qy, qz, qw], got {quat.tolist()}"
+        )
+    rotation = pin.Quaternion(quat / norm).toRotationMatrix()  # 4-vector order: x, y, z, w
+    return _Obstacle(name, _primitive(spec.shape, size), np.array(rotation), position.copy())
