@@ -62,12 +62,24 @@ def cmd_check(args) -> int:
     robot = SpaceRobot.from_urdf(
         args.robot or _urdf_of(traj, args.trajectory), planar=traj.meta.get("planar")
     )
-    report = traj.check(robot)
+    report = traj.check(robot, collision=_collision_of(traj, robot))
     if args.json:
         print(json.dumps(report.to_dict(), indent=2, default=_json_default))
     else:
         print(report.format())
-    return 0 if report.limits_ok else 1
+    return 0 if report.ok else 1
+
+
+def _collision_of(traj, robot):
+    """The collision model of the scenario a trajectory was planned for (None if unknown)."""
+    if "scenario" not in traj.meta:
+        return None
+    from .pipeline import collision_model
+    from .scenario import scenario_from_dict
+
+    return collision_model(
+        scenario_from_dict(traj.meta["scenario"], path="<trajectory meta>"), robot
+    )
 
 
 def cmd_retime(args) -> int:

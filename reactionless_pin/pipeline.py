@@ -8,8 +8,10 @@ from pathlib import Path
 
 from . import __version__
 from .capture import solve_capture
+from .collision import CollisionModel
 from .planner import PlannerSettings, PlanResult, plan
 from .robot import SpaceRobot
+from .robot_data import package_dirs
 from .scenario import Scenario, limits_for, load_scenario, scenario_to_dict, validate_against
 from .trajectory import CheckReport, Trajectory
 
@@ -46,6 +48,17 @@ class Outcome:
         return "\n".join(lines + [self.report.format()])
 
 
+def collision_model(sc: Scenario, robot: SpaceRobot) -> CollisionModel:
+    """Self-collision and the scenario's obstacles, with its margin and ignored pairs."""
+    return CollisionModel.from_robot(
+        robot,
+        obstacles=sc.obstacles,
+        margin=sc.collision.margin,
+        ignore_pairs=sc.collision.ignore_pairs,
+        package_dirs=package_dirs(),
+    )
+
+
 def plan_scenario(
     scenario: str | Path | Scenario,
     seed: int | None = None,
@@ -64,6 +77,7 @@ def plan_scenario(
     Raises:
         ScenarioError: The scenario is invalid.
         CaptureUnreachable: The capture state cannot be attained.
+        CollisionError: The start or capture configuration is in collision.
         PlanningFailed: The planner ran out of budget.
         InfeasibleDuration: ``[timing] duration`` is below the minimum reachable.
     """
@@ -100,7 +114,19 @@ def plan_scenario(
         "settings": {k: getattr(settings, k) for k in settings.__dataclass_fields__},
         "version": __version__,
     }
-    result = plan(robot, sc.start, capture, limits, settings, progress=progress, meta=meta)
+    collision = collision_model(sc, robot)
+    collision.check_state(sc.start, capture.com, "start")
+    collision.check_state(capture.theta, capture.com, "capture")
+    result = plan(
+        robot,
+        sc.start,
+        capture,
+        limits,
+        settings,
+        collision=collision,
+        progress=progress,
+        meta=meta,
+    )
     trajectory = result.trajectory
     if sc.timing.duration is not None:
         from .retime import retime_trajectory
@@ -108,5 +134,5 @@ def plan_scenario(
         trajectory = retime_trajectory(
             robot, trajectory, sc.timing.duration, limits=limits
         ).trajectory
-    report = trajectory.check(robot, limits)
+    report = trajectory.check(robot, limits, collision=collision)
     return Outcome(sc, robot, result, trajectory, report)

@@ -202,6 +202,7 @@ class Trajectory:
         limits: Limits | None = None,
         start: np.ndarray | None = None,
         capture: tuple[np.ndarray, np.ndarray] | None = None,
+        collision=None,
     ) -> CheckReport:
         """Verify the trajectory against the physics and the limits.
 
@@ -215,6 +216,9 @@ class Trajectory:
             limits: Limits to check; from ``meta["limits"]`` if None.
             start: Start configuration [rad]; from ``meta["start"]`` if None.
             capture: Capture (θ, θ̇); from ``meta["capture"]`` if None.
+            collision: Optional :class:`~reactionless_pin.collision.CollisionModel`;
+                the minimum clearance over the samples and the pair attaining it
+                are reported, and a clearance below its margin fails the check.
 
         Returns:
             The report.
@@ -270,6 +274,12 @@ class Trajectory:
         # Small relative slack: the checks compare floating-point sums of the
         # samples with the bounds, so they carry a few ulps of round-off.
         slack = 1.0 + 1e-9
+        if collision is not None:
+            com = _com_of(self, robot)
+            worst = min((collision.clearance(th, com) for th in self.q), key=lambda c: c.distance)
+            report.min_clearance = float(worst.distance)
+            report.clearance_pair = tuple(worst.pair)
+            report.collision_free = bool(worst.distance >= collision.margin)
         report.limits_ok = (
             report.max_velocity_ratio <= slack
             and report.max_acceleration_ratio <= slack
@@ -330,6 +340,12 @@ class CheckReport:
     capture_error: float | None = None  # rad or rad/s
     min_clearance: float | None = None  # m
     clearance_pair: tuple[str, str] | None = None
+    collision_free: bool | None = None  # clearance ≥ margin at every sample
+
+    @property
+    def ok(self) -> bool:
+        """Limits respected and, if checked, no sample closer than the margin."""
+        return self.limits_ok and self.collision_free is not False
 
     def to_dict(self) -> dict:
         """JSON-serialisable dictionary."""
@@ -356,9 +372,17 @@ class CheckReport:
             lines.append(f"capture error     {self.capture_error:.3e}")
         if self.min_clearance is not None:
             pair = " / ".join(self.clearance_pair or ("?", "?"))
-            lines.append(f"min clearance     {self.min_clearance:.4f} m ({pair})")
+            verdict = "" if self.collision_free else "  BELOW MARGIN"
+            lines.append(f"min clearance     {self.min_clearance:.4f} m ({pair}){verdict}")
         lines.append(f"limits            {'ok' if self.limits_ok else 'VIOLATED'}")
         return "\n".join(lines)
+
+
+def _com_of(traj: Trajectory, robot) -> np.ndarray:
+    """System COM of a trajectory (fixed): from the metadata, else from the first sample."""
+    if "com" in traj.meta:
+        return np.asarray(traj.meta["com"], float)
+    return traj.base[0, :3] + robot.com_offset(traj.q[0])
 
 
 def _ratio(values: np.ndarray, limit: np.ndarray) -> float:
