@@ -1,0 +1,224 @@
+"""Views of a trajectory: meshcat replay, the paper's figures, and their commands.
+
+* :mod:`.replay`: meshcat scene (robot, obstacles, end-effector paths, base
+  frame, capture targets) with an animation, served live on 127.0.0.1 or
+  written as a self-contained HTML page.
+* :mod:`.figures`: matplotlib figures of the paper (Fig. 3-10).
+* :mod:`.commands`: the ``reactionless replay`` and ``reactionless plot`` commands.
+
+This module holds what both views need, without importing meshcat or matplotlib:
+the robot a file names, its end effectors and obstacles, and poses at any time.
+
+Metadata contract: the keys of :attr:`Trajectory.meta` read here, all optional.
+
+==================  =========================================================
+``urdf``            URDF the trajectory was planned with (else ``--robot``)
+``planar``          planar override for :meth:`SpaceRobot.from_urdf`
+``end_effectors``   frame names whose paths and capture targets are drawn
+                    (default: the last body frame on each leaf joint)
+``scenario``        the scenario in the TOML layout; only its ``obstacles``
+                    (list of {shape, size, position, orientation, name}) are read
+``limits``          {acceleration, jerk, velocity}: per-joint lists (or scalars)
+                    drawn as dashed lines
+``time_scaling``    {a, b, boundaries, original_duration} of a retimed file:
+                    dt/dτ = 1/(a_r (t - t_r) + b_r) on [t_r, t_{r+1}] in the
+                    original path time t (local segment time, the convention of
+                    :mod:`reactionless_pin.timescale`); a, b have k-1 entries,
+                    boundaries k
+``original``        path of the trajectory file before retiming: absolute, or
+                    relative to the current folder or to the retimed file's
+                    folder (the first that exists)
+==================  =========================================================
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import InputError, TrajectoryFileError
+from ..robot import SpaceRobot
+from ..scenario import ObstacleSpec
+from ..trajectory import Trajectory
+
+#: Number of size values per obstacle shape (DESIGN.md scenario contract).
+_SIZES = {"box": 3, "sphere": 1, "cylinder": 2}
+
+
+def robot_for(traj: Trajectory, urdf: str | Path | None = None) -> SpaceRobot:
+    """The robot of a trajectory: ``urdf`` if given, else the file's ``meta["urdf"]``.
+
+    Args:
+        traj: The trajectory.
+        urdf: URDF path or built-in robot name overriding the metadata.
+
+    Returns:
+        The robot, checked against the file's joint names.
+
+    Raises:
+        InputError: No URDF is given or named in the metadata, or the robot's
+            joints are not the file's (the message names the missing joints).
+        RobotError: The URDF does not load.
+    """
+    urdf = urdf or traj.meta.get("urdf")
+    if not urdf:
+        raise InputError("the trajectory names no URDF in its metadata; pass --robot URDF")
+    robot = SpaceRobot.from_urdf(urdf, planar=traj.meta.get("planar"))
+    check_robot(robot, traj)
+    return robot
+
+
+def require_output_folder(path: str | Path) -> Path:
+    """The output path, after checking that its folder exists (before any work is done).
+
+    Raises:
+        InputError: The folder does not exist (the message names it).
+    """
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise InputError(f"output folder {folder} does not exist; create it or pick another path")
+    return path
+
+
+def check_robot(robot: SpaceRobot, traj: Trajectory) -> None:
+    """Raise :class:`InputError` naming the missing joints if robot and file differ."""
+    traj.match_robot(robot)
+
+
+def end_effectors(robot: SpaceRobot, traj: Trajectory) -> list[str]:
+    """End-effector frames: ``meta["end_effectors"]``, else the tip of every leaf joint.
+
+    The tip of a leaf joint (one without child joints) is the last body frame
+    attached to it, e.g. ``arm1_ee`` on ``joint3`` of the planar robot.
+
+    Raises:
+        FrameNotFound: A frame named in the metadata is not in the robot.
+    """
+    names = traj.meta.get("end_effectors")
+    if names:
+        for name in names:
+            robot.frame_id(name)
+        return list(names)
+    model = robot.model
+    parents = set(model.parents[2:])
+    tips = {}
+    for frame in model.frames:
+        if frame.type == pin.FrameType.BODY and frame.parentJoint not in parents:
+            tips[frame.parentJoint] = frame.name
+    return [tips[j] for j in sorted(tips) if j >= 2]
+
+
+def obstacles(traj: Trajectory, where: str = "trajectory") -> list[ObstacleSpec]:
+    """Obstacles of ``meta["scenario"]["obstacles"]`` (none if the file has no scenario).
+
+    Args:
+        traj: The trajectory.
+        where: Name of the file, for messages.
+
+    Returns:
+        One :class:`~reactionless_pin.scenario.ObstacleSpec` per entry; orientations
+        are normalised (qx, qy, qz, qw); unnamed obstacles are ``obstacle<i>``.
+
+    Raises:
+        TrajectoryFileError: An entry has an unknown shape or a badly sized vector.
+    """
+    entries = (traj.meta.get("scenario") or {}).get("obstacles") or []
+    out = []
+    for i, entry in enumerate(entries):
+        key = f"{where}: meta.scenario.obstacles[{i}]"
+        shape = entry.get("shape") if isinstance(entry, dict) else None
+        if shape not in _SIZES:
+            raise TrajectoryFileError(f"{key}.shape is {shape!r}; use one of box, sphere, cylinder")
+        size = _vector(entry.get("size"), _SIZES[shape], f"{key}.size")
+        position = _vector(entry.get("position"), 3, f"{key}.position")
+        quat = _vector(entry.get("orientation", [0.0, 0.0, 0.0, 1.0]), 4, f"{key}.orientation")
+        if np.any(size <= 0) or np.linalg.norm(quat) == 0:
+            raise TrajectoryFileError(f"{key}: sizes must be > 0 and the quaternion non-zero")
+        name = entry.get("name") or f"obstacle{i}"
+        out.append(ObstacleSpec(shape, size, position, quat / np.linalg.norm(quat), str(name)))
+    return out
+
+
+def _vector(value, n: int, key: str) -> np.ndarray:
+    arr = np.atleast_1d(np.asarray(value if value is not None else [], dtype=float))
+    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+        raise TrajectoryFileError(f"{key} must be {n} finite numbers, got {value!r}")
+    return arr
+
+
+def obstacle_rotation(obstacle: ObstacleSpec) -> np.ndarray:
+    """World rotation (3, 3) of an obstacle (its quaternion is x, y, z, w)."""
+    return pin.Quaternion(np.asarray(obstacle.orientation, float)).normalized().toRotationMatrix()
+
+
+def poses_at(traj: Trajectory, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Joint positions and base poses at arbitrary times, by interpolation of the samples.
+
+    Linear in θ and in the base position; normalised linear interpolation of the
+    base quaternion (the samples are ≤ 0.01 s apart, so the error is second
+    order in the spacing). Times are clamped to ``[t[0], t[-1]]``.
+
+    Returns:
+        theta (m, n) [rad] and base (m, 7): position [m] and quaternion (x, y, z, w).
+    """
+    t = traj.t
+    times = np.clip(np.asarray(times, float), t[0], t[-1])
+    j = np.clip(np.searchsorted(t, times, side="right") - 1, 0, t.size - 2)
+    u = ((times - t[j]) / (t[j + 1] - t[j]))[:, None]
+    theta = (1 - u) * traj.q[j] + u * traj.q[j + 1]
+    base = (1 - u) * traj.base[j] + u * traj.base[j + 1]
+    q0, q1 = traj.base[j, 3:], traj.base[j + 1, 3:].copy()
+    q1[np.sum(q0 * q1, axis=1) < 0] *= -1  # same hemisphere
+    quat = (1 - u) * q0 + u * q1
+    base[:, 3:] = quat / np.linalg.norm(quat, axis=1, keepdims=True)
+    return theta, base
+
+
+def configuration(robot: SpaceRobot, theta: np.ndarray, base: np.ndarray) -> np.ndarray:
+    """Pinocchio q for joint positions and a base pose (position + quaternion x, y, z, w)."""
+    q = robot.configuration(theta, base[:3])
+    q[3:7] = base[3:7]
+    return q
+
+
+def frame_paths(
+    robot: SpaceRobot, traj: Trajectory, frames: Sequence[str], samples: np.ndarray | None = None
+) -> np.ndarray:
+    """World positions (m, k, 3) [m] of frames at samples (default all), file base pose."""
+    ids = [robot.frame_id(f) for f in frames]
+    idx = np.arange(traj.t.size) if samples is None else np.asarray(samples)
+    out = np.empty((idx.size, len(ids), 3))
+    for row, j in enumerate(idx):
+        pin.framesForwardKinematics(
+            robot.model, robot.data, configuration(robot, traj.q[j], traj.base[j])
+        )
+        out[row] = [robot.data.oMf[i].translation for i in ids]
+    return out
+
+
+def plane_axes(normal: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two in-plane unit axes (e1, e2) with e1 × e2 = normal: world x and y for a z normal."""
+    normal = np.asarray(normal, float) / np.linalg.norm(normal)
+    if abs(abs(normal[2]) - 1.0) < 1e-9:
+        e1 = np.array([1.0, 0.0, 0.0])
+    else:
+        e1 = np.cross([0.0, 0.0, 1.0], normal)
+        e1 /= np.linalg.norm(e1)
+    return e1, np.cross(normal, e1)
+
+
+def arm_groups(robot: SpaceRobot) -> list[list[str]]:
+    """Joint names grouped by arm: one group per joint mounted on the base, with its subtree."""
+    model = robot.model
+    root_of = {}
+    for jid in range(2, model.njoints):
+        parent = model.parents[jid]
+        root_of[jid] = jid if parent == 1 else root_of[parent]
+    groups: dict[int, list[str]] = {}
+    for jid in range(2, model.njoints):
+        groups.setdefault(root_of[jid], []).append(model.names[jid])
+    return [groups[k] for k in sorted(groups)]
