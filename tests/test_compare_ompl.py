@@ -1,0 +1,107 @@
+"""Smoke tests of benchmarks/compare_ompl.py: the reactionless propagator and one short OMPL run."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+
+import compare_ompl as bench  # noqa: E402
+
+from .conftest import TABLE1_CAPTURE  # noqa: E402
+
+#: Round-off bound of one least-squares projection and of the model's sums
+#: (a few hundred ulps of quantities of order 1).
+ROUND_OFF = 1e-12
+
+
+def _reactionless_state(robot, rng):
+    theta = TABLE1_CAPTURE.copy()
+    w = robot.project(theta, rng.uniform(-0.2, 0.2, robot.n))
+    return theta, w
+
+
+def test_jerk_step_keeps_reactionless_and_the_discrete_model(planar_robot, planar_limits):
+    dyn = bench.ReactionlessDynamics(planar_robot, planar_limits, "jerk")
+    rng = np.random.default_rng(0)
+    theta, w = _reactionless_state(planar_robot, rng)
+    x = np.concatenate([theta, w, np.zeros(planar_robot.n)])
+    n, h = planar_robot.n, dyn.h
+    accepted = 0
+    for _ in range(40):
+        u = rng.uniform(-planar_limits.jerk, planar_limits.jerk)
+        y = dyn.step(x, u)
+        if y is None:
+            continue
+        accepted += 1
+        th, w0, a0 = x[:n], x[n : 2 * n], x[2 * n :]
+        th1, w1, a1 = y[:n], y[n : 2 * n], y[2 * n :]
+        R = planar_robot.reaction_matrix(th1)
+        assert np.linalg.norm(R @ w1) <= ROUND_OFF * np.linalg.norm(R) * np.linalg.norm(w1)
+        np.testing.assert_allclose(w1, w0 + 0.5 * h * (a0 + a1), rtol=0, atol=ROUND_OFF)
+        expected = th + h * w0 + h * h / 3 * a0 + h * h / 6 * a1
+        np.testing.assert_allclose(th1, expected, rtol=0, atol=ROUND_OFF)
+        assert np.all(np.abs(a1 - a0) <= planar_limits.jerk * h * (1 + bench.LIMIT_SLACK))
+        x = y
+    assert accepted >= 20  # most random jerks are admissible from a consistent state
+
+
+def test_jerk_step_rejects_an_acceleration_jump_forced_by_the_projection(
+    planar_robot, planar_limits
+):
+    # An acceleration along Rᵀ at rest must be reversed by the projection within
+    # one knot: a jump of ~2·|a| in h = 0.01 s, far beyond j_max h.
+    dyn = bench.ReactionlessDynamics(planar_robot, planar_limits, "jerk")
+    theta = TABLE1_CAPTURE.copy()
+    normal = planar_robot.reaction_matrix(theta)[0]
+    a = 0.5 * normal / np.abs(normal).max()
+    x = np.concatenate([theta, np.zeros(planar_robot.n), a])
+    assert dyn.step(x, np.zeros(planar_robot.n)) is None
+
+
+def test_acceleration_step_keeps_reactionless(planar_robot, planar_limits):
+    dyn = bench.ReactionlessDynamics(planar_robot, planar_limits, "acceleration")
+    rng = np.random.default_rng(1)
+    theta, w = _reactionless_state(planar_robot, rng)
+    y = dyn.step(np.concatenate([theta, w]), np.zeros(planar_robot.n))
+    assert y is not None and y.shape == (2 * planar_robot.n,)
+    R = planar_robot.reaction_matrix(y[: planar_robot.n])
+    w1 = y[planar_robot.n :]
+    assert np.linalg.norm(R @ w1) <= ROUND_OFF * np.linalg.norm(R) * np.linalg.norm(w1)
+
+
+@pytest.fixture(scope="module")
+def table1():
+    pytest.importorskip("ompl")
+    return bench.load_problem("planar_table1")
+
+
+def test_short_ompl_runs_are_recorded(table1):
+    setup = bench.build_setup(table1, "RRT")
+    # The root is the capture state: its goal distance is its joint distance to the
+    # start (the capture velocity, |θ̇| < 0.02 rad/s, is smaller).
+    expected = np.abs(table1.capture.theta - table1.start).max()
+    assert setup.goal.distanceGoal(setup.root) == pytest.approx(expected, rel=1e-12)
+    row = bench.run_ompl(table1, "RRT", seed=0, budget=0.3, control="jerk")
+    assert row["constructible"] and row["nodes"] >= 1
+    assert row["ok"] == (row["status"] == "Exact solution")
+    sst = bench.run_ompl(table1, "SST", seed=0, budget=0.3, control="jerk")
+    assert sst["constructible"] or sst["why"]
+
+
+def test_exact_ompl_solutions_pass_the_recheck(table1, monkeypatch):
+    # A goal region that reaches to within 0.03 rad of the root: RRT solves it in a
+    # few hundred nodes, and the re-check walks the interpolated path knot by knot.
+    monkeypatch.setattr(bench, "GOAL_TOLERANCE", 2.07)
+    row = bench.run_ompl(table1, "RRT", seed=1, budget=5.0, control="jerk")
+    assert row["ok"], row
+    check = row["verify"]
+    assert check["knots"] > 2
+    assert check["rel_reaction"] <= ROUND_OFF
+    assert check["jerk_ratio"] <= 1 + bench.LIMIT_SLACK
+    assert check["within_limits"]
+    assert check["goal_distance"] <= 2.07
