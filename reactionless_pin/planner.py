@@ -303,7 +303,7 @@ def plan(
         elapsed=elapsed,
         best_distance=min(best, dist(trajectory.q[0])),
         start_error=dist(trajectory.q[0]),
-        steer=steer_result.summary() if steer_result is not None else {},
+        steer=_steer_summary(steer_result),
     )
 
 
@@ -332,6 +332,21 @@ def _stop_within(robot, limits, state, start, settings, collision, com):
         )
     except SteeringFailed:
         return None
+
+
+def _steer_summary(result) -> dict:
+    if result is None:
+        return {}
+    return {
+        "knots": int(result.theta.shape[0]),
+        "duration": float(result.duration),
+        "residual": float(result.residual),
+        "model_residual": float(result.model_residual),
+        "reactionless_residual": float(result.reactionless_residual),
+        "status": result.status,
+        "iterations": int(result.iterations),
+        "solve_time": float(result.solve_time),
+    }
 
 
 def _assemble(robot, tree, node, steer_result, h, com, capture, start, limits) -> Trajectory:
