@@ -56,18 +56,22 @@ def robot_for(traj: Trajectory, urdf: str | Path | None = None) -> SpaceRobot:
         urdf: URDF path or built-in robot name overriding the metadata.
 
     Returns:
-        The robot, checked against the file's joint names.
+        The robot, checked against the file's joint names, with the file's
+        ``meta["planar"]`` override if it has one.
 
     Raises:
         InputError: No URDF is given or named in the metadata, or the robot's
             joints are not the file's (the message names the missing joints).
-        RobotError: The URDF does not load.
+        RobotError: The URDF does not load, or the override does not apply to it.
     """
     urdf = urdf or traj.meta.get("urdf")
     if not urdf:
         raise InputError("the trajectory names no URDF in its metadata; pass --robot URDF")
-    robot = SpaceRobot.from_urdf(urdf, planar=traj.meta.get("planar"))
+    robot = SpaceRobot.from_urdf(urdf)  # the joint check comes before any planar override
     check_robot(robot, traj)
+    planar = traj.meta.get("planar")
+    if planar is not None and bool(planar) != robot.planar:
+        robot = SpaceRobot.from_urdf(urdf, planar=bool(planar))
     return robot
 
 
