@@ -185,11 +185,19 @@ class Extender:
             else:
                 self._qp.update(g=g, A=A, b=b, l_box=lo, u_box=hi, update_preconditioner=True)
             self._qp.solve()
-            res = self._qp.results
-            if res.info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_SOLVED:
-                x = res.x
-                if np.all(x >= lo - 1e-9) and np.all(x <= hi + 1e-9):
-                    return np.clip(x, lo, hi)
+            x = self._qp.results.x
+            # Any point that verifiably satisfies the constraints is admissible
+            # physics; ProxQP's status is not trusted alone: it returned false
+            # infeasibility certificates (with the correct point) when θ̇_req lay
+            # in the row space of R, e.g. for symmetric motions of a spatial robot.
+            feasible = (
+                np.all(np.isfinite(x))
+                and np.all(x >= lo - 1e-9)
+                and np.all(x <= hi + 1e-9)
+                and np.abs(A @ x - b).max() <= 1e-9 * (1.0 + np.abs(b).max())
+            )
+            if feasible:
+                return np.clip(x, lo, hi)
             self._qp_ready = False
         return None
 
