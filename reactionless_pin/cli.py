@@ -93,7 +93,12 @@ def cmd_retime(args) -> int:
     )
     duration = None if args.min_duration else args.duration
     result = retime_trajectory(
-        robot, traj, duration, k=args.k, enforce_jerk=args.enforce_jerk, original=args.trajectory
+        robot,
+        traj,
+        duration,
+        k=args.k,
+        enforce_jerk=args.enforce_jerk,
+        original=args.trajectory.resolve(),
     )
     result.trajectory.save(args.out)
     scaling = result.scaling
@@ -261,8 +266,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_compose)
 
     from .simulate import register as register_simulate
+    from .viz import commands as viz_commands
 
     register_simulate(sub)
+    viz_commands.register(sub)
 
     p = sub.add_parser("info", help="joints, masses and null-space dimension of a URDF")
     p.add_argument("urdf", help="URDF file or built-in robot name")
