@@ -97,7 +97,7 @@ def cmd_retime(args) -> int:
         traj,
         duration,
         k=args.k,
-        enforce_jerk=args.enforce_jerk,
+        enforce_jerk=not args.no_jerk,
         original=args.trajectory.resolve(),
     )
     result.trajectory.save(args.out)
@@ -244,7 +244,11 @@ def build_parser() -> argparse.ArgumentParser:
     group.add_argument("--min-duration", action="store_true", help="the shortest reachable T")
     p.add_argument("--out", required=True, type=Path)
     p.add_argument("-k", type=int, default=10, help="segment boundaries (k - 1 segments), >= 2")
-    p.add_argument("--enforce-jerk", action="store_true", help="bound the jerk inside segments")
+    p.add_argument(
+        "--no-jerk",
+        action="store_true",
+        help="bound only acceleration and velocity (the paper's program), not the jerk",
+    )
     p.add_argument("--robot", help="URDF (default: the one named in the file)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_retime)
@@ -292,6 +296,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("reactionless: interrupted; no output written", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # e.g. `reactionless check ... | head`
+        sys.stderr.close()
+        return 0
     except ReactionlessError as exc:
         if args.debug:
             traceback.print_exc()

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .extend import LIMIT_TIGHTENING
 from .limits import Limits
 from .robot import SpaceRobot
 from .timescale import TimeScaling, as_path, minimum_time_scaling, retime_samples, time_scale
@@ -39,7 +40,7 @@ def retime_trajectory(
     duration: float | None,
     k: int = 10,
     limits: Limits | None = None,
-    enforce_jerk: bool = False,
+    enforce_jerk: bool = True,
     original: str | Path | None = None,
 ) -> Retimed:
     """Retime a trajectory to ``duration`` [s], or to the shortest this family reaches.
@@ -55,7 +56,10 @@ def retime_trajectory(
         duration: Requested capture time T [s]; None for the minimum duration.
         k: Segment boundaries of the piecewise scaling (k - 1 segments), ≥ 2.
         limits: Limits; from the file's metadata if None.
-        enforce_jerk: Also bound the jerk inside the segments.
+        enforce_jerk: Also bound the jerk inside the segments (default; False is
+            the paper's acceleration-only program). The jumps of the acceleration
+            at segment boundaries are kept small by the objective and show up in
+            the check's finite-difference jerk.
         original: Path of the original file, recorded in the metadata.
 
     Raises:
@@ -64,12 +68,22 @@ def retime_trajectory(
         TimeScalingFailed: IPOPT failed.
     """
     limits = limits or limits_from_meta(traj.meta, robot)
+    # The scaling meets its limits to a relative 1e-8 on its check grid: solve
+    # against limits tightened by 1e-6 so that the true limits hold strictly.
+    shrink = 1.0 - LIMIT_TIGHTENING
+    solve_limits = Limits(
+        limits.acceleration * shrink,
+        limits.jerk * shrink,
+        limits.velocity * shrink,
+        limits.lower,
+        limits.upper,
+    )
     path = as_path(traj)
     options = dict(k=k, enforce_jerk=enforce_jerk)
     if duration is None:
-        scaling = minimum_time_scaling(path, limits, **options)
+        scaling = minimum_time_scaling(path, solve_limits, **options)
     else:
-        scaling = time_scale(path, duration, limits, **options)
+        scaling = time_scale(path, duration, solve_limits, **options)
     tau, q, qd, qdd = retime_samples(path, scaling, dt=MAX_SPACING, project=robot.project)
     com = np.asarray(traj.meta.get("com", robot.com_offset(traj.q[0])), float)
     meta = dict(traj.meta)
