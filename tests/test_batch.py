@@ -397,3 +397,31 @@ def test_command_bad_input_raises_input_errors(tmp_path, argv, error):
 def test_command_missing_output_folder(tmp_path):
     with pytest.raises(InputError, match="does not exist"):
         _command(["planar_table1", "--seeds", "0", "--out", str(tmp_path / "no" / "r.parquet")])
+
+
+# ------------------------------------------------------------ the real planner
+def test_real_planner_same_results_on_dask_and_local_pool(tmp_path, dask_address):
+    """planar_table1 at two goal biases and an unreachable scenario, on both executors."""
+    bad = _write(tmp_path / "unreachable.toml", UNREACHABLE)
+    sweep = load_sweep(_write(tmp_path / "s.toml", '[sweep]\n"planner.goal_bias" = [1.0, 0.8]\n'))
+
+    def jobs(name):
+        return make_jobs(["planar_table1", bad], [1], sweep=sweep, traj_dir=tmp_path / name)
+
+    local = run_batch(jobs("local"), workers=2)
+    dask = run_batch(jobs("dask"), scheduler=dask_address)
+    _same_jobs(local, dask)
+    planned = local[local["scenario"] == "planar_table1"]
+    assert planned["success"].all(), planned["reason"].tolist()
+    # DESIGN.md bounds of the independent check: base rate and attitude change.
+    assert (planned["base_rate"] <= 1e-6).all()
+    assert (planned["attitude_change"] <= 1e-5).all()
+    # The swept value is the one the planner ran with (recorded in the trajectory's metadata).
+    for bias, path in zip(planned["planner.goal_bias"], planned["trajectory"], strict=True):
+        meta = Trajectory.load(path).meta
+        assert meta["scenario"]["planner"]["goal_bias"] == bias
+        assert meta["seed"] == 1
+    failed = local[local["scenario"] == str(bad)]
+    assert (~failed["success"]).all()
+    assert failed["error_type"].tolist() == ["CaptureUnreachable"] * 2
+    assert (failed["trajectory"] == "").all()
