@@ -33,6 +33,8 @@ from .trajectory import Trajectory
 
 #: Progress a goal-directed extension must make [rad] to count as progress.
 _MIN_PROGRESS = 1e-5
+#: Speed [rad/s] under which a node that makes no progress counts as stalled.
+_REST_SPEED = 1e-3
 
 
 @dataclass(frozen=True)
@@ -260,18 +262,26 @@ def plan(
             continue
         source = tree.states[node]
         edge = extender.extend(source, target, valid=valid)
+        if to_goal:
+            # The goal-directed extension is deterministic: from this node it
+            # would only be repeated. The descent continues from the new node.
+            tree.blocked[node] = True
         if edge.stopped == "collision":
             rejected += 1
         elif edge.stopped == "infeasible":
             infeasible += 1
         if len(edge) == 0:
-            if to_goal:
-                tree.blocked[node] = True
             continue
         new = tree.add(edge.last(), node, edge)
         d_new = dist(edge.theta[-1])
-        if to_goal and d_new > dist(source.theta) - _MIN_PROGRESS:
-            tree.blocked[node] = True
+        # Progress in the metric the QP descends (Euclidean, eq. 7-8); the
+        # max-norm can grow while the Euclidean distance shrinks.
+        progress_made = np.linalg.norm(source.theta - start) - np.linalg.norm(
+            edge.theta[-1] - start
+        )
+        # Stalled: no progress although nearly at rest. (A moving node may first
+        # have to brake and turn: no progress then is not a stall.)
+        if to_goal and progress_made < _MIN_PROGRESS and np.abs(edge.w[-1]).max() < _REST_SPEED:
             tree.blocked[new] = True
         if d_new < best:
             best = d_new

@@ -1,0 +1,258 @@
+"""End-to-end tests through the `reactionless` command: success paths, exit codes, bad input."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from reactionless_pin.cli import main
+from reactionless_pin.scenario import BUILTIN_SCENARIOS
+from reactionless_pin.trajectory import Trajectory
+
+from .urdf_factory import OTHER_PLANAR, dual_arm_urdf
+
+TABLE1 = (BUILTIN_SCENARIOS / "planar_table1.toml").read_text()
+URDF = (
+    Path(__file__).resolve().parent.parent / "robots" / "urdf" / "planar_dual_arm.urdf"
+).as_posix()
+
+
+def scenario(tmp_path: Path, text: str, name: str = "s.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(text.replace('"../../robots/urdf/planar_dual_arm.urdf"', f'"{URDF}"'))
+    return path
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess:
+    """The installed console script, as a user runs it."""
+    exe = Path(sys.executable).with_name("reactionless")
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    return subprocess.run([str(exe), *args], capture_output=True, text=True, env=env, timeout=600)
+
+
+@pytest.fixture(scope="module")
+def planned(tmp_path_factory):
+    out = tmp_path_factory.mktemp("plan") / "traj.npz"
+    proc = run_cli("plan", "planar_table1", "--out", str(out), "--json")
+    assert proc.returncode == 0, proc.stderr
+    return out, json.loads(proc.stdout)
+
+
+def test_plan_builtin_writes_the_contract_and_reports(planned):
+    out, summary = planned
+    traj = Trajectory.load(out)
+    assert summary["check"]["limits_ok"] and summary["check"]["max_base_rate"] <= 1e-6
+    assert summary["planner"]["start_error"] <= 1e-6 and summary["planner"]["nodes"] > 1
+    assert traj.meta["seed"] == 0 and traj.meta["scenario"]["name"] == "planar-table1"
+    assert {"version", "urdf", "planning_time", "settings"} <= traj.meta.keys()
+    assert [p.name for p in out.parent.iterdir()] == ["traj.npz"]
+
+
+def test_check_command(planned):
+    out, _ = planned
+    proc = run_cli("check", str(out))
+    assert proc.returncode == 0, proc.stderr
+    assert "base rate" in proc.stdout and "limits            ok" in proc.stdout
+    report = json.loads(run_cli("check", str(out), "--json", "--robot", URDF).stdout)
+    assert report["start_error"] == 0.0 and report["min_clearance"] > 0
+
+
+def test_same_seed_same_file_contents(planned, tmp_path):
+    out, _ = planned
+    assert main(["plan", "planar_table1", "--out", str(tmp_path / "again.npz"), "--quiet"]) == 0
+    a, b = Trajectory.load(out), Trajectory.load(tmp_path / "again.npz")
+    for key in ("t", "q", "qd", "qdd", "base"):
+        assert np.array_equal(getattr(a, key), getattr(b, key))
+
+
+def test_seed_override(tmp_path, capsys):
+    text = TABLE1.replace("goal_bias = 1.0", "goal_bias = 0.6")
+    path = scenario(tmp_path, text)
+    assert (
+        main(["plan", str(path), "--out", str(tmp_path / "s5.npz"), "--seed", "5", "--json"]) == 0
+    )
+    assert Trajectory.load(tmp_path / "s5.npz").meta["seed"] == 5
+
+
+def test_info(capsys):
+    assert main(["info", "planar_dual_arm"]) == 0
+    out = capsys.readouterr().out
+    assert "null space   dimension 5" in out and "joint6" in out and "472.000 kg" in out
+    assert main(["info", "planar_dual_arm", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["null_space_dimension"] == 5
+
+
+def test_a_planar_robot_never_tuned_for(tmp_path):
+    """Other masses, lengths, asymmetric mounts, other frame names: the scenario file alone."""
+    urdf = tmp_path / "other.urdf"
+    urdf.write_text(dual_arm_urdf(**OTHER_PLANAR))
+    text = """
+name = "other"
+[robot]
+urdf = "other.urdf"
+end_effectors = ["left_gripper", "right_gripper"]
+[start]
+joints = [1.9, -1.2, -1.0, -1.7, 1.3, 0.9]
+[capture]
+joints = [0.9, -0.5, 0.4, -0.9, 0.8, 0.3]
+ee_velocity = [[0.01, 0.01, 0.0], [-0.01, 0.012, 0.0]]
+[limits]
+acceleration = 0.8
+jerk = 8.0
+"""
+    path = tmp_path / "other.toml"
+    path.write_text(text)
+    out = tmp_path / "other.npz"
+    assert main(["plan", str(path), "--out", str(out), "--quiet"]) == 0
+    traj = Trajectory.load(out)
+    from reactionless_pin.robot import SpaceRobot
+
+    report = traj.check(SpaceRobot.from_urdf(urdf))
+    assert report.max_base_rate <= 1e-6 and report.attitude_change <= 1e-5
+    assert report.start_error <= 1e-6 and report.start_speed == 0.0
+    assert report.capture_error <= 1e-8 and report.limits_ok
+
+
+BAD_SCENARIOS = {
+    "malformed": ("name = [unclosed", "line 1"),
+    "unknown key": (TABLE1.replace("goal_bias", "goal_bais"), "goal_bais"),
+    "nan": (TABLE1.replace("acceleration = 1.0", "acceleration = nan"), "acceleration"),
+    "wrong length": (
+        TABLE1.replace(
+            "joints = [2.3562, -1.5708, -1.5708, -2.3562, 1.5708, 1.5708]", "joints = [1.0, 2.0]"
+        ),
+        "start.joints",
+    ),
+    "unknown frame": (TABLE1.replace('"arm2_ee"]', '"arm3_ee"]'), "arm1_ee"),
+    "start outside limits": (
+        TABLE1.replace("joints = [2.3562, -1.5708, -1.5708,", "joints = [4.0, -1.5708, -1.5708,"),
+        "joint1",
+    ),
+    "velocity needs base rotation": (
+        TABLE1.replace(
+            "ee_velocity = [[0.01, -0.02, 0.0], [0.0, 0.015, 0.0]]",
+            "ee_velocity = [[0.01, -0.02, 0.3], [0.0, 0.015, 0.0]]",
+        ),
+        "plane",
+    ),
+    "goal tolerance": (
+        TABLE1.replace("goal_tolerance = 0.01", "goal_tolerance = 0.0"),
+        "goal_tolerance",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_SCENARIOS))
+def test_bad_scenarios_exit_2_with_one_line_and_no_file(case, tmp_path, capsys):
+    text, needle = BAD_SCENARIOS[case]
+    path = scenario(tmp_path, text)
+    out = tmp_path / "out.npz"
+    assert main(["plan", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("reactionless: error: "), err
+    assert needle in err
+    assert not out.exists() and [p.name for p in tmp_path.iterdir()] == ["s.toml"]
+
+
+def bad_robot_scenario(tmp_path, urdf_text, joints="[0.1, 0.2]"):
+    (tmp_path / "r.urdf").write_text(urdf_text)
+    return scenario(
+        tmp_path,
+        f"""
+[robot]
+urdf = "r.urdf"
+end_effectors = ["a_tip"]
+[start]
+joints = {joints}
+[capture]
+joints = {joints}
+[limits]
+acceleration = 1.0
+jerk = 10.0
+""",
+    )
+
+
+@pytest.mark.parametrize(
+    "urdf_text, needle",
+    [
+        ("<robot", "does not parse"),
+        ('<robot name="r"><link name="a"/></robot>', "no movable joint"),
+        (
+            dual_arm_urdf(
+                arms=[dict(prefix="a_", mount=(0, 0.5, 0), lengths=[1.0, 1.0], masses=[3, 3])],
+                name="r",
+            ).replace('axis xyz="0 0 1"/><limit', 'axis xyz="0 1 0"/><limit', 1),
+            "no reactionless null space",
+        ),
+    ],
+)
+def test_bad_robots(tmp_path, capsys, urdf_text, needle):
+    path = bad_robot_scenario(tmp_path, urdf_text)
+    assert main(["plan", str(path), "--out", str(tmp_path / "o.npz")]) == 2
+    err = capsys.readouterr().err
+    assert needle in err and err.count("\n") == 1
+    assert not (tmp_path / "o.npz").exists()
+
+
+def test_missing_scenario_and_debug_traceback(tmp_path):
+    proc = run_cli("plan", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "o.npz"))
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
+    proc = run_cli("--debug", "plan", str(tmp_path / "nope.toml"), "--out", str(tmp_path / "o.npz"))
+    assert proc.returncode == 2 and "Traceback" in proc.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_planning_failure_exits_1(tmp_path, capsys):
+    text = TABLE1.replace("time_limit = 60.0", "time_limit = 0.05")
+    path = scenario(tmp_path, text)
+    assert main(["plan", str(path), "--out", str(tmp_path / "o.npz")]) == 1
+    err = capsys.readouterr().err
+    assert "planning failed (time limit)" in err and "best distance" in err
+    assert not (tmp_path / "o.npz").exists()
+
+
+def test_output_folder_must_exist(tmp_path, capsys, planned):
+    out, _ = planned
+    assert (
+        main(["retime", str(out), "--duration", "12", "--out", str(tmp_path / "no" / "r.npz")]) == 2
+    )
+    assert "does not exist" in capsys.readouterr().err
+
+
+def test_retime_command(tmp_path, planned, capsys):
+    out, _ = planned
+    target = tmp_path / "r.npz"
+    assert main(["retime", str(out), "--duration", "12", "--out", str(target), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert abs(summary["duration"] - 12.0) < 1e-9
+    retimed = Trajectory.load(target)
+    assert abs(retimed.duration - 12.0) < 1e-9 and retimed.meta["time_scaling"]["k"] == 10
+    assert main(["check", str(target)]) == 0
+    capsys.readouterr()
+    assert main(["retime", str(out), "--duration", "0.5", "--out", str(tmp_path / "x.npz")]) == 2
+    err = capsys.readouterr().err
+    assert "shortest reachable" in err and not (tmp_path / "x.npz").exists()
+    assert main(["retime", str(out), "--duration", "-1", "--out", str(tmp_path / "x.npz")]) == 2
+    assert (
+        main(["retime", str(out), "--duration", "12", "-k", "1", "--out", str(tmp_path / "x.npz")])
+        == 2
+    )
+    assert not (tmp_path / "x.npz").exists()
+
+
+def test_bad_trajectory_file(tmp_path, capsys):
+    bad = tmp_path / "bad.npz"
+    np.savez(bad, t=np.arange(3.0))
+    for command in (
+        ["check", str(bad)],
+        ["retime", str(bad), "--duration", "1", "--out", str(tmp_path / "o.npz")],
+    ):
+        assert main(command) == 2
+        assert "missing keys" in capsys.readouterr().err

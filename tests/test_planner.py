@@ -1,0 +1,141 @@
+"""Algorithm 1 end to end on the planar robot: guarantees, determinism, hooks, failures."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from reactionless_pin.capture import solve_capture
+from reactionless_pin.errors import InputError, PlanningFailed
+from reactionless_pin.planner import PlannerSettings, plan
+
+from .conftest import TABLE1_CAPTURE, TABLE1_EE_VELOCITY, TABLE1_START
+
+FRAMES = ["arm1_ee", "arm2_ee"]
+
+
+@pytest.fixture(scope="module")
+def capture(planar_robot):
+    return solve_capture(
+        planar_robot, TABLE1_START, FRAMES, joints=TABLE1_CAPTURE, ee_velocity=TABLE1_EE_VELOCITY
+    )
+
+
+@pytest.fixture(scope="module")
+def table1_plan(planar_robot, planar_limits, capture):
+    return plan(planar_robot, TABLE1_START, capture, planar_limits, PlannerSettings(seed=0))
+
+
+def test_table1_meets_every_guarantee(table1_plan, planar_robot, planar_limits, capture):
+    traj = table1_plan.trajectory
+    report = traj.check(
+        planar_robot, planar_limits, TABLE1_START, (capture.theta, capture.theta_dot)
+    )
+    # Base rate re-derived from the CRBA base block (independent of R): round-off.
+    assert report.max_base_rate <= 1e-6 and report.attitude_change <= 1e-5
+    # Exact start at rest (steering), capture state exactly the tree's root.
+    assert report.start_error <= 1e-6
+    assert np.array_equal(traj.qd[0], np.zeros(6)) and np.array_equal(traj.qdd[0], np.zeros(6))
+    assert report.capture_error <= 1e-8
+    # Limits on the saved samples and their finite differences (rest before t = 0).
+    assert report.limits_ok, report.format()
+    assert report.max_acceleration_ratio_fd <= 1.0 + 1e-9
+    assert report.max_jerk_ratio_fd <= 1.0 + 1e-9
+    # The file contract: forward time, spacing ≤ 0.01 s, base pose from the fixed COM.
+    assert traj.t[0] == 0.0 and np.diff(traj.t).max() <= 0.01 + 1e-12
+    com = np.asarray(traj.meta["com"])
+    for j in (0, len(traj.t) // 2, -1):
+        np.testing.assert_allclose(planar_robot.base_position(traj.q[j], com), traj.base[j, :3])
+
+
+def test_samples_are_consistent_with_the_knot_model(table1_plan):
+    """Finite differences of q agree with the mean of qd over each interval (cubic model)."""
+    traj = table1_plan.trajectory
+    dt = np.diff(traj.t)[:, None]
+    # Exact for the constant-jerk model up to h²·jerk/12 ≤ 1e-4·10/12 rad/s.
+    err = np.abs(np.diff(traj.q, axis=0) / dt - 0.5 * (traj.qd[1:] + traj.qd[:-1]))
+    assert err.max() <= 1e-4 * 10 / 12 + 1e-12
+
+
+def test_same_seed_same_trajectory_bit_for_bit(planar_robot, planar_limits, capture, table1_plan):
+    again = plan(planar_robot, TABLE1_START, capture, planar_limits, PlannerSettings(seed=0))
+    for key in ("t", "q", "qd", "qdd", "base"):
+        assert np.array_equal(getattr(again.trajectory, key), getattr(table1_plan.trajectory, key))
+
+
+def test_random_sampling_with_lower_goal_bias(planar_robot, planar_limits, capture):
+    result = plan(
+        planar_robot, TABLE1_START, capture, planar_limits, PlannerSettings(seed=3, goal_bias=0.5)
+    )
+    report = result.trajectory.check(planar_robot, planar_limits)
+    assert report.limits_ok and report.max_base_rate <= 1e-6 and report.start_error <= 1e-6
+
+
+class FakeWall:
+    """A fake obstacle: joint ``joint`` may not exceed ``limit``; counts the knots it sees."""
+
+    def __init__(self, joint, limit):
+        self.joint = joint
+        self.limit = limit
+        self.seen = 0
+
+    def first_collision(self, thetas, com):
+        self.seen += len(thetas)
+        bad = np.flatnonzero(thetas[:, self.joint] > self.limit)
+        return int(bad[0]) if bad.size else None
+
+
+def test_collision_hook_is_honoured(planar_robot, planar_limits, capture, table1_plan):
+    """A wall that the unobstructed plan crosses: the result stays on the free side."""
+    q = table1_plan.trajectory.q
+    overshoot = q.max(axis=0) - np.maximum(q[0], q[-1])
+    joint = int(np.argmax(overshoot))  # the joint whose path bulges most past its ends
+    assert overshoot[joint] > 0.1
+    wall = FakeWall(joint, np.maximum(q[0], q[-1])[joint] + 0.5 * overshoot[joint])
+    result = plan(
+        planar_robot,
+        TABLE1_START,
+        capture,
+        planar_limits,
+        PlannerSettings(seed=1, goal_bias=0.5, time_limit=60),
+        collision=wall,
+    )
+    assert wall.seen >= len(result.trajectory.t)  # every knot of the result was checked
+    assert result.trajectory.q[:, joint].max() <= wall.limit
+    # The 100 %-biased descent runs into the wall: its extensions are cut, and the
+    # planner either finds another way or fails; it never returns a crossing path.
+    biased = FakeWall(joint, wall.limit)
+    try:
+        crossing = plan(
+            planar_robot,
+            TABLE1_START,
+            capture,
+            planar_limits,
+            PlannerSettings(seed=0),
+            collision=biased,
+        )
+    except PlanningFailed as exc:
+        assert exc.nodes > 1
+    else:
+        assert crossing.rejected > 0 and crossing.trajectory.q[:, joint].max() <= wall.limit
+
+
+def test_budget_exhausted_raises_with_context(planar_robot, planar_limits, capture):
+    with pytest.raises(PlanningFailed) as info:
+        plan(planar_robot, TABLE1_START, capture, planar_limits, PlannerSettings(time_limit=0.02))
+    err = info.value
+    assert err.nodes >= 1 and err.elapsed >= 0.02 and err.best_distance > 0
+    assert "time limit" in str(err)
+
+
+@pytest.mark.parametrize(
+    "settings, match",
+    [
+        (PlannerSettings(goal_tolerance=0.0), "goal_tolerance"),
+        (PlannerSettings(goal_bias=0.0), "goal_bias"),
+        (PlannerSettings(h=0.02), "knot spacing"),
+    ],
+)
+def test_bad_settings(planar_robot, planar_limits, capture, settings, match):
+    with pytest.raises(InputError, match=match):
+        plan(planar_robot, TABLE1_START, capture, planar_limits, settings)
