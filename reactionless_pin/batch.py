@@ -500,8 +500,15 @@ def iter_results(
     ``workers`` processes started with ``spawn`` (no fork of a threaded parent).
     With ``scheduler``: a Dask distributed cluster, ``Client.map(job_fn, jobs,
     pure=False)`` and ``distributed.as_completed``. Either way a job whose worker
-    fails (a crashed process, a job that cannot be sent) is yielded as a
-    failure record; the batch goes on.
+    fails is yielded as a failure record and the batch goes on; a worker process
+    that dies (a crash in native code) breaks the local pool, so every job not yet
+    finished then is recorded as failed with ``BrokenProcessPool``, while Dask
+    restarts the worker and retries the job (``KilledWorker`` after its retries).
+    If the iteration stops early (Ctrl-C), the local workers are terminated and
+    the cluster's pending jobs cancelled.
+
+    Spawned workers import the caller's main module: a script that calls this
+    must guard its entry point with ``if __name__ == "__main__":``.
 
     Args:
         jobs: From :func:`make_jobs`.
@@ -521,17 +528,36 @@ def iter_results(
     if scheduler is not None:
         yield from _dask_results(jobs, scheduler, job_fn, connect_timeout)
         return
-    n = min(len(jobs), workers or default_workers())
-    if n < 1:
+    if workers is not None and workers < 1:
         raise InputError(f"--workers must be >= 1, got {workers}")
-    context = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(max_workers=n, mp_context=context)
+    n = min(len(jobs), workers or default_workers())
+    pool = ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("spawn"))
+    finished = False
     try:
         futures = {pool.submit(job_fn, job): job for job in jobs}
         for future in as_completed(futures):
             yield _result(future, futures[future])
+        finished = True
     finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+        if not finished:
+            _terminate(pool)
+        pool.shutdown(wait=finished, cancel_futures=True)
+
+
+def _terminate(pool: ProcessPoolExecutor) -> None:
+    """Stop the pool's workers now rather than after their current jobs.
+
+    Uses the executor's process table, the one way before Python 3.14's
+    ``terminate_workers``.
+    """
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    for process in processes:
+        process.terminate()
+    for process in processes:
+        process.join(timeout=5.0)
+        if process.is_alive():
+            process.kill()
+            process.join()
 
 
 def _result(future, job: Job) -> dict[str, Any]:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import functools
 import os
+import sys
+import time
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -82,6 +84,22 @@ def crash_on_seed_1(job: Job) -> dict:
     if job.seed == 1:
         os._exit(3)
     return cheap_job(job)
+
+
+def sleep_unless_seed_0(job: Job, folder: str) -> dict:
+    """Seed 0 returns at once; the others note their process id and sleep for minutes."""
+    if job.seed != 0:
+        (Path(folder) / f"{job.seed}.pid").write_text(str(os.getpid()))
+        time.sleep(300)
+    return cheap_job(job)
+
+
+def _running(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except FileNotFoundError:
+        return False
+    return state != "Z"
 
 
 @pytest.fixture(scope="module")
@@ -331,6 +349,22 @@ def test_a_dead_worker_process_is_recorded_not_raised(tmp_path):
     assert crashed["success"] is False
     assert crashed["error_type"] == "BrokenProcessPool"
     assert crashed["reason"]
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_stopping_early_terminates_the_local_workers(tmp_path):
+    jobs = make_jobs(["planar_table1"], [0, 1, 2])
+    job_fn = functools.partial(sleep_unless_seed_0, folder=str(tmp_path))
+    results = iter_results(jobs, workers=3, job_fn=job_fn)
+    assert next(results)["seed"] == 0
+    for _ in range(600):  # the two sleepers have started (at most 60 s)
+        if len(list(tmp_path.glob("*.pid"))) == 2:
+            break
+        time.sleep(0.1)
+    pids = [int(p.read_text()) for p in tmp_path.glob("*.pid")]
+    assert len(pids) == 2 and all(_running(pid) for pid in pids)
+    results.close()  # what an interrupted batch does
+    assert not any(_running(pid) for pid in pids)
 
 
 def test_unreachable_scheduler_is_bad_input():
