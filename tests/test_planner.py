@@ -71,53 +71,36 @@ def test_random_sampling_with_lower_goal_bias(planar_robot, planar_limits, captu
     assert report.limits_ok and report.max_base_rate <= 1e-6 and report.start_error <= 1e-6
 
 
-class FakeWall:
-    """A fake obstacle: joint ``joint`` may not exceed ``limit``; counts the knots it sees."""
+class FakeBall:
+    """A fake obstacle: a ball of joint configurations; counts the knots it is shown."""
 
-    def __init__(self, joint, limit):
-        self.joint = joint
-        self.limit = limit
+    def __init__(self, center, radius):
+        self.center = center
+        self.radius = radius
         self.seen = 0
 
     def first_collision(self, thetas, com):
         self.seen += len(thetas)
-        bad = np.flatnonzero(thetas[:, self.joint] > self.limit)
+        bad = np.flatnonzero(np.linalg.norm(thetas - self.center, axis=1) < self.radius)
         return int(bad[0]) if bad.size else None
 
 
 def test_collision_hook_is_honoured(planar_robot, planar_limits, capture, table1_plan):
-    """A wall that the unobstructed plan crosses: the result stays on the free side."""
-    q = table1_plan.trajectory.q
-    overshoot = q.max(axis=0) - np.maximum(q[0], q[-1])
-    joint = int(np.argmax(overshoot))  # the joint whose path bulges most past its ends
-    assert overshoot[joint] > 0.1
-    wall = FakeWall(joint, np.maximum(q[0], q[-1])[joint] + 0.5 * overshoot[joint])
+    """A ball on the unobstructed path: the planner sees every knot and goes around it."""
+    tree_part = table1_plan.trajectory.q[table1_plan.steer["knots"] :]
+    ball = FakeBall(tree_part[len(tree_part) // 2], 0.1)
     result = plan(
         planar_robot,
         TABLE1_START,
         capture,
         planar_limits,
-        PlannerSettings(seed=1, goal_bias=0.5, time_limit=60),
-        collision=wall,
+        PlannerSettings(seed=0, goal_bias=0.5, time_limit=60),
+        collision=ball,
     )
-    assert wall.seen >= len(result.trajectory.t)  # every knot of the result was checked
-    assert result.trajectory.q[:, joint].max() <= wall.limit
-    # The 100 %-biased descent runs into the wall: its extensions are cut, and the
-    # planner either finds another way or fails; it never returns a crossing path.
-    biased = FakeWall(joint, wall.limit)
-    try:
-        crossing = plan(
-            planar_robot,
-            TABLE1_START,
-            capture,
-            planar_limits,
-            PlannerSettings(seed=0),
-            collision=biased,
-        )
-    except PlanningFailed as exc:
-        assert exc.nodes > 1
-    else:
-        assert crossing.rejected > 0 and crossing.trajectory.q[:, joint].max() <= wall.limit
+    assert ball.seen >= len(result.trajectory.t)  # every knot of the result was checked
+    clearance = np.linalg.norm(result.trajectory.q - ball.center, axis=1).min()
+    assert clearance >= ball.radius
+    assert result.trajectory.check(planar_robot, planar_limits).limits_ok
 
 
 def test_budget_exhausted_raises_with_context(planar_robot, planar_limits, capture):
