@@ -198,6 +198,9 @@ class Trajectory:
             )
         if len(set(self.joint_names)) != n:
             raise TrajectoryFileError(f"{where}: 'joint_names' has duplicates")
+        if any("\x00" in str(name) for name in self.joint_names):
+            # numpy's fixed-width strings drop trailing NULs: the file would name other joints.
+            raise TrajectoryFileError(f"{where}: 'joint_names' must not contain NUL characters")
 
     # ----------------------------------------------------------------- check
     def check(
