@@ -269,11 +269,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--name")
     p.set_defaults(func=cmd_compose)
 
+    from .batch import register as register_batch
     from .simulate import register as register_simulate
     from .viz import commands as viz_commands
 
     register_simulate(sub)
     viz_commands.register(sub)
+    register_batch(sub)
 
     p = sub.add_parser("info", help="joints, masses and null-space dimension of a URDF")
     p.add_argument("urdf", help="URDF file or built-in robot name")

@@ -56,6 +56,9 @@ class PlannerSettings:
         lookahead: Horizon of the extend tracking cost [s].
         connect_radius: Largest distance [rad, 2-norm] from which steering to
             the start is attempted.
+        sample_margin: Random targets are drawn uniformly from the box spanned by
+            the start and capture configurations, grown by this much [rad] on
+            every side and clipped to the joint limits.
     """
 
     seed: int = 0
@@ -69,6 +72,7 @@ class PlannerSettings:
     gain: float = 1.0
     lookahead: float = 0.25
     connect_radius: float = 1.0
+    sample_margin: float = 0.5
 
     def validate(self) -> None:
         """Raise :class:`InputError` for settings out of range."""
@@ -214,8 +218,14 @@ def plan(
     # Reverse time: the velocity flips sign, the acceleration does not.
     root = KnotState(capture.theta.copy(), -capture.theta_dot, np.zeros(robot.n))
     tree = _Tree(root)
-    lo = np.where(np.isfinite(limits.lower), limits.lower, -np.pi)
-    hi = np.where(np.isfinite(limits.upper), limits.upper, np.pi)
+    lo = np.maximum(
+        np.minimum(start, capture.theta) - settings.sample_margin,
+        np.where(np.isfinite(limits.lower), limits.lower, -np.inf),
+    )
+    hi = np.minimum(
+        np.maximum(start, capture.theta) + settings.sample_margin,
+        np.where(np.isfinite(limits.upper), limits.upper, np.inf),
+    )
 
     def dist(theta):
         return float(np.abs(theta - start).max())
