@@ -29,6 +29,7 @@ import argparse
 import json
 import math
 import os
+import subprocess
 import sys
 import time
 from dataclasses import dataclass, replace
@@ -101,7 +102,7 @@ Setup, identical for every planner unless stated:
   `ompl.util.RNG.setSeed(seed + 1)` before the planner is created (OMPL ignores seed 0). Runs
   one at a time on this machine. Ours: `plan_scenario(scenario with planner.time_limit =
   {budget:g} s, seed=seed)`; time = its own planning time (tree + steering, excluding the
-  loading, as for OMPL); success = planned and `Trajectory.check` ok.
+  loading, as for OMPL); success = planned within the budget and `Trajectory.check` ok.
 - **Counting.** Exact solutions only; an approximate OMPL solution is a failure (*approx.*
   counts them, the next column is the median of their goal distances). Nodes: OMPL's planner
   data vertex count, our tree size, at the solution or at the end of the budget. Times: median
@@ -417,14 +418,20 @@ def run_ours(name: str, seed: int, budget: float) -> dict:
         return {"seed": seed, "ok": False, "time": exc.elapsed, "nodes": exc.nodes, "why": str(exc)}
     except ReactionlessError as exc:
         return {"seed": seed, "ok": False, "time": time.perf_counter() - t0, "why": str(exc)}
-    return {
+    elapsed = outcome.plan.elapsed
+    row = {
         "seed": seed,
-        "ok": bool(outcome.report.ok),
-        "time": outcome.plan.elapsed,
+        # The budget is checked between extensions; a run that ends after it
+        # (a last steering solve) is not counted, as OMPL stops at the budget.
+        "ok": bool(outcome.report.ok) and elapsed <= budget,
+        "time": elapsed,
         "nodes": outcome.plan.nodes,
         "start_error": outcome.report.start_error,
         "base_rate": outcome.report.max_base_rate,
     }
+    if not row["ok"]:
+        row["why"] = "over the budget" if elapsed > budget else "trajectory check failed"
+    return row
 
 
 # ---------------------------------------------------------------------------- report
@@ -503,7 +510,11 @@ def scenario_table(name: str, results: dict[str, list[dict]], budget: float) -> 
 
 
 def headline(name: str, results: dict[str, list[dict]], budget: float) -> str:
-    """One sentence: our median time against the best OMPL planner at ≥ our success rate."""
+    """One sentence: our median time against the fastest OMPL planner, with the success rates.
+
+    The goal (issue 7) is met when our median is ≤ 0.1 × the fastest OMPL median and our
+    success rate is at least that planner's.
+    """
     stats = {p: _stats(r) for p, r in results.items() if r and r[0].get("constructible", True)}
     ours = stats.pop(OURS, None)
     if ours is None or not stats:
@@ -511,28 +522,43 @@ def headline(name: str, results: dict[str, list[dict]], budget: float) -> str:
     if ours["ok"] == 0:
         return f"- {name}: our planner solved no run in {budget:g} s."
     solved = {p: s for p, s in stats.items() if s["ok"]}
+    bound = ours["median"] / budget
     if not solved:
         return (
             f"- {name}: no OMPL planner found an exact solution in any run ({budget:g} s "
-            f"each); ours solved {ours['ok']}/{ours['n']} with median {ours['median']:.3f} s, "
-            f"so our median is < {ours['median'] / budget:.3g}× any OMPL time (at least "
-            f"{budget / ours['median']:.0f}× faster: a lower bound)."
+            f"each); ours solved {ours['ok']}/{ours['n']} with median {ours['median']:.3f} s. "
+            f"OMPL's time would exceed the budget, so the ratio is < {bound:.3g} (a bound, "
+            f"{'goal of ≤ 0.1 met' if bound <= 0.1 else 'too short a budget to tell'})."
         )
-    at_rate = {p: s for p, s in solved.items() if s["rate"] >= ours["rate"]}
-    pool = at_rate or solved
-    best = min(pool, key=lambda p: pool[p]["median"])
-    b = pool[best]
+    best = min(solved, key=lambda p: solved[p]["median"])
+    b = solved[best]
     ratio = ours["median"] / b["median"]
-    qual = (
-        "at an equal or higher success rate"
-        if at_rate
-        else "(none matched our success rate; best median among those that solved a run)"
-    )
+    met = ratio <= 0.1 and ours["rate"] >= b["rate"]
     return (
-        f"- {name}: best OMPL planner {qual}: oc.{best} ({b['ok']}/{b['n']}, median "
+        f"- {name}: fastest OMPL planner by median: oc.{best} ({b['ok']}/{b['n']}, median "
         f"{b['median']:.3f} s); ours {ours['ok']}/{ours['n']}, median {ours['median']:.3f} s: "
-        f"ratio {ratio:.3g} "
-        f"({'goal ≥ 10× met' if ratio <= 0.1 else 'goal of ≤ 0.1 not met'})."
+        f"ratio {ratio:.3g}, our success rate {'≥' if ours['rate'] >= b['rate'] else '<'} its "
+        f"({'goal met' if met else 'goal not met'})."
+    )
+
+
+def _revision() -> str:
+    """Git commit of the tree the runs used, and whether it had uncommitted changes."""
+    root = Path(__file__).resolve().parent.parent
+    try:
+        head = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "reactionless_pin"],
+            cwd=root,
+            capture_output=True,
+            text=True,
+        ).stdout.strip()
+    except OSError:
+        return "git not available"
+    return f"commit {head or '?'}" + (
+        " with uncommitted or untracked files in reactionless_pin/" if dirty else ""
     )
 
 
@@ -556,6 +582,8 @@ def render(all_results: dict, args, command: str) -> str:
         "",
         f"Machine: {machine_line()}; {versions(('ompl',))}",
         "",
+        f"Source: {_revision()}",
+        "",
         f"Command: `{command}`",
         "",
         "| " + " | ".join(COLUMNS) + " |",
@@ -568,7 +596,33 @@ def render(all_results: dict, args, command: str) -> str:
             )
             continue
         lines += scenario_table(name, results, args.budget)
-    lines += ["", "Ratio of medians (goal: ours ≤ 0.1 × the best OMPL planner's):", ""]
+    loads = [
+        f"{'ours' if p == OURS else 'oc.' + p} {np.median([r['load'] for r in rows]):.1f}"
+        for results in all_results.values()
+        if not isinstance(results, str)
+        for p, rows in results.items()
+        if rows and rows[0].get("constructible", True) and all("load" in r for r in rows)
+    ]
+    if loads:
+        lines += [
+            "",
+            "Median 1-minute load average at the end of the runs (2 cores, shared with other "
+            f"work, which slows a planner): {', '.join(loads)}.",
+        ]
+    deterministic = [n for n, notes in args.notes.items() if notes.get("goal_bias", 0) >= 1.0]
+    if deterministic:
+        lines += [
+            "",
+            f"{', '.join(deterministic)}: `planner.goal_bias = 1` (the paper's 100 % bias), so "
+            "our planner draws no random sample and every seed gives the same plan; its spread "
+            "over seeds is timing noise only.",
+        ]
+    lines += [
+        "",
+        "Ratio of medians (goal: ours ≤ 0.1 × the fastest OMPL planner's, at an equal or "
+        "higher success rate):",
+        "",
+    ]
     for name, results in all_results.items():
         if not isinstance(results, str):
             lines.append(headline(name, results, args.budget))
@@ -649,6 +703,7 @@ def main() -> None:
         f"--budget {args.budget:g} --control {args.control}"
     )
     saved = _load_runs(args.runs, args)
+    args.notes = {}
     all_results: dict[str, dict[str, list[dict]] | str] = {}
     for name in args.scenarios or builtin_scenarios():
         try:
@@ -658,6 +713,7 @@ def main() -> None:
             continue
         results: dict[str, list[dict]] = {}
         all_results[name] = results
+        args.notes[name] = {"goal_bias": load_scenario(name).planner.goal_bias}
         for planner in args.planners:
             rows = saved.get(name, {}).get(planner, [])
             done = {r["seed"]: r for r in rows}
@@ -669,6 +725,7 @@ def main() -> None:
                     row = run_ours(name, seed, args.budget)
                 else:
                     row = run_ompl(problem, planner, seed, args.budget, args.control)
+                row.setdefault("load", os.getloadavg()[0])
                 results[planner].append(row)
                 if seed not in done:
                     print(f"{name} {planner} {row}", file=sys.stderr, flush=True)
