@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test lint bench fuzz clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -16,6 +16,10 @@ demo: $(STAMP)
 	mkdir -p out
 	$(BIN)/reactionless plan planar_table1 --out out/planar_table1.npz
 	$(BIN)/reactionless check out/planar_table1.npz
+	$(BIN)/reactionless plot out/planar_table1.npz --out out/planar_table1.png
+	$(BIN)/reactionless replay out/planar_table1.npz --html out/planar_table1.html
+	@echo "figure: $(CURDIR)/out/planar_table1.png"
+	@echo "replay: $(CURDIR)/out/planar_table1.html (open it in a browser)"
 
 test: $(STAMP)
 	$(BIN)/ruff check reactionless_pin tests benchmarks
@@ -27,7 +31,11 @@ lint: $(STAMP)
 	$(BIN)/ruff format reactionless_pin tests benchmarks
 
 bench: $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[bench]'
 	$(BIN)/python benchmarks/plan.py
+	$(BIN)/python benchmarks/compare_toppra.py
+	$(BIN)/python benchmarks/compare_ompl.py
+	$(BIN)/python benchmarks/report.py
 
 clean:
 	rm -rf $(VENV) out build *.egg-info
