@@ -1,0 +1,700 @@
+"""Exact reactionless steering: connect a tree state to a configuration at rest.
+
+The reverse-time planner (paper Algorithm 1) drives its tree toward the start
+configuration θ_s with the control law of eq. (7)-(8), but that descent only
+moves in the null space of R(θ) and stalls where the remaining error points in
+the forbidden directions (the row space of R): the system is nonholonomic.
+Reaching θ_s exactly needs closed loops in the null space whose Lie brackets
+move the robot along the forbidden directions. :func:`steer` finds such a
+motion by direct collocation on the shared discrete trajectory model
+(notes/HELPERS.md) and solves it with IPOPT through CasADi, with exact second
+derivatives of the symbolic R of :mod:`reactionless_pin.symbolic`.
+
+Time direction. The model is time-reversible (w → -w, a unchanged), so the
+problem is posed in forward time: knot 0 is the rest state (θ_s, 0, 0), knot N
+the tree state with its velocity flipped, (θ_n, -w_n, a_n). The result is in
+forward time, rest first, and ends exactly at that state, ready to be followed
+by the tree's path.
+
+The NLP on N segments of spacing H (variables: θ_0 and knots 1..N-1; the end
+knot is a parameter and w_0 = a_0 = 0, so both boundary states hold exactly)::
+
+    min   (1/N) Σ_k |(a_{k+1} - a_k) / (H j_max)|² + ε (1/N) Σ_k |w_k|²
+    s.t.  θ_{k+1} = θ_k + H w_k + H²/3 a_k + H²/6 a_{k+1}      (model, k = 0..N-1)
+          w_{k+1} = w_k + H/2 (a_k + a_{k+1})
+          |a_{k+1} - a_k| ≤ j_max H                           (paper eq. 10)
+          R(θ_k) w_k = 0                                      (paper eq. 2, k = 1..N-1)
+          |a_k| ≤ a_max, |w_k| ≤ v_max, lower ≤ θ_k ≤ upper    (eq. 9: variable bounds)
+          θ_0 = θ_s   (or |θ_0 - θ_s| ≤ target_radius)
+
+Two stages, so that IPOPT works on few knots:
+
+1. *Coarse solve.* The NLP above with H = M h ≈ :data:`COARSE_SPACING`. A
+   constant-jerk segment of length M h is exactly M constant-jerk segments of
+   length h with the same jerk, so the coarse solution *is* a trajectory of the
+   h-model; only R w = 0 is missing at the M - 1 knots inside each coarse
+   segment (measured: ~1e-6 relative).
+2. *Exact refinement.* Gauss-Newton on all the equations of the h-model (model
+   updates at every knot and R w = 0 at every interior knot, boundary knots
+   fixed), least-norm steps with the exact sparse Jacobian, until round-off.
+   The correction is tiny but not zero (~1e-3 of the acceleration limit), so
+   the coarse NLP runs on limits tightened by :data:`COARSE_MARGIN`, and its
+   velocity and position bounds also by the largest overshoot of a knot-bounded
+   constant-jerk segment (j_max H²/8 and a_max H²/8).
+
+With ``coarse=False`` (or h ≥ COARSE_SPACING) stage 1 runs on the h grid itself
+with the bounds tightened by :data:`BOUND_MARGIN` only. IPOPT always runs with
+``bound_relax_factor = 0``, so its iterates never leave the bounds. Finally
+each interior w_k is projected exactly onto the null space
+(:meth:`SpaceRobot.project`, a round-off change after stage 2) and everything
+is checked again with Pinocchio (:meth:`SpaceRobot.reaction_matrix`),
+independently of the symbolic model: model residual, roll-out distance to the
+target, R w at every knot, every limit (untightened), collisions.
+
+Initial guess. A quintic Hermite interpolation between the two boundary states
+plus one closed loop in the null space at θ_s whose first-order Lie-bracket
+displacement (:meth:`SymbolicRobot.curvature`) is the forbidden part
+R(θ_s)(θ_n - θ_s) of the displacement. The loop's phase has zero rate,
+acceleration and jerk at both ends, so the boundary states are untouched.
+Without the loop IPOPT often declares a forbidden-direction request infeasible.
+
+Horizon. Solvers are built once per (robot, N, H) and cached, so N comes from a
+geometric ladder :data:`HORIZONS` (coarse segments). The automatic choice is
+the shortest rung on which the initial guess uses at most :data:`GUESS_USAGE`
+of the acceleration, jerk and velocity limits; on failure the next
+``attempts - 1`` rungs are tried. A forbidden displacement d needs a loop of
+area ∝ d, so its duration grows like d^(1/4) and is seconds even for small d
+(planar robot, 1 rad/s², 0.05 rad: ~3 s).
+"""
+
+from __future__ import annotations
+
+import time
+import weakref
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .errors import SteeringFailed
+from .extend import KnotState
+from .limits import Limits
+from .robot import SpaceRobot
+from .symbolic import SymbolicRobot
+
+__all__ = ["KnotState", "SteerResult", "steer"]
+
+#: Ladder of horizons [coarse segments], ~25 % apart, so that cached solvers are reused.
+HORIZONS: tuple[int, ...] = tuple(int(round(4 * 1.25**i)) for i in range(24))
+#: Target knot spacing of the coarse stage [s].
+COARSE_SPACING = 0.05
+#: Relative tightening of the rate bounds in the coarse stage (absorbs the refinement).
+COARSE_MARGIN = 0.03
+#: Relative tightening of the rate bounds when the NLP runs on the h grid itself.
+BOUND_MARGIN = 1e-6
+#: Largest fraction of a rate limit the initial guess may use on the chosen horizon.
+GUESS_USAGE = 0.8
+#: Weight ε of the velocity term of the objective [1/(rad/s)²].
+VELOCITY_WEIGHT = 1e-2
+#: Fraction of the horizon over which the loop's phase rate ramps up (and down).
+LOOP_RAMP = 0.25
+#: Largest violation of the NLP's constraints by an iterate that IPOPT did not
+#: accept (e.g. iteration limit) for which the refinement is still tried.
+REFINABLE = 1e-6
+#: Gauss-Newton iterations of the refinement.
+NEWTON_STEPS = 8
+
+#: IPOPT: loose optimality (the objective only regularises), tight feasibility.
+IPOPT_OPTIONS = {
+    "ipopt.print_level": 0,
+    "ipopt.sb": "yes",
+    "print_time": False,
+    "ipopt.bound_relax_factor": 0.0,
+    "ipopt.mu_strategy": "adaptive",
+    "ipopt.tol": 1e-3,
+    "ipopt.constr_viol_tol": 1e-9,
+    "ipopt.max_iter": 200,
+}
+_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+@dataclass(frozen=True)
+class SteerResult:
+    """A reactionless motion from rest at the target to the tree state, forward time.
+
+    Attributes:
+        theta: Knot positions (N+1, n) [rad]; ``theta[0]`` is the target (or a
+            point within ``target_radius`` of it).
+        w: Knot velocities (N+1, n) [rad/s]; ``w[0] = 0``.
+        a: Knot accelerations (N+1, n) [rad/s²]; ``a[0] = 0``. The last knot is
+            the tree state in forward time, (θ_n, -w_n, a_n) for a reverse-time
+            state.
+        h: Knot spacing [s].
+        residual: Distance to the target [rad, max-norm] (beyond
+            ``target_radius``) at the rest end when the model is rolled out from
+            the tree state with the returned accelerations: how exactly the
+            knots chain to the target.
+        model_residual: Largest residual of the two model update equations over
+            all segments [rad and rad/s].
+        reactionless_residual: ``max_k |R(θ_k) w_k| / (‖R(θ_k)‖₂ max_k ‖w_k‖)``
+            with Pinocchio's R, after the exact projection.
+        status: IPOPT's return status of the coarse solve. A nearly feasible
+            iterate that IPOPT did not call optimal (iteration limit) is refined
+            and accepted if it passes every check: the objective only regularises.
+        iterations: IPOPT iterations of the successful attempt.
+        solve_time: Wall time of all attempts, NLP construction excluded [s].
+    """
+
+    theta: np.ndarray
+    w: np.ndarray
+    a: np.ndarray
+    h: float
+    residual: float
+    model_residual: float
+    reactionless_residual: float
+    status: str
+    iterations: int
+    solve_time: float
+
+    @property
+    def n_knots(self) -> int:
+        """Number of knots N + 1."""
+        return self.theta.shape[0]
+
+    @property
+    def duration(self) -> float:
+        """Duration N h [s]."""
+        return (self.n_knots - 1) * self.h
+
+
+def _knot_matrices(X: ca.MX, P: ca.MX, n: int):
+    """Θ, W, A (n, N+1) from the variables [θ_0; knots 1..N-1] and the end knot P."""
+    start = ca.vertcat(X[:n], ca.MX.zeros(2 * n))
+    Z = ca.horzcat(start, ca.reshape(X[n:], 3 * n, -1), P)
+    return Z[:n, :], Z[n : 2 * n, :], Z[2 * n :, :]
+
+
+def _equations(sym: SymbolicRobot, Th, W, A, H: float):
+    """Model update residuals (both ~[rad/s]) and scaled R w at the interior knots."""
+    n = sym.n
+    e_theta = (Th[:, 1:] - Th[:, :-1] - H * W[:, :-1]) / H - H / 3 * A[:, :-1] - H / 6 * A[:, 1:]
+    e_w = W[:, 1:] - W[:, :-1] - H / 2 * (A[:, :-1] + A[:, 1:])
+    th, w = ca.SX.sym("theta", n), ca.SX.sym("w", n)
+    rw = ca.Function("rw", [th, w], [sym.reaction(th) @ w / sym.reaction_scale])
+    RW = rw.map(Th.shape[1] - 2)(Th[:, 1:-1], W[:, 1:-1])
+    return ca.vertcat(ca.vec(e_theta), ca.vec(e_w), ca.vec(RW))
+
+
+class _NLP:
+    """The IPOPT solver of one (robot, N, H), built once and solved many times.
+
+    Variables x = [θ_0 (n); knots 1..N-1 (3n each, [θ; w; a])]; parameters
+    p = [end knot (3n); 1/j_max (n)]. Constraints g = [model updates (2nN);
+    R w (m(N-1)); jerks (nN)].
+    """
+
+    def __init__(self, sym: SymbolicRobot, N: int, H: float):
+        n = sym.n
+        self.N, self.n, self.H = N, n, H
+        X = ca.MX.sym("x", n + 3 * n * (N - 1))
+        P = ca.MX.sym("p", 4 * n)
+        Th, W, A = _knot_matrices(X, P[: 3 * n], n)
+        eq = _equations(sym, Th, W, A, H)
+        jerk = A[:, 1:] - A[:, :-1]
+        f = (
+            ca.sumsqr(jerk * ca.repmat(P[3 * n :] / H, 1, N)) / N
+            + VELOCITY_WEIGHT * ca.sumsqr(W) / N
+        )
+        g = ca.vertcat(eq, ca.vec(jerk))
+        self.n_eq = eq.shape[0]
+        jac_g, hess_lag = _derivatives(sym, X, P, f, g, Th, W, N)
+        nlp = {"x": X, "p": P, "f": f, "g": g}
+        options = {**IPOPT_OPTIONS, "jac_g": jac_g, "hess_lag": hess_lag}
+        self.solver = ca.nlpsol("steer", "ipopt", nlp, options)
+
+    def solve(self, guess: np.ndarray, end: np.ndarray, bounds, jerk_limit: np.ndarray):
+        """IPOPT from a guess (N+1, 3n).
+
+        Args:
+            guess: Knots (N+1, 3n); clipped into the bounds.
+            end: The end knot (3n,).
+            bounds: ((lower, upper) of a knot [θ; w; a] (3n,), (lower, upper) of θ_0 (n,)).
+            jerk_limit: j_max (n,) [rad/s³].
+
+        Returns:
+            Knots (N+1, 3n), IPOPT status, iterations, and the largest violation
+            of the equations and the jerk bounds by the last iterate.
+        """
+        (lo, hi), (lo0, hi0) = bounds
+        N, n = self.N, self.n
+        x0 = np.concatenate([np.clip(guess[0, :n], lo0, hi0), np.clip(guess[1:-1], lo, hi).ravel()])
+        jump = np.tile(jerk_limit * self.H, N)
+        sol = self.solver(
+            x0=x0,
+            p=np.concatenate([end, 1.0 / jerk_limit]),
+            lbx=np.concatenate([lo0, np.tile(lo, N - 1)]),
+            ubx=np.concatenate([hi0, np.tile(hi, N - 1)]),
+            lbg=np.concatenate([np.zeros(self.n_eq), -jump]),
+            ubg=np.concatenate([np.zeros(self.n_eq), jump]),
+        )
+        stats = self.solver.stats()
+        g = np.asarray(sol["g"]).ravel()
+        violation = max(np.abs(g[: self.n_eq]).max(), (np.abs(g[self.n_eq :]) - jump).max())
+        knots = _unpack(np.asarray(sol["x"]).ravel(), end, n)
+        return knots, stats["return_status"], int(stats["iter_count"]), float(violation)
+
+
+def _block_diagonal(blocks: ca.MX, block: ca.Sparsity, shape, row0, col0, row_step, col_step):
+    """Sparse MX of ``shape`` holding the mapped blocks (horizontally concatenated) at
+    rows ``row0 + k row_step`` and columns ``col0 + k col_step``, k = 0, 1, ...
+
+    Column-major order of such a matrix is the order of the blocks' nonzeros
+    (each column belongs to one block), so the nonzeros are taken over as they are.
+    """
+    count = blocks.shape[1] // block.size2()
+    rows, cols = block.get_triplet()
+    k = np.repeat(np.arange(count), len(rows))
+    pattern = ca.Sparsity.triplet(
+        shape[0],
+        shape[1],
+        (np.tile(rows, count) + row0 + k * row_step).tolist(),
+        (np.tile(cols, count) + col0 + k * col_step).tolist(),
+    )
+    return ca.MX(pattern, ca.vec(blocks.nz[:]))
+
+
+def _derivatives(sym: SymbolicRobot, X, P, f, g, Th, W, N: int):
+    """Constraint Jacobian and upper triangle of ∇²ₓ(λ_f f + λ_gᵀ g), from per-knot blocks.
+
+    Only R(θ_k) w_k is nonlinear, and it involves the contiguous (θ_k, w_k) of
+    knot k alone: its Jacobian rows and its Hessian are one small SX block per
+    knot, mapped over the knots and scattered into place (CasADi's generic MX
+    derivatives of the same functions are several times slower). Everything
+    else is linear (constant Jacobian) or quadratic (constant Hessian).
+
+    Returns:
+        ``nlp_jac_g`` (x, p) → (g, ∂g/∂x) and ``nlp_hess_l`` (x, p, λ_f, λ_g) →
+        triu Hessian, with the signatures IPOPT's CasADi interface expects.
+    """
+    n = sym.n
+    m = 1 if sym.robot.planar else 3
+    first = 2 * n * N  # R w rows follow the model updates
+    th, w, lam = ca.SX.sym("theta", n), ca.SX.sym("w", n), ca.SX.sym("lam", m)
+    z = ca.vertcat(th, w)
+    rw = sym.reaction(th) @ w / sym.reaction_scale
+    jac_block = ca.jacobian(rw, z)
+    hess_block = ca.triu(ca.hessian(ca.dot(lam, rw), z)[0])
+    knot_jac = ca.Function("knot_jacobian", [th, w], [jac_block])
+    knot_hess = ca.Function("knot_hessian", [th, w, lam], [hess_block])
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.shape[0])
+    lam_rw = ca.reshape(lam_g[first : first + m * (N - 1)], m, N - 1)
+    jac_values = knot_jac.map(N - 1)(Th[:, 1:-1], W[:, 1:-1])
+    hess_values = knot_hess.map(N - 1)(Th[:, 1:-1], W[:, 1:-1], lam_rw)
+    nx = X.shape[0]
+    # linear rows: the Jacobian of g with R w frozen (its rows zero), a constant
+    linear_g = ca.vertcat(g[:first], ca.MX.zeros(m * (N - 1)), g[first + m * (N - 1) :])
+    linear = ca.Function("linear", [X, P], [ca.jacobian(linear_g, X)])(np.zeros(nx), 0)
+    jac = ca.DM(linear) + _block_diagonal(
+        jac_values, jac_block.sparsity(), (g.shape[0], nx), first, n, m, 3 * n
+    )
+    hess = lam_f * ca.triu(ca.hessian(f, X)[0]) + _block_diagonal(
+        hess_values, hess_block.sparsity(), (nx, nx), n, n, 3 * n, 3 * n
+    )
+    return (
+        ca.Function("nlp_jac_g", [X, P], [g, jac], ["x", "p"], ["g", "jac_g_x"]),
+        ca.Function(
+            "nlp_hess_l",
+            [X, P, lam_f, lam_g],
+            [hess],
+            ["x", "p", "lam_f", "lam_g"],
+            ["triu_hess_gamma_x_x"],
+        ),
+    )
+
+
+class _Refiner:
+    """Gauss-Newton onto every equation of the h-model for one (robot, N, h), built once."""
+
+    def __init__(self, sym: SymbolicRobot, N: int, h: float):
+        n = sym.n
+        self.n, self.h = n, h
+        X = ca.MX.sym("x", n + 3 * n * (N - 1))
+        E = ca.MX.sym("end", 3 * n)
+        eq = _equations(sym, *_knot_matrices(X, E, n), h)
+        self.equations = ca.Function("equations", [X, E], [eq, ca.jacobian(eq, X)])
+
+    def refine(self, knots: np.ndarray, end: np.ndarray, free_start: bool) -> None:
+        """Move knots (N+1, 3n), in place, onto the equations (to round-off).
+
+        Least-norm steps ``Δx = -Jᵀ (J Jᵀ)⁻¹ c`` with the exact sparse Jacobian;
+        θ_0 moves only if ``free_start``, the end knot never.
+        """
+        n = self.n
+        x = np.concatenate([knots[0, :n], knots[1:-1].ravel()])
+        floor = 50 * np.finfo(float).eps * (1.0 + np.abs(knots[:, :n]).max()) / self.h
+        cols = slice(0 if free_start else n, None)
+        for _ in range(NEWTON_STEPS):
+            c, J = self.equations(x, end)
+            c = np.asarray(c).ravel()
+            if np.abs(c).max() <= floor:
+                break
+            J = _to_scipy(J)[:, cols]
+            x[cols] -= J.T @ spla.splu((J @ J.T).tocsc()).solve(c)
+        knots[:] = _unpack(x, end, n)
+
+
+def _unpack(x: np.ndarray, end: np.ndarray, n: int) -> np.ndarray:
+    start = np.concatenate([x[:n], np.zeros(2 * n)])
+    return np.vstack([start, x[n:].reshape(-1, 3 * n), end])
+
+
+def _to_scipy(M: ca.DM) -> sp.csc_matrix:
+    rows, cols = M.sparsity().get_triplet()
+    return sp.csc_matrix((np.asarray(M.nonzeros()), (rows, cols)), shape=M.shape)
+
+
+#: Built solvers and refiners per symbolic robot, keyed by (class, N, spacing).
+_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+#: Symbolic robots built on demand, per SpaceRobot.
+_SYMBOLIC: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _cached(kind, sym: SymbolicRobot, N: int, spacing: float):
+    """The ``kind`` (_NLP or _Refiner) of (sym, N, spacing), built on first use."""
+    per_robot = _CACHE.setdefault(sym, {})
+    key = (kind.__name__, N, float(spacing))
+    if key not in per_robot:
+        per_robot[key] = kind(sym, N, spacing)
+    return per_robot[key]
+
+
+def _quintic(start: KnotState, end: KnotState, T: float, t: np.ndarray):
+    """Quintic Hermite per joint matching position, velocity, acceleration at both ends."""
+    s = t[:, None] / T
+    d = end.theta - start.theta
+    v0, v1, a0, a1 = start.w * T, end.w * T, start.a * T**2, end.a * T**2
+    c = [
+        start.theta,
+        v0,
+        a0 / 2,
+        10 * d - 6 * v0 - 4 * v1 - 1.5 * a0 + 0.5 * a1,
+        -15 * d + 8 * v0 + 7 * v1 + 1.5 * a0 - a1,
+        6 * d - 3 * v0 - 3 * v1 - 0.5 * a0 + 0.5 * a1,
+    ]
+    theta = sum(ck * s**k for k, ck in enumerate(c))
+    w = sum(k * ck * s ** (k - 1) for k, ck in enumerate(c) if k) / T
+    a = sum(k * (k - 1) * ck * s ** (k - 2) for k, ck in enumerate(c) if k > 1) / T**2
+    return theta, w, a
+
+
+def _phase(s: np.ndarray, ramp: float = LOOP_RAMP):
+    """Phase 0 → 1 over s ∈ [0, 1] and its first two s-derivatives.
+
+    The phase rate is a quintic smoothstep over the first and last ``ramp`` and
+    constant in between, so rate, acceleration and jerk of the phase vanish at
+    both ends.
+    """
+    x0, x1 = np.clip(s / ramp, 0, 1), np.clip((1 - s) / ramp, 0, 1)
+    up, down = s < ramp, s > 1 - ramp
+
+    def smooth(x):
+        return x**3 * (10 - 15 * x + 6 * x**2)
+
+    def area(x):  # ∫_0^x smooth
+        return x**4 * (2.5 - 3 * x + x**2)
+
+    def slope(x):
+        return 30 * x**2 * (1 - x) ** 2
+
+    rate = np.where(up, smooth(x0), np.where(down, smooth(x1), 1.0))
+    drate = np.where(up, slope(x0) / ramp, np.where(down, -slope(x1) / ramp, 0.0))
+    pos = np.where(up, ramp * area(x0), np.where(down, 1 - ramp - ramp * area(x1), s - ramp / 2))
+    total = 1 - ramp
+    return pos / total, rate / total, drate / total
+
+
+def _loop(robot: SpaceRobot, sym: SymbolicRobot, target: np.ndarray, theta_end: np.ndarray):
+    """Plane (u, v) and area of the null-space loop at ``target`` that reaches ``theta_end``.
+
+    To first order a reactionless loop of area A in the plane of orthonormal
+    null-space vectors u, v displaces the robot by A [u, v], whose reaction is
+    ``R [u, v] = -u·Ω_r v`` (:meth:`SymbolicRobot.curvature`). With a null-space
+    basis V and ``K_r = Vᵀ Ω_r V``, the least-norm bivector B with
+    ``-½ <K_r, B> = b_r``, ``b = R (θ_end - target)``, is ``Σ c_r K_r``; its
+    dominant plane is the loop (with a 3-dimensional null space every bivector
+    is one plane), its area scaled so that the loop produces b along b.
+
+    Returns:
+        u, v: Null-space vectors (n,), the loop starts along u.
+        area: Loop area [rad²]; 0 if nothing is forbidden.
+    """
+    R = robot.reaction_matrix(target)
+    m = R.shape[0]
+    b = R @ (theta_end - target)
+    V = np.linalg.svd(R)[2][m:].T
+    if np.abs(b).max() <= 1e-12 * np.abs(R).max() or V.shape[1] < 2:
+        return V[:, 0], V[:, 0], 0.0
+    K = np.einsum("ia,rij,jb->rab", V, sym.curvature(target), V)
+    gram = np.einsum("rab,sab->rs", K, K)
+    B = np.einsum("r,rab->ab", -2 * np.linalg.lstsq(gram, b, rcond=1e-12)[0], K)
+    U, sing, _ = np.linalg.svd(B)
+    p = U[:, 0]
+    q = -B @ p / sing[0]
+    holonomy = -np.einsum("a,rab,b->r", p, K, q)  # per unit area
+    area = (b @ b) / (b @ holonomy)
+    if area < 0:
+        p, q, area = q, p, -area
+    return V @ p, V @ q, float(area)
+
+
+def _guess(start: KnotState, end: KnotState, N: int, H: float, loop) -> np.ndarray:
+    """Initial knots (N+1, 3n): quintic Hermite start → end plus the loop."""
+    u, v, area = loop
+    T, t = N * H, np.arange(N + 1) * H
+    theta, w, a = _quintic(start, end, T, t)
+    if area > 0:
+        r = np.sqrt(area / np.pi)
+        p0, p1, p2 = _phase(t / T)
+        phi = 2 * np.pi * p0[:, None]
+        dphi, ddphi = 2 * np.pi * p1[:, None] / T, 2 * np.pi * p2[:, None] / T**2
+        sin, cos = np.sin(phi), np.cos(phi)
+        theta = theta + r * (sin * u + (1 - cos) * v)
+        w = w + r * dphi * (cos * u + sin * v)
+        a = a + r * ((cos * ddphi - sin * dphi**2) * u + (sin * ddphi + cos * dphi**2) * v)
+    return np.hstack([theta, w, a])
+
+
+def _usage(knots: np.ndarray, limits: Limits, H: float) -> float:
+    """Largest fraction of a rate limit that knots (N+1, 3n) use."""
+    n = limits.jerk.size
+    w, a = knots[:, n : 2 * n], knots[:, 2 * n :]
+    return float(
+        max(
+            np.max(np.abs(w) / limits.velocity),
+            np.max(np.abs(a) / limits.acceleration),
+            np.max(np.abs(np.diff(a, axis=0)) / (limits.jerk * H)),
+        )
+    )
+
+
+def _bounds(limits: Limits, H: float, coarse: bool, start_box):
+    """Knot bounds (3n,) and θ_0 bounds (n,) of the NLP, tightened (module docstring)."""
+    if coarse:
+        keep = 1 - COARSE_MARGIN
+        dv = limits.jerk * H**2 / 8  # overshoot of w between knots
+        dq = limits.acceleration * H**2 / 8 + 1e-6  # overshoot of θ between knots
+    else:
+        keep, dv, dq = 1 - BOUND_MARGIN, 0.0, 0.0
+    vel = limits.velocity * keep - dv
+    acc = limits.acceleration * keep
+    lo = np.concatenate([limits.lower + dq, -vel, -acc])
+    hi = np.concatenate([limits.upper - dq, vel, acc])
+    lo0, hi0 = start_box
+    return (lo, hi), (np.maximum(lo0, limits.lower), np.minimum(hi0, limits.upper))
+
+
+def _refine_grid(knots: np.ndarray, M: int, h: float, n: int) -> np.ndarray:
+    """Knots of spacing h from knots of spacing M h, constant jerk on each coarse segment."""
+    theta, w, a = knots[:-1, None, :n], knots[:-1, None, n : 2 * n], knots[:-1, None, 2 * n :]
+    jerk = (knots[1:, None, 2 * n :] - a) / (M * h)
+    t = (np.arange(M) * h)[None, :, None]
+    fine = np.concatenate(
+        [
+            theta + w * t + a * t**2 / 2 + jerk * t**3 / 6,
+            w + a * t + jerk * t**2 / 2,
+            a + jerk * t,
+        ],
+        axis=2,
+    ).reshape(-1, 3 * n)
+    return np.vstack([fine, knots[-1]])
+
+
+def _check_state(robot: SpaceRobot, limits: Limits, state: KnotState, what: str) -> None:
+    """Raise SteeringFailed if a boundary state breaks the limits or is not reactionless."""
+    over = max(
+        np.max(limits.lower - state.theta),
+        np.max(state.theta - limits.upper),
+        np.max(np.abs(state.w) - limits.velocity),
+        np.max(np.abs(state.a) - limits.acceleration),
+    )
+    if over > 1e-12:
+        raise SteeringFailed(over, f"{what} outside the limits by {over:.3g}")
+    R = robot.reaction_matrix(state.theta)
+    rel = np.max(np.abs(R @ state.w)) / (
+        np.linalg.norm(R, 2) * max(np.linalg.norm(state.w), 1e-300)
+    )
+    if rel > 1e-8:
+        raise SteeringFailed(rel, f"{what} velocity is not reactionless (|R w| rel. {rel:.3g})")
+
+
+def steer(
+    robot: SpaceRobot,
+    limits: Limits,
+    state: KnotState,
+    target: np.ndarray,
+    h: float = 0.01,
+    horizon: int | None = None,
+    symbolic: SymbolicRobot | None = None,
+    collision=None,
+    com: np.ndarray | None = None,
+    tol: float = 1e-9,
+    target_radius: float = 0.0,
+    reverse_time: bool = True,
+    coarse: bool = True,
+    attempts: int = 3,
+) -> SteerResult:
+    """Reactionless motion from rest at ``target`` to ``state``, exactly (forward time).
+
+    Args:
+        robot: The robot; Pinocchio checks the result.
+        limits: Acceleration, jerk, velocity and position limits (eq. 9-10).
+        state: The state to connect, e.g. a tree node. Its velocity is in
+            reverse time (the planner's tree: w = dθ/ds, s = -t) unless
+            ``reverse_time`` is False.
+        target: Configuration (n,) [rad] to reach at rest, e.g. the start θ_s.
+        h: Knot spacing [s] of the result.
+        horizon: Number of h-segments N (rounded up to a multiple of the coarse
+            factor); None chooses it and retries longer ones (module docstring).
+        symbolic: The robot's :class:`SymbolicRobot`; built once and cached if None.
+        collision: Optional checker with ``first_collision(thetas (k, n), com) -> int | None``;
+            a colliding result counts as a failed attempt. Needs ``com``.
+        com: System COM [m, world] for the collision checker.
+        tol: Largest accepted ``residual`` and ``model_residual``.
+        target_radius: Accept rest anywhere within this max-norm distance [rad]
+            of ``target`` (the paper's tolerance); 0 reaches it exactly.
+        reverse_time: Whether ``state.w`` is a reverse-time velocity.
+        coarse: Solve on the coarse grid first (module docstring); False runs
+            IPOPT on the h grid directly.
+        attempts: Horizons tried when ``horizon`` is None.
+
+    Returns:
+        The motion: rest at (or within ``target_radius`` of) ``target`` first,
+        ``state`` in forward time last.
+
+    Raises:
+        SteeringFailed: The target or the state breaks the limits, the state is
+            not reactionless, or no attempt gave a verified motion (residual and
+            status of the last attempt).
+        ValueError: ``collision`` without ``com``.
+    """
+    target = np.asarray(target, dtype=float)
+    if collision is not None and com is None:
+        raise ValueError("steer: a collision checker needs the system COM `com`")
+    if symbolic is None:
+        symbolic = _SYMBOLIC.get(robot)
+        if symbolic is None:
+            symbolic = _SYMBOLIC[robot] = SymbolicRobot(robot)
+    n = robot.n
+    end = KnotState(state.theta, -state.w if reverse_time else state.w, state.a)
+    _check_state(robot, limits, end, "state")
+    box = (target - target_radius, target + target_radius)
+    start = KnotState(np.clip(end.theta, *box), np.zeros(n), np.zeros(n))
+    _check_state(robot, limits, start, "target")
+    M = max(1, int(round(COARSE_SPACING / h))) if coarse else 1
+    H = M * h
+    loop = _loop(robot, symbolic, start.theta, end.theta)
+
+    if horizon is not None:
+        ladder = [max(2, -(-int(horizon) // M))]
+    else:
+        # the guess keeps the state's own rates at its end: allow at least those
+        own = max(
+            np.max(np.abs(end.w) / limits.velocity), np.max(np.abs(end.a) / limits.acceleration)
+        )
+        rungs = [N for N in HORIZONS if N >= 2]
+        fits = (
+            _usage(_guess(start, end, N, H, loop), limits, H) <= max(GUESS_USAGE, own)
+            for N in rungs
+        )
+        first = next((i for i, ok in enumerate(fits) if ok), len(rungs) - 1)
+        ladder = rungs[first : first + attempts]
+
+    s1 = np.concatenate([end.theta, end.w, end.a])
+    bounds = _bounds(limits, H, M > 1, box)
+    elapsed, failure = 0.0, SteeringFailed(np.inf, "no horizon tried")
+    for N in ladder:
+        nlp = _cached(_NLP, symbolic, N, H)
+        refiner = _cached(_Refiner, symbolic, N * M, h)
+        tic = time.perf_counter()
+        knots, status, iterations, violation = nlp.solve(
+            _guess(start, end, N, H, loop), s1, bounds, limits.jerk
+        )
+        # any nearly feasible iterate is worth refining: the checks decide, not
+        # IPOPT's optimality test (the objective only regularises)
+        if status not in _SUCCESS and not violation <= REFINABLE:
+            elapsed += time.perf_counter() - tic
+            theta, w, a = knots[:, :n], knots[:, n : 2 * n], knots[:, 2 * n :]
+            failure = SteeringFailed(_rollout(theta, w, a, H, target, target_radius), status)
+            continue
+        knots = _refine_grid(knots, M, h, n)
+        refiner.refine(knots, s1, free_start=target_radius > 0)
+        theta, w, a = knots[:, :n], knots[:, n : 2 * n], knots[:, 2 * n :]
+        for k in range(1, len(theta) - 1):
+            w[k] = robot.project(theta[k], w[k])
+        elapsed += time.perf_counter() - tic
+        result = _verify(robot, theta, w, a, h, target, target_radius, status, iterations, elapsed)
+        failure = _reject(result, limits, tol, target_radius, target, collision, com)
+        if failure is None:
+            return result
+    raise failure
+
+
+def _rollout(theta, w, a, h, target, radius) -> float:
+    """Distance [rad, max-norm, beyond ``radius``] to the target at the rest end of the
+    model rolled back from the last knot with the accelerations (reverse time: w → -w)."""
+    th, vel = theta[-1].copy(), w[-1].copy()
+    for k in range(len(a) - 2, -1, -1):
+        th = th - h * vel + h**2 / 3 * a[k + 1] + h**2 / 6 * a[k]
+        vel = vel - h / 2 * (a[k] + a[k + 1])
+    return float(max(np.max(np.abs(th - target)) - radius, 0.0))
+
+
+def _verify(robot, theta, w, a, h, target, radius, status, iterations, elapsed) -> SteerResult:
+    """The result with its residuals, computed with Pinocchio and numpy only."""
+    e_theta = theta[1:] - theta[:-1] - h * w[:-1] - h**2 / 3 * a[:-1] - h**2 / 6 * a[1:]
+    e_w = w[1:] - w[:-1] - h / 2 * (a[:-1] + a[1:])
+    wmax = max(np.max(np.linalg.norm(w, axis=1)), 1e-300)
+    rel = 0.0
+    for th_k, w_k in zip(theta, w, strict=True):
+        R = robot.reaction_matrix(th_k)
+        rel = max(rel, np.max(np.abs(R @ w_k)) / (np.linalg.norm(R, 2) * wmax))
+    return SteerResult(
+        theta=theta,
+        w=w,
+        a=a,
+        h=h,
+        residual=_rollout(theta, w, a, h, target, radius),
+        model_residual=float(max(np.max(np.abs(e_theta)), np.max(np.abs(e_w)))),
+        reactionless_residual=float(rel),
+        status=status,
+        iterations=iterations,
+        solve_time=elapsed,
+    )
+
+
+def _reject(result: SteerResult, limits, tol, radius, target, collision, com):
+    """Why a result is not acceptable (a SteeringFailed to raise), or None."""
+    residual = max(result.residual, result.model_residual)
+    if residual > tol:
+        return SteeringFailed(residual, f"{result.status}, but the residual exceeds tol {tol:.3g}")
+    if result.reactionless_residual > 1e-12:
+        return SteeringFailed(
+            residual, f"reactionless residual {result.reactionless_residual:.3g} after projection"
+        )
+    over = max(
+        np.max(limits.lower - result.theta),
+        np.max(result.theta - limits.upper),
+        np.max(np.abs(result.theta[0] - target)) - radius,
+        np.max(np.abs(result.w) - limits.velocity),
+        np.max(np.abs(result.a) - limits.acceleration),
+        np.max(np.abs(np.diff(result.a, axis=0)) - limits.jerk * result.h),
+    )
+    if over > 0:
+        return SteeringFailed(residual, f"limits exceeded by {over:.3g} after refinement")
+    if collision is not None:
+        hit = collision.first_collision(result.theta, com)
+        if hit is not None:
+            return SteeringFailed(residual, f"collision at knot {hit} of {result.n_knots}")
+    return None
