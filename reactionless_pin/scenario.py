@@ -146,8 +146,15 @@ _SIZES = {
 _UNIT_TOL = 1e-6
 
 
+def _repr(value: Any) -> str:
+    try:
+        return repr(value)
+    except (RecursionError, ValueError):  # nested too deep, or an int of > 4300 digits
+        return f"<{type(value).__name__} too deep or too large to print>"
+
+
 def _show(value: Any) -> str:
-    text = repr(value)
+    text = _repr(value)
     return f"{type(value).__name__} {text if len(text) <= 40 else text[:37] + '...'}"
 
 
@@ -167,11 +174,16 @@ class _Reader:
         allowed = _KEYS[kind]
         for name in value:
             if name not in allowed:
-                close = difflib.get_close_matches(name, allowed, n=1)
+                # TOML keys are strings; a dict may have any key.
+                close = (
+                    difflib.get_close_matches(name, allowed, n=1) if isinstance(name, str) else []
+                )
                 hint = f"did you mean {close[0]!r}? " if close else ""
+                shown = _repr(name)
+                leaf = name if isinstance(name, str) else shown
                 self.fail(
-                    f"{key}.{name}" if key else name,
-                    f"unknown key {name!r}; {hint}allowed keys of {where}: {', '.join(allowed)}",
+                    f"{key}.{leaf}" if key else leaf,
+                    f"unknown key {shown}; {hint}allowed keys of {where}: {', '.join(allowed)}",
                 )
         for name in required:
             if name not in value and kind:
@@ -188,9 +200,13 @@ class _Reader:
     def number(self, value: Any, key: str) -> float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             self.fail(key, f"must be a number, got {_show(value)}")
-        if not math.isfinite(value):
-            self.fail(key, f"must be finite, got {value}; give a real number")
-        return float(value)
+        try:
+            x = float(value)
+        except OverflowError:  # an int beyond the float range (TOML integers are unbounded)
+            self.fail(key, "must be finite, got an integer too large for a float")
+        if not math.isfinite(x):
+            self.fail(key, f"must be finite, got {x}; give a real number")
+        return x
 
     def positive(self, value: Any, key: str, zero_ok: bool = False) -> float:
         x = self.number(value, key)
@@ -252,6 +268,8 @@ def _robot(r: _Reader, data: Any, folder: Path) -> RobotSpec:
         urdf = resolve_urdf(r.string(t["urdf"], "robot.urdf"), relative_to=folder)
     except RobotError as exc:
         r.fail("robot.urdf", str(exc))
+    except OSError as exc:  # e.g. a name longer than the file system allows
+        r.fail("robot.urdf", f"cannot be looked up ({exc.strerror}); give a path to a .urdf file")
     ees = t["end_effectors"]
     if not isinstance(ees, list) or not ees:
         r.fail("robot.end_effectors", f"must be a non-empty list of frame names, got {_show(ees)}")
@@ -433,6 +451,8 @@ def load_scenario(path_or_name: str | Path) -> Scenario:
             data = tomllib.load(f)
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ScenarioError(path, "", f"is not valid TOML: {exc}; fix the syntax there") from exc
+    except (RecursionError, ValueError) as exc:  # tomllib: too deep, or an int of > 4300 digits
+        raise ScenarioError(path, "", f"cannot be read as TOML: {exc}") from exc
     return scenario_from_dict(data, path=path, folder=path.resolve().parent)
 
 
