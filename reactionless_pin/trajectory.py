@@ -141,7 +141,8 @@ class Trajectory:
         if not path.is_file():
             raise TrajectoryFileError(f"trajectory file {path} does not exist")
         try:
-            with np.load(path, allow_pickle=False) as data:
+            # Our own handle: numpy leaves the file open when the zip is corrupt.
+            with path.open("rb") as handle, np.load(handle, allow_pickle=False) as data:
                 missing = [k for k in _KEYS if k not in data.files]
                 if missing:
                     raise TrajectoryFileError(
@@ -152,9 +153,17 @@ class Trajectory:
             raise
         except Exception as exc:
             raise TrajectoryFileError(f"{path} is not a readable .npz file: {exc}") from exc
+        for key, value in arrays.items():
+            # numpy hands back the raw bytes of a member that is not a .npy array.
+            if not isinstance(value, np.ndarray):
+                raise TrajectoryFileError(f"{path}: '{key}' is not a .npy array")
+            if key not in ("joint_names", "meta") and value.dtype.kind not in "biuf":
+                raise TrajectoryFileError(
+                    f"{path}: '{key}' must be a real numeric array, got dtype {value.dtype}"
+                )
         try:
             meta = json.loads(str(arrays["meta"][()]))
-        except (ValueError, TypeError) as exc:
+        except (ValueError, TypeError, RecursionError) as exc:
             raise TrajectoryFileError(f"{path}: 'meta' is not a JSON string: {exc}") from exc
         if not isinstance(meta, dict):
             raise TrajectoryFileError(f"{path}: 'meta' must be a JSON object")
