@@ -321,7 +321,12 @@ class SpaceRobot:
     def project(self, theta: np.ndarray, theta_dot: np.ndarray) -> np.ndarray:
         """Nearest reactionless velocity ``P(θ) θ̇`` (least-norm correction)."""
         R = self.reaction_matrix(theta)
-        return theta_dot - R.T @ np.linalg.solve(R @ R.T, R @ theta_dot)
+        gram = R @ R.T
+        # Where R loses rank (e.g. a spatial robot whose arms line up) R Rᵀ is
+        # singular: fall back to the pseudo-inverse, the same projector.
+        if np.linalg.cond(gram) < 1e12:
+            return theta_dot - R.T @ np.linalg.solve(gram, R @ theta_dot)
+        return theta_dot - np.linalg.pinv(R) @ (R @ theta_dot)
 
     def null_space_dimension(self, theta: np.ndarray | None = None) -> int:
         """Dimension of the reactionless null space at θ (neutral if None)."""
