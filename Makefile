@@ -24,7 +24,7 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check reactionless_pin tests benchmarks
 	$(BIN)/ruff format --check reactionless_pin tests benchmarks
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n 2
 
 lint: $(STAMP)
 	$(BIN)/ruff check --fix reactionless_pin tests benchmarks
