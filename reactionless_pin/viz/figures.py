@@ -248,7 +248,15 @@ def plot_configurations(
     ax.set_ylabel(labels[1])
     if spatial:
         ax.set_zlabel(labels[2])
-        ax.set_aspect("equal")
+        # A cube around the data with a cubic box: equal scales on all three
+        # axes without squashing the short one ("equal" alone does).
+        lo = np.array([ax.get_xlim3d()[0], ax.get_ylim3d()[0], ax.get_zlim3d()[0]])
+        hi = np.array([ax.get_xlim3d()[1], ax.get_ylim3d()[1], ax.get_zlim3d()[1]])
+        centre, half = (lo + hi) / 2, (hi - lo).max() / 2
+        ax.set_xlim3d(centre[0] - half, centre[0] + half)
+        ax.set_ylim3d(centre[1] - half, centre[1] + half)
+        ax.set_zlim3d(centre[2] - half, centre[2] + half)
+        ax.set_box_aspect((1, 1, 1))
     else:
         ax.set_aspect("equal", adjustable="datalim")
         ax.autoscale_view()
