@@ -1,0 +1,1 @@
+"""Fuzz harnesses of the scenario and trajectory loaders (see fuzz/README.md)."""
