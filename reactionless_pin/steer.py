@@ -44,7 +44,15 @@ Two stages, so that IPOPT works on few knots:
 
 With ``coarse=False`` (or h ≥ COARSE_SPACING) stage 1 runs on the h grid itself
 with the bounds tightened by :data:`BOUND_MARGIN` only. IPOPT always runs with
-``bound_relax_factor = 0``, so its iterates never leave the bounds. Finally
+``bound_relax_factor = 0``, so its iterates never leave the bounds. The
+objective only regularises: IPOPT's optimality tolerance is loose and its
+objective scaled down (:data:`IPOPT_OPTIONS`), feasibility is tight, and an
+iterate that IPOPT did not finish (iteration limit) but that violates the
+constraints by less than :data:`REFINABLE` is refined and checked like any
+other. Only R w is nonlinear and it couples the (θ_k, w_k) of one knot, so the
+constraint Jacobian and the Hessian of the Lagrangian are assembled from one
+small SX block per knot (:func:`_derivatives`), several times faster than
+CasADi's generic derivatives of the same functions. Finally
 each interior w_k is projected exactly onto the null space
 (:meth:`SpaceRobot.project`, a round-off change after stage 2) and everything
 is checked again with Pinocchio (:meth:`SpaceRobot.reaction_matrix`),
@@ -64,13 +72,19 @@ the shortest rung on which the initial guess uses at most :data:`GUESS_USAGE`
 of the acceleration, jerk and velocity limits; on failure the next
 ``attempts - 1`` rungs are tried. A forbidden displacement d needs a loop of
 area ∝ d, so its duration grows like d^(1/4) and is seconds even for small d
-(planar robot, 1 rad/s², 0.05 rad: ~3 s).
+(planar robot, 1 rad/s², 0.05 rad: ~3.5 s). Where the Lie brackets are weak
+(some base-rotation directions of a spatial robot) the first-order loop is
+huge, the real solution leaves the neighbourhood of θ_s, and the solve needs
+long horizons and many iterations (tens of seconds at worst).
+
+Everything is deterministic: same inputs, same knots, bit for bit.
 """
 
 from __future__ import annotations
 
 import time
 import weakref
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import casadi as ca
@@ -95,7 +109,7 @@ COARSE_MARGIN = 0.03
 #: Relative tightening of the rate bounds when the NLP runs on the h grid itself.
 BOUND_MARGIN = 1e-6
 #: Largest fraction of a rate limit the initial guess may use on the chosen horizon.
-GUESS_USAGE = 0.8
+GUESS_USAGE = 0.6
 #: Weight ε of the velocity term of the objective [1/(rad/s)²].
 VELOCITY_WEIGHT = 1e-2
 #: Fraction of the horizon over which the loop's phase rate ramps up (and down).
@@ -116,6 +130,7 @@ IPOPT_OPTIONS = {
     "ipopt.tol": 1e-3,
     "ipopt.constr_viol_tol": 1e-9,
     "ipopt.max_iter": 200,
+    "ipopt.obj_scaling_factor": 1e-2,
 }
 _SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
@@ -357,8 +372,20 @@ def _to_scipy(M: ca.DM) -> sp.csc_matrix:
 
 #: Built solvers and refiners per symbolic robot, keyed by (class, N, spacing).
 _CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-#: Symbolic robots built on demand, per SpaceRobot.
-_SYMBOLIC: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+#: Symbolic robots built on demand for the last few SpaceRobot objects (a
+#: SymbolicRobot refers to its robot, so a weak mapping could never drop it).
+_SYMBOLIC: OrderedDict = OrderedDict()
+_SYMBOLIC_KEEP = 4
+
+
+def _symbolic_for(robot: SpaceRobot) -> SymbolicRobot:
+    sym = _SYMBOLIC.get(id(robot))
+    if sym is None or sym.robot is not robot:
+        sym = _SYMBOLIC[id(robot)] = SymbolicRobot(robot)
+        while len(_SYMBOLIC) > _SYMBOLIC_KEEP:
+            _SYMBOLIC.popitem(last=False)
+    _SYMBOLIC.move_to_end(id(robot))
+    return sym
 
 
 def _cached(kind, sym: SymbolicRobot, N: int, spacing: float):
@@ -479,20 +506,29 @@ def _usage(knots: np.ndarray, limits: Limits, H: float) -> float:
     )
 
 
-def _bounds(limits: Limits, H: float, coarse: bool, start_box):
-    """Knot bounds (3n,) and θ_0 bounds (n,) of the NLP, tightened (module docstring)."""
+def _bounds(limits: Limits, H: float, coarse: bool, target: np.ndarray, radius: float):
+    """Knot bounds (3n,) and θ_0 bounds (n,) of the NLP, tightened (module docstring).
+
+    θ_0 is the target itself, or a point of the box ``|θ_0 - target| ≤ radius``
+    (shrunk like the position bounds, so that the refinement stays inside).
+    """
     if coarse:
         keep = 1 - COARSE_MARGIN
         dv = limits.jerk * H**2 / 8  # overshoot of w between knots
         dq = limits.acceleration * H**2 / 8 + 1e-6  # overshoot of θ between knots
     else:
-        keep, dv, dq = 1 - BOUND_MARGIN, 0.0, 0.0
+        keep, dv, dq = 1 - BOUND_MARGIN, 0.0, 1e-9
     vel = limits.velocity * keep - dv
     acc = limits.acceleration * keep
     lo = np.concatenate([limits.lower + dq, -vel, -acc])
     hi = np.concatenate([limits.upper - dq, vel, acc])
-    lo0, hi0 = start_box
-    return (lo, hi), (np.maximum(lo0, limits.lower), np.minimum(hi0, limits.upper))
+    if radius == 0:
+        return (lo, hi), (target, target)
+    room = np.maximum(radius - dq, radius / 2)
+    return (lo, hi), (
+        np.maximum(target - room, lo[: target.size]),
+        np.minimum(target + room, hi[: target.size]),
+    )
 
 
 def _refine_grid(knots: np.ndarray, M: int, h: float, n: int) -> np.ndarray:
@@ -583,9 +619,7 @@ def steer(
     if collision is not None and com is None:
         raise ValueError("steer: a collision checker needs the system COM `com`")
     if symbolic is None:
-        symbolic = _SYMBOLIC.get(robot)
-        if symbolic is None:
-            symbolic = _SYMBOLIC[robot] = SymbolicRobot(robot)
+        symbolic = _symbolic_for(robot)
     n = robot.n
     end = KnotState(state.theta, -state.w if reverse_time else state.w, state.a)
     _check_state(robot, limits, end, "state")
@@ -603,16 +637,15 @@ def steer(
         own = max(
             np.max(np.abs(end.w) / limits.velocity), np.max(np.abs(end.a) / limits.acceleration)
         )
-        rungs = [N for N in HORIZONS if N >= 2]
         fits = (
             _usage(_guess(start, end, N, H, loop), limits, H) <= max(GUESS_USAGE, own)
-            for N in rungs
+            for N in HORIZONS
         )
-        first = next((i for i, ok in enumerate(fits) if ok), len(rungs) - 1)
-        ladder = rungs[first : first + attempts]
+        first = next((i for i, ok in enumerate(fits) if ok), len(HORIZONS) - 1)
+        ladder = list(HORIZONS[first : first + attempts])
 
     s1 = np.concatenate([end.theta, end.w, end.a])
-    bounds = _bounds(limits, H, M > 1, box)
+    bounds = _bounds(limits, H, M > 1, target, target_radius)
     elapsed, failure = 0.0, SteeringFailed(np.inf, "no horizon tried")
     for N in ladder:
         nlp = _cached(_NLP, symbolic, N, H)
@@ -629,7 +662,12 @@ def steer(
             failure = SteeringFailed(_rollout(theta, w, a, H, target, target_radius), status)
             continue
         knots = _refine_grid(knots, M, h, n)
-        refiner.refine(knots, s1, free_start=target_radius > 0)
+        try:
+            refiner.refine(knots, s1, free_start=target_radius > 0)
+        except RuntimeError as exc:  # SuperLU: singular J Jᵀ (constraints not independent)
+            elapsed += time.perf_counter() - tic
+            failure = SteeringFailed(np.inf, f"{status}, refinement failed: {exc}")
+            continue
         theta, w, a = knots[:, :n], knots[:, n : 2 * n], knots[:, 2 * n :]
         for k in range(1, len(theta) - 1):
             w[k] = robot.project(theta[k], w[k])

@@ -1,0 +1,282 @@
+"""Exact reactionless steering (steer.py), checked independently of the solver.
+
+Every result is verified here with numpy and Pinocchio only: the two update
+equations of the discrete model, the roll-out distance to the target, R(θ) w at
+every knot, the base angular velocity from the CRBA momentum equations, and
+every limit without any relaxation.
+"""
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from reactionless_pin.errors import SteeringFailed
+from reactionless_pin.extend import Extender
+from reactionless_pin.limits import Limits
+from reactionless_pin.robot import SpaceRobot
+from reactionless_pin.steer import _NLP, KnotState, steer
+from reactionless_pin.symbolic import SymbolicRobot
+
+START = np.array([2.3562, -1.5708, -1.5708, -2.3562, 1.5708, 1.5708])
+H = 0.01
+
+
+def orthogonal_pair_urdf(length=0.8, mass=10.0, base_mass=350.0, half=0.7) -> str:
+    """Two orthogonal 3R arms (axes z, then y, then z after a 90° twist) on a cubic bus."""
+    ixx = mass * 2 * 0.1**2 / 12
+    iyy = mass * (length**2 + 0.1**2) / 12
+    ib = base_mass * 2 * (2 * half) ** 2 / 12
+
+    def link(name):
+        return (
+            f'  <link name="{name}"><inertial><origin xyz="{length / 2} 0 0"/>'
+            f'<mass value="{mass}"/><inertia ixx="{ixx:.6g}" ixy="0" ixz="0" iyy="{iyy:.6g}" '
+            f'iyz="0" izz="{iyy:.6g}"/></inertial></link>\n'
+        )
+
+    def joint(name, parent, child, xyz, rpy, axis):
+        return (
+            f'  <joint name="{name}" type="revolute"><parent link="{parent}"/>'
+            f'<child link="{child}"/><origin xyz="{xyz}" rpy="{rpy}"/><axis xyz="{axis}"/>'
+            f'<limit lower="-3.1416" upper="3.1416" velocity="1.0" effort="50"/></joint>\n'
+        )
+
+    text = (
+        '<?xml version="1.0"?>\n<robot name="orthogonal_pair">\n'
+        f'  <link name="bus"><inertial><origin xyz="0 0 0"/><mass value="{base_mass}"/>'
+        f'<inertia ixx="{ib:.6g}" ixy="0" ixz="0" iyy="{ib:.6g}" iyz="0" izz="{ib:.6g}"/>'
+        "</inertial></link>\n"
+    )
+    for arm, (y, yaw) in {"left": (half, 0.0), "right": (-half, np.pi)}.items():
+        text += joint(f"{arm}_1", "bus", f"{arm}_l1", f"0 {y} 0", f"0 0 {yaw}", "0 0 1")
+        text += link(f"{arm}_l1")
+        text += joint(f"{arm}_2", f"{arm}_l1", f"{arm}_l2", f"{length} 0 0", "0 -1.5708 0", "0 1 0")
+        text += link(f"{arm}_l2")
+        text += joint(f"{arm}_3", f"{arm}_l2", f"{arm}_l3", f"{length} 0 0", "0 0 1.5708", "0 0 1")
+        text += link(f"{arm}_l3")
+    return text + "</robot>\n"
+
+
+@pytest.fixture(scope="module")
+def planar():
+    robot = SpaceRobot.from_urdf("planar_dual_arm")
+    return robot, Limits.for_robot(robot, 1.0, 10.0)
+
+
+@pytest.fixture(scope="module")
+def spatial(tmp_path_factory):
+    path = tmp_path_factory.mktemp("urdf") / "orthogonal_pair.urdf"
+    path.write_text(orthogonal_pair_urdf())
+    robot = SpaceRobot.from_urdf(path)
+    return robot, Limits.for_robot(robot, 1.0, 10.0)
+
+
+def at_rest(theta):
+    return KnotState(np.asarray(theta, float), np.zeros(len(theta)), np.zeros(len(theta)))
+
+
+def base_angular_velocity(robot, theta, w):
+    """Base twist with zero momentum from the CRBA 6x6 base block (independent of R)."""
+    q = robot.configuration(theta)
+    M = pin.crba(robot.model, robot.data, q)
+    idx = [robot.model.joints[robot.model.getJointId(j)].idx_v for j in robot.joint_names]
+    twist = -np.linalg.solve(M[:6, :6], M[:6, idx] @ w)
+    return twist[3:]
+
+
+def check(robot, limits, result, target, end: KnotState):
+    """Every property of a steering result, recomputed here; returns the measured values."""
+    theta, w, a = result.theta, result.w, result.a
+    # The rest end and the tree end are exact: they are not variables of the solve.
+    assert np.array_equal(theta[0], target)
+    assert not np.any(w[0]) and not np.any(a[0])
+    assert np.array_equal(theta[-1], end.theta)
+    assert np.array_equal(w[-1], -end.w) and np.array_equal(a[-1], end.a)
+    # Model equations: after the Gauss-Newton refinement and the projection they
+    # hold to round-off of the positions (|θ| ~ 3 rad: ~1e-15); 1e-10 leaves room.
+    e_theta = theta[1:] - theta[:-1] - H * w[:-1] - H**2 / 3 * a[:-1] - H**2 / 6 * a[1:]
+    e_w = w[1:] - w[:-1] - H / 2 * (a[:-1] + a[1:])
+    assert np.abs(e_theta).max() < 1e-10 and np.abs(e_w).max() < 1e-10
+    # Roll the model back from the tree state with the accelerations alone: it
+    # arrives at the target at rest (errors accumulate over N ~ 500 knots: 1e-8).
+    th, vel = theta[-1].copy(), w[-1].copy()
+    for k in range(len(a) - 2, -1, -1):
+        th = th - H * vel + H**2 / 3 * a[k + 1] + H**2 / 6 * a[k]
+        vel = vel - H / 2 * (a[k] + a[k + 1])
+    assert np.abs(th - target).max() < 1e-8 and np.abs(vel).max() < 1e-8
+    # Reactionless at every knot: w_k is projected exactly on the null space of
+    # Pinocchio's R(θ_k), so |R w| is round-off of ‖R‖ ‖w‖ (~1e-16); 1e-10 leaves
+    # room for the conditioning of the projection.
+    wmax = np.linalg.norm(w, axis=1).max()
+    rel = max(
+        np.abs(robot.reaction_matrix(t) @ v).max()
+        / (np.linalg.norm(robot.reaction_matrix(t), 2) * wmax)
+        for t, v in zip(theta, w, strict=True)
+    )
+    assert rel < 1e-10
+    # The base does not rotate (full momentum equations, not R): round-off again.
+    omega = max(
+        np.abs(base_angular_velocity(robot, t, v)).max() for t, v in zip(theta, w, strict=True)
+    )
+    assert omega < 1e-12
+    # Limits, exactly as given (no relaxation).
+    assert np.all(np.abs(a) <= limits.acceleration)
+    assert np.all(np.abs(np.diff(a, axis=0)) <= limits.jerk * H)
+    assert np.all(np.abs(w) <= limits.velocity)
+    assert np.all(theta >= limits.lower) and np.all(theta <= limits.upper)
+    assert result.residual < 1e-9 and result.model_residual < 1e-10
+    assert result.reactionless_residual < 1e-12
+    return rel
+
+
+def test_forbidden_displacement_needs_a_loop_and_is_reached_exactly(planar):
+    robot, limits = planar
+    R = robot.reaction_matrix(START)[0]
+    state = at_rest(START + 0.15 * R / np.linalg.norm(R))
+    # Projected descent cannot start: the error lies (almost) along the forbidden direction.
+    error = START - state.theta
+    assert np.linalg.norm(robot.null_space_projector(state.theta) @ error) < 0.05 * np.linalg.norm(
+        error
+    )
+    result = steer(robot, limits, state, START)
+    check(robot, limits, result, START, state)
+    # It had to move far away from the straight line: a loop.
+    assert np.abs(result.theta - START).max() > 0.2
+
+
+def test_moving_tree_state(planar):
+    """A node of the planner's reverse-time tree: moving, accelerating, reactionless."""
+    robot, limits = planar
+    rng = np.random.default_rng(2)
+    d = rng.normal(size=robot.n)
+    node = at_rest(START + 0.3 * d / np.linalg.norm(d))
+    extender = Extender(robot, limits, h=H)
+    for _ in range(3):
+        node = extender.extend(node, START).last()
+    assert np.abs(node.w).max() > 0.05 and np.abs(node.a).max() > 0.05
+    result = steer(robot, limits, node, START)
+    check(robot, limits, result, START, node)
+
+
+def test_forward_time_state_and_determinism(planar):
+    robot, limits = planar
+    rng = np.random.default_rng(3)
+    d = rng.normal(size=robot.n)
+    node = at_rest(START + 0.05 * d / np.linalg.norm(d))
+    node = Extender(robot, limits, h=H).extend(node, START).last()
+    forward = KnotState(node.theta, -node.w, node.a)
+    first = steer(robot, limits, node, START)
+    again = steer(robot, limits, forward, START, reverse_time=False)
+    for name in ("theta", "w", "a"):
+        assert np.array_equal(getattr(first, name), getattr(again, name))
+
+
+def test_fine_grid_solve_without_coarse_stage(planar):
+    robot, limits = planar
+    rng = np.random.default_rng(4)
+    d = rng.normal(size=robot.n)
+    state = at_rest(START + 0.05 * d / np.linalg.norm(d))
+    result = steer(robot, limits, state, START, coarse=False, horizon=185, attempts=1)
+    check(robot, limits, result, START, state)
+    assert result.n_knots == 186
+
+
+def test_spatial_robot_from_ten_degrees(spatial):
+    robot, limits = spatial
+    assert not robot.planar and robot.null_space_dimension() == 3
+    start = np.array([2.3562, -0.2618, -2.8798, 0.7854, -0.2618, -0.2618])
+    rng = np.random.default_rng(0)
+    d = rng.normal(size=robot.n)
+    state = at_rest(start + np.deg2rad(10) * d / np.linalg.norm(d))
+    result = steer(robot, limits, state, start)
+    check(robot, limits, result, start, state)
+
+
+def test_stop_within_radius(planar):
+    """The paper's tolerance (planner option): rest anywhere within the radius."""
+    robot, limits = planar
+    rng = np.random.default_rng(5)
+    d = rng.normal(size=robot.n)
+    node = at_rest(START + 0.02 * d / np.linalg.norm(d))
+    node = Extender(robot, limits, h=H).extend(node, START).last()
+    result = steer(robot, limits, node, START, target_radius=0.03)
+    assert np.abs(result.theta[0] - START).max() <= 0.03
+    assert not np.any(result.w[0]) and not np.any(result.a[0])
+    assert result.residual == 0.0
+
+
+def test_collision_checker_sees_every_knot_and_rejects(planar):
+    robot, limits = planar
+    state = at_rest(START + 0.02)
+
+    class Recorder:
+        def __init__(self, hit):
+            self.hit, self.calls = hit, []
+
+        def first_collision(self, thetas, com):
+            self.calls.append((thetas.copy(), np.array(com)))
+            return self.hit
+
+    free = Recorder(None)
+    com = np.array([0.1, 0.2, 0.0])
+    result = steer(robot, limits, state, START, collision=free, com=com)
+    assert np.array_equal(free.calls[-1][0], result.theta)
+    assert np.array_equal(free.calls[-1][1], com)
+    blocked = Recorder(7)
+    with pytest.raises(SteeringFailed, match="collision at knot 7"):
+        steer(robot, limits, state, START, collision=blocked, com=com)
+    assert len(blocked.calls) == 3  # one per attempted horizon
+    with pytest.raises(ValueError, match="com"):
+        steer(robot, limits, state, START, collision=free)
+
+
+def test_target_outside_joint_limits_raises(planar):
+    robot, limits = planar
+    target = START.copy()
+    target[0] = 3.2  # beyond the URDF limit pi
+    with pytest.raises(SteeringFailed, match="target outside the limits"):
+        steer(robot, limits, at_rest(START), target)
+
+
+def test_horizon_too_short_for_tiny_limits_raises(planar):
+    robot, _ = planar
+    tiny = Limits.for_robot(robot, 0.01, 0.1)
+    with pytest.raises(SteeringFailed) as info:
+        steer(robot, tiny, at_rest(START + 0.05), START, horizon=50, attempts=1)
+    assert info.value.residual > 1e-6
+
+
+def test_state_that_rotates_the_base_raises(planar):
+    robot, limits = planar
+    R = robot.reaction_matrix(START)[0]
+    with pytest.raises(SteeringFailed, match="not reactionless"):
+        steer(
+            robot, limits, KnotState(START + 0.01, 0.01 * R / np.linalg.norm(R), np.zeros(6)), START
+        )
+
+
+def test_block_derivatives_equal_casadi_automatic(spatial):
+    """The block-assembled Jacobian and Hessian given to IPOPT are CasADi's own derivatives."""
+    robot, _ = spatial
+    nlp = _NLP(SymbolicRobot(robot), 12, 0.05)
+    oracle = nlp.solver.oracle()  # (x, p) -> (f, g)
+    x, p = ca.MX.sym("x", oracle.size1_in(0)), ca.MX.sym("p", oracle.size1_in(1))
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", oracle.size1_out(1))
+    f, g = oracle(x, p)
+    lagrangian = lam_f * f + ca.dot(lam_g, g)
+    hessian = ca.Function("h", [x, p, lam_f, lam_g], [ca.triu(ca.hessian(lagrangian, x)[0])])
+    jacobian = ca.Function("j", [x, p], [g, ca.jacobian(g, x)])
+    rng = np.random.default_rng(7)
+    xv, pv = rng.normal(size=x.shape[0]), rng.uniform(0.5, 2, p.shape[0])
+    args = (xv, pv, 0.7, rng.normal(size=g.shape[0]))
+    pairs = [
+        (nlp.solver.get_function("nlp_hess_l")(*args), hessian(*args)),
+        (nlp.solver.get_function("nlp_jac_g")(xv, pv)[1], jacobian(xv, pv)[1]),
+        (nlp.solver.get_function("nlp_jac_g")(xv, pv)[0], jacobian(xv, pv)[0]),
+    ]
+    for ours, ref in pairs:
+        ours, ref = np.asarray(ca.densify(ours)), np.asarray(ca.densify(ref))
+        # same derivatives, evaluated in a different order: round-off apart
+        assert np.abs(ours - ref).max() <= 1e-12 * np.abs(ref).max()
+        assert np.abs(ref).max() > 0
