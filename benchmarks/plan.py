@@ -4,7 +4,8 @@ Usage:
     .venv/bin/python benchmarks/plan.py [--seeds 20] [--scenarios planar_table1 ...]
 
 Writes benchmarks/results/plan.md (assembled into benchmarks/RESULTS.md by
-benchmarks/report.py). Each run is a fresh plan_scenario() call in this process;
+benchmarks/report.py). The per-run rows are kept in benchmarks/results/plan.json,
+so that rerunning some scenarios (``--scenarios``) keeps the others' rows. Each run is a fresh plan_scenario() call in this process;
 the first run of a scenario also pays one-off costs (CasADi solver build), which
 is why the median is quoted.
 """
@@ -12,6 +13,7 @@ is why the median is quoted.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from pathlib import Path
@@ -105,11 +107,22 @@ def main() -> None:
     parser.add_argument("--scenarios", nargs="*", default=None)
     args = parser.parse_args()
     names = args.scenarios or builtin_scenarios()
-    results = [run(name, args.seeds or DEFAULT_SEEDS.get(name, 20)) for name in names]
+    cache = RESULTS / "plan.json"
+    stored = json.loads(cache.read_text()) if cache.is_file() else {}
+    for name in names:
+        stored[name] = run(name, args.seeds or DEFAULT_SEEDS.get(name, 20))
+        stored[name]["machine"] = machine_line()
+        RESULTS.mkdir(exist_ok=True)
+        cache.write_text(json.dumps(stored, indent=1))
+    results = [stored[name] for name in builtin_scenarios() if name in stored]
+    machines = sorted({res["machine"] for res in results})
     text = (
         "## Planning (`benchmarks/plan.py`)\n\n"
-        f"Machine: {machine_line()}\n\n"
-        f"Command: `.venv/bin/python benchmarks/plan.py`\n\n{table(results)}\n"
+        + "".join(f"Machine: {m}\n\n" for m in machines)
+        + "Command: `.venv/bin/python benchmarks/plan.py [--scenarios NAME ...]`; planning time "
+        "is `PlanResult.elapsed` (CasADi solver builds of the first run of a scenario "
+        "included), success means the independent check passed.\n\n"
+        f"{table(results)}\n"
     )
     failures = [
         (res["name"], r["seed"], r["why"]) for res in results for r in res["rows"] if "why" in r
