@@ -6,8 +6,9 @@ Usage:
 Writes benchmarks/results/plan.md (assembled into benchmarks/RESULTS.md by
 benchmarks/report.py). The per-run rows are kept in benchmarks/results/plan.json,
 so that rerunning some scenarios (``--scenarios``) keeps the others' rows.
-Each run is a fresh plan_scenario() call in this process; the first run of a scenario also pays one-off costs (CasADi solver build), which
-is why the median is quoted.
+Each run is a fresh plan_scenario() call in this process; the first run of a
+scenario also pays one-off costs (CasADi solver build), which is why the median
+is quoted.
 """
 
 from __future__ import annotations
