@@ -30,6 +30,10 @@ lint: $(STAMP)
 	$(BIN)/ruff check --fix reactionless_pin tests benchmarks
 	$(BIN)/ruff format reactionless_pin tests benchmarks
 
+fuzz: $(STAMP)
+	$(BIN)/python fuzz/fuzz_scenario.py --count 10000
+	$(BIN)/python fuzz/fuzz_trajectory.py --count 10000
+
 bench: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[bench]'
 	$(BIN)/python benchmarks/plan.py
