@@ -40,7 +40,10 @@ Two stages, so that IPOPT works on few knots:
    The correction is tiny but not zero (~1e-3 of the acceleration limit), so
    the coarse NLP runs on limits tightened by :data:`COARSE_MARGIN`, and its
    velocity and position bounds also by the largest overshoot of a knot-bounded
-   constant-jerk segment (j_max H²/8 and a_max H²/8).
+   constant-jerk segment (j_max H²/8 and a_max H²/8). Near a dynamic
+   singularity of R (σ_min(R) ≪ ‖R‖) the correction is amplified and can still
+   cross a limit; the NLP is then solved once more on the h grid itself,
+   starting from the refined knots (a few iterations).
 
 With ``coarse=False`` (or h ≥ COARSE_SPACING) stage 1 runs on the h grid itself
 with the bounds tightened by :data:`BOUND_MARGIN` only. IPOPT always runs with
@@ -72,10 +75,11 @@ the shortest rung on which the initial guess uses at most :data:`GUESS_USAGE`
 of the acceleration, jerk and velocity limits; on failure the next
 ``attempts - 1`` rungs are tried. A forbidden displacement d needs a loop of
 area ∝ d, so its duration grows like d^(1/4) and is seconds even for small d
-(planar robot, 1 rad/s², 0.05 rad: ~3.5 s). Where the Lie brackets are weak
-(some base-rotation directions of a spatial robot) the first-order loop is
-huge, the real solution leaves the neighbourhood of θ_s, and the solve needs
-long horizons and many iterations (tens of seconds at worst).
+(planar robot at 1 rad/s²: at least ~2.5 s for 0.05 rad, ~3.5 s for 0.15 rad).
+Where the Lie brackets are weak (some base-rotation directions of a spatial
+robot) the first-order loop is huge, the real solution leaves the
+neighbourhood of θ_s, and the solve needs long horizons and many iterations
+(tens of seconds at worst).
 
 Everything is deterministic: same inputs, same knots, bit for bit.
 """
@@ -120,7 +124,8 @@ REFINABLE = 1e-6
 #: Gauss-Newton iterations of the refinement.
 NEWTON_STEPS = 8
 
-#: IPOPT: loose optimality (the objective only regularises), tight feasibility.
+#: IPOPT: loose optimality and a down-scaled objective (it only regularises: the
+#: solver then heads for feasibility), tight feasibility, strict bounds.
 IPOPT_OPTIONS = {
     "ipopt.print_level": 0,
     "ipopt.sb": "yes",
@@ -133,6 +138,10 @@ IPOPT_OPTIONS = {
     "ipopt.obj_scaling_factor": 1e-2,
 }
 _SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+class _LimitsExceeded(SteeringFailed):
+    """A refined motion that left a limit (handled inside :func:`steer`)."""
 
 
 @dataclass(frozen=True)
@@ -160,6 +169,8 @@ class SteerResult:
             and accepted if it passes every check: the objective only regularises.
         iterations: IPOPT iterations of the successful attempt.
         solve_time: Wall time of all attempts, NLP construction excluded [s].
+            IPOPT iterations and time include the fallback solve on the h grid
+            when the refinement of a coarse solution left a limit.
     """
 
     theta: np.ndarray
@@ -646,34 +657,53 @@ def steer(
 
     s1 = np.concatenate([end.theta, end.w, end.a])
     bounds = _bounds(limits, H, M > 1, target, target_radius)
-    elapsed, failure = 0.0, SteeringFailed(np.inf, "no horizon tried")
-    for N in ladder:
-        nlp = _cached(_NLP, symbolic, N, H)
-        refiner = _cached(_Refiner, symbolic, N * M, h)
+    t0 = time.perf_counter()
+    built = 0.0  # NLP construction time, excluded from solve_time
+
+    def cached(kind, N, spacing):
+        nonlocal built
         tic = time.perf_counter()
-        knots, status, iterations, violation = nlp.solve(
+        out = _cached(kind, symbolic, N, spacing)
+        built += time.perf_counter() - tic
+        return out
+
+    def finish(knots, status, iterations):
+        """Refine h-grid knots, project, verify: (result, None) or (None, failure)."""
+        try:
+            cached(_Refiner, len(knots) - 1, h).refine(knots, s1, free_start=target_radius > 0)
+        except RuntimeError as exc:  # SuperLU: singular J Jᵀ (constraints not independent)
+            return None, SteeringFailed(np.inf, f"{status}, refinement failed: {exc}")
+        theta, w, a = knots[:, :n], knots[:, n : 2 * n], knots[:, 2 * n :]
+        for k in range(1, len(theta) - 1):
+            w[k] = robot.project(theta[k], w[k])
+        elapsed = time.perf_counter() - t0 - built
+        result = _verify(robot, theta, w, a, h, target, target_radius, status, iterations, elapsed)
+        return result, _reject(result, limits, tol, target_radius, target, collision, com)
+
+    failure = SteeringFailed(np.inf, "no horizon tried")
+    for N in ladder:
+        knots, status, iterations, violation = cached(_NLP, N, H).solve(
             _guess(start, end, N, H, loop), s1, bounds, limits.jerk
         )
         # any nearly feasible iterate is worth refining: the checks decide, not
         # IPOPT's optimality test (the objective only regularises)
         if status not in _SUCCESS and not violation <= REFINABLE:
-            elapsed += time.perf_counter() - tic
             theta, w, a = knots[:, :n], knots[:, n : 2 * n], knots[:, 2 * n :]
             failure = SteeringFailed(_rollout(theta, w, a, H, target, target_radius), status)
             continue
-        knots = _refine_grid(knots, M, h, n)
-        try:
-            refiner.refine(knots, s1, free_start=target_radius > 0)
-        except RuntimeError as exc:  # SuperLU: singular J Jᵀ (constraints not independent)
-            elapsed += time.perf_counter() - tic
-            failure = SteeringFailed(np.inf, f"{status}, refinement failed: {exc}")
-            continue
-        theta, w, a = knots[:, :n], knots[:, n : 2 * n], knots[:, 2 * n :]
-        for k in range(1, len(theta) - 1):
-            w[k] = robot.project(theta[k], w[k])
-        elapsed += time.perf_counter() - tic
-        result = _verify(robot, theta, w, a, h, target, target_radius, status, iterations, elapsed)
-        failure = _reject(result, limits, tol, target_radius, target, collision, com)
+        result, failure = finish(_refine_grid(knots, M, h, n), status, iterations)
+        if isinstance(failure, _LimitsExceeded) and M > 1:
+            # Near a dynamic singularity of R the refinement's correction can
+            # exceed the coarse margins: solve on the h grid from the refined knots.
+            fine_bounds = _bounds(limits, h, False, target, target_radius)
+            knots, status, more, violation = cached(_NLP, N * M, h).solve(
+                np.hstack([result.theta, result.w, result.a]),
+                s1,
+                fine_bounds,
+                limits.jerk,
+            )
+            if status in _SUCCESS or violation <= REFINABLE:
+                result, failure = finish(knots, status, iterations + more)
         if failure is None:
             return result
     raise failure
@@ -730,7 +760,7 @@ def _reject(result: SteerResult, limits, tol, radius, target, collision, com):
         np.max(np.abs(np.diff(result.a, axis=0)) - limits.jerk * result.h),
     )
     if over > 0:
-        return SteeringFailed(residual, f"limits exceeded by {over:.3g} after refinement")
+        return _LimitsExceeded(residual, f"limits exceeded by {over:.3g} after refinement")
     if collision is not None:
         hit = collision.first_collision(result.theta, com)
         if hit is not None:

@@ -86,7 +86,7 @@ def base_angular_velocity(robot, theta, w):
 
 
 def check(robot, limits, result, target, end: KnotState):
-    """Every property of a steering result, recomputed here; returns the measured values."""
+    """Every property of a steering result, recomputed here; returns the relative R w residual."""
     theta, w, a = result.theta, result.w, result.a
     # The rest end and the tree end are exact: they are not variables of the solve.
     assert np.array_equal(theta[0], target)
@@ -180,6 +180,29 @@ def test_fine_grid_solve_without_coarse_stage(planar):
     result = steer(robot, limits, state, START, coarse=False, horizon=185, attempts=1)
     check(robot, limits, result, START, state)
     assert result.n_knots == 186
+
+
+def test_refinement_past_a_limit_falls_back_to_the_fine_grid(planar, monkeypatch):
+    """Without coarse margins the exact refinement of a limit-saturating coarse motion
+    leaves the limits; steer then solves on the h grid from the refined knots."""
+    import reactionless_pin.steer as steer_module
+
+    robot, limits = planar
+    monkeypatch.setattr(steer_module, "COARSE_MARGIN", 0.0)
+    spacings = []
+    solve = steer_module._NLP.solve
+
+    def spy(self, *args, **kwargs):
+        spacings.append(self.H)
+        return solve(self, *args, **kwargs)
+
+    monkeypatch.setattr(steer_module._NLP, "solve", spy)
+    R = robot.reaction_matrix(START)[0]
+    state = at_rest(START + 0.05 * R / np.linalg.norm(R))
+    result = steer(robot, limits, state, START, horizon=250, attempts=1)
+    assert spacings == [0.05, H]
+    check(robot, limits, result, START, state)
+    assert np.abs(result.a).max() > 0.999  # the motion does use the whole acceleration range
 
 
 def test_spatial_robot_from_ten_degrees(spatial):
