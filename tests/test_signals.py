@@ -155,10 +155,14 @@ def test_failing_writers_leave_nothing(workdir, args):
 def _handles_sigterm(pid: int) -> bool:
     """Whether the process has installed its SIGTERM handler (cli.main did, after parsing)."""
     status = Path(f"/proc/{pid}/status").read_text()
-    caught = int(
-        next(line for line in status.splitlines() if line.startswith("SigCgt:")).split()[1], 16
-    )
-    return bool(caught & (1 << (signal.SIGTERM - 1)))
+    caught = next(line for line in status.splitlines() if line.startswith("SigCgt:"))
+    return bool(int(caught.split()[1], 16) & (1 << (signal.SIGTERM - 1)))
+
+
+def _cpu_seconds(pid: int) -> float:
+    """CPU time (user + system) the process has used [s]."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 @pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs Linux /proc")
@@ -169,7 +173,6 @@ def test_interrupted_planner_exits_promptly_and_writes_nothing(tmp_path, signum)
     text = text.replace("acceleration = 1.0", "acceleration = 0.05")
     (tmp_path / "slow.toml").write_text(text.replace("jerk = 10.0", "jerk = 0.2"))
     before = listing(tmp_path)
-    start = time.monotonic()
     proc = subprocess.Popen(
         [str(REACTIONLESS), "plan", "slow.toml", "--out", "plan.npz", "--json"],
         cwd=tmp_path,
@@ -179,9 +182,11 @@ def test_interrupted_planner_exits_promptly_and_writes_nothing(tmp_path, signum)
         text=True,
     )
     try:
-        # Mid-run: past the start-up (the SIGTERM handler is in place) and 1.5 s in.
+        # Mid-run, whatever the machine's load: 1.5 s of CPU time, of which start-up up
+        # to the planner's first nodes takes ~0.85 s. (Earlier, during the lazy imports of
+        # `plan`, trimesh's `except BaseException` import guards swallow the interrupt.)
         while proc.poll() is None and not (
-            _handles_sigterm(proc.pid) and time.monotonic() - start >= 1.5
+            _handles_sigterm(proc.pid) and _cpu_seconds(proc.pid) >= 1.5
         ):
             time.sleep(0.05)
         assert proc.poll() is None, proc.communicate()  # still planning
