@@ -22,8 +22,8 @@ demo: $(STAMP)
 	@echo "replay: $(CURDIR)/out/planar_table1.html (open it in a browser)"
 
 test: $(STAMP)
-	$(BIN)/ruff check reactionless_pin tests benchmarks
-	$(BIN)/ruff format --check reactionless_pin tests benchmarks
+	$(BIN)/ruff check reactionless_pin tests benchmarks fuzz
+	$(BIN)/ruff format --check reactionless_pin tests benchmarks fuzz
 	$(BIN)/python -m pytest -q -n 2
 
 lint: $(STAMP)

@@ -29,6 +29,7 @@ def _progress_bar(enabled: bool, time_limit: float):
     bar = tqdm(total=None, unit=" nodes", file=sys.stderr, leave=False, dynamic_ncols=True)
 
     def update(nodes: int, best: float, elapsed: float) -> None:
+        check_interrupt()
         bar.n = nodes
         bar.set_postfix_str(f"best {best:.4f} rad, {elapsed:.1f}/{time_limit:.0f} s", refresh=False)
         bar.refresh()
@@ -41,11 +42,18 @@ def cmd_plan(args) -> int:
 
     quiet = args.quiet or args.json or not sys.stderr.isatty()
     bar, update = _progress_bar(not quiet, 60.0)
+
+    def progress(nodes: int, best: float, elapsed: float) -> None:
+        check_interrupt()
+        if update is not None:
+            update(nodes, best, elapsed)
+
     try:
-        outcome = plan_scenario(args.scenario, seed=args.seed, progress=update)
+        outcome = plan_scenario(args.scenario, seed=args.seed, progress=progress)
     finally:
         if bar is not None:
             bar.close()
+    check_interrupt()
     outcome.trajectory.save(args.out)
     if args.json:
         print(json.dumps(outcome.summary(str(args.out)), indent=2, default=_json_default))
@@ -100,6 +108,7 @@ def cmd_retime(args) -> int:
         enforce_jerk=not args.no_jerk,
         original=args.trajectory.resolve(),
     )
+    check_interrupt()
     result.trajectory.save(args.out)
     scaling = result.scaling
     summary = {
@@ -284,17 +293,43 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: Set by SIGINT/SIGTERM. Some libraries swallow KeyboardInterrupt (trimesh's
+#: optional imports, CasADi during an IPOPT solve), so long commands also poll it.
+_interrupted = False
+
+
 def _on_signal(signum, frame):
+    global _interrupted
+    _interrupted = True
     raise KeyboardInterrupt
+
+
+def check_interrupt() -> None:
+    """Raise KeyboardInterrupt if a signal arrived, even if a library swallowed it."""
+    if _interrupted:
+        raise KeyboardInterrupt
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``reactionless`` console script."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    signal.signal(signal.SIGTERM, _on_signal)
+    global _interrupted
+    _interrupted = False
+    previous = {sig: signal.signal(sig, _on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
-        return args.func(args)
+        return _run(args)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _run(args) -> int:
+    """Run a parsed command; map errors to one line and an exit code."""
+    try:
+        code = args.func(args)
+        check_interrupt()
+        return code
     except KeyboardInterrupt:
         print("reactionless: interrupted; no output written", file=sys.stderr)
         return 130
@@ -302,6 +337,9 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.close()
         return 0
     except ReactionlessError as exc:
+        if _interrupted:  # a solver turned the interrupt into a failure
+            print("reactionless: interrupted; no output written", file=sys.stderr)
+            return 130
         if args.debug:
             traceback.print_exc()
         print(f"reactionless: error: {_one_line(exc)}", file=sys.stderr)

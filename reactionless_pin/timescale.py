@@ -654,7 +654,7 @@ def _build_nlp(cfg: _Settings, grid: _Grid, active: np.ndarray, minimise_time: b
     for c in np.flatnonzero(active.any(axis=0)):
         idx = np.flatnonzero(active[:, c])
         seg = grid.seg[idx].tolist()
-        a = slopes[seg]
+        a = slopes[seg, 0]
         rho = rho_n[seg] + a * ca.DM(grid.u[idx])
         if c == n:  # velocity: ρ ≥ rate_min, linear
             g.append(rho)

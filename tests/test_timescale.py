@@ -394,3 +394,26 @@ def test_boundaries_are_spread_without_maxima():
     t = np.arange(201) * H
     ev = PathEvaluator(t, np.outer(t**2, [1.0]), np.outer(2 * t, [1.0]), np.full((201, 1), 2.0))
     np.testing.assert_allclose(select_boundaries(ev, 5), np.linspace(0, 2, 5), atol=1e-12)
+
+
+def test_single_segment_k2_solves_or_fails_cleanly(planar_robot):
+    """k = 2 is one segment with a linear rate (it crashed CasADi's indexing once)."""
+    from reactionless_pin.extend import Extender, KnotState
+    from reactionless_pin.limits import Limits
+
+    limits = Limits.for_robot(planar_robot, 1.0, 10.0)
+    ext = Extender(planar_robot, limits)
+    theta = np.array([2.3562, -1.5708, -1.5708, -2.3562, 1.5708, 1.5708])
+    knots = [KnotState(theta, np.zeros(6), np.zeros(6))]
+    for _ in range(8):
+        edge = ext.extend(knots[-1], theta - 0.3)
+        knots += [KnotState(*k) for k in zip(edge.theta, edge.w, edge.a, strict=True)]
+    t = 0.01 * np.arange(len(knots))
+    path = PathEvaluator(
+        t, *(np.array([getattr(k, f) for k in knots]) for f in ("theta", "w", "a"))
+    )
+    # The descent starts at the acceleration limit: only slowing down is feasible.
+    scaling = time_scale(path, 1.2 * path.duration, limits, k=2)
+    assert scaling.k == 2 and abs(scaling.T - 1.2 * path.duration) < 1e-9
+    with pytest.raises(InfeasibleDuration):
+        time_scale(path, 0.9 * path.duration, limits, k=2)
