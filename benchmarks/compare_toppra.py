@@ -115,6 +115,12 @@ def toppra_duration(path: PathEvaluator, limits: Limits, gridpoints: int) -> flo
     from toppra.interpolator import AbstractGeometricPath
 
     ta.setup_logging("WARNING")
+    speed = np.linalg.norm(path.qd[1:-1], axis=1)
+    if np.any(speed < 1e-3 * speed.max()):
+        # The path stops (or nearly) in the middle, e.g. where the planner's
+        # steering segment meets the tree: toppra cannot parameterise zero path
+        # speed inside the path, so give it the same geometric path by arc length.
+        return _toppra_arclength(path, limits, gridpoints)
     geometric = type("EvaluatorPath", (_ToppraPath, AbstractGeometricPath), {})(path)
     constraints = [
         constraint.JointAccelerationConstraint(
@@ -132,6 +138,36 @@ def toppra_duration(path: PathEvaluator, limits: Limits, gridpoints: int) -> flo
         raise RuntimeError("toppra failed to parameterise the path")
     ds = np.diff(grid)
     return float(np.sum(2 * ds / (sd[:-1] + sd[1:])))
+
+
+def _toppra_arclength(path: PathEvaluator, limits: Limits, gridpoints: int) -> float:
+    """toppra on the path re-parameterised by arc length (cubic spline through dense samples)."""
+    import toppra as ta
+    import toppra.algorithm as algo
+    import toppra.constraint as constraint
+
+    t = np.linspace(path.t_start, path.t_end, 20 * path.t.size)
+    q = path(t)[0]
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(q, axis=0), axis=1))])
+    keep = np.concatenate([[True], np.diff(s) > 1e-9])
+    spline = ta.SplineInterpolator(s[keep], q[keep])
+    constraints = [
+        constraint.JointAccelerationConstraint(
+            np.column_stack([-limits.acceleration, limits.acceleration])
+        )
+    ]
+    if np.all(np.isfinite(limits.velocity)):
+        constraints.append(
+            constraint.JointVelocityConstraint(np.column_stack([-limits.velocity, limits.velocity]))
+        )
+    grid = np.linspace(0.0, s[keep][-1], gridpoints)
+    instance = algo.TOPPRA(constraints, spline, gridpoints=grid, solver_wrapper="seidel")
+    end_speed = float(np.linalg.norm(path.qd[-1]))  # arc-length rate of the capture velocity
+    sdd, sd, _ = instance.compute_parameterization(0.0, end_speed)
+    if sd is None or np.any(np.isnan(sd)):
+        raise RuntimeError("toppra failed to parameterise the path")
+    ds = np.diff(grid)
+    return float(np.sum(2 * ds / np.maximum(sd[:-1] + sd[1:], 1e-300)))
 
 
 def _machine() -> str:
