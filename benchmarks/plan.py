@@ -4,8 +4,9 @@ Usage:
     .venv/bin/python benchmarks/plan.py [--seeds 20] [--scenarios planar_table1 ...]
 
 Writes benchmarks/results/plan.md (assembled into benchmarks/RESULTS.md by
-benchmarks/report.py). The per-run rows are kept in benchmarks/results/plan.json,
-so that rerunning some scenarios (``--scenarios``) keeps the others' rows.
+benchmarks/report.py). The per-run rows are kept in
+benchmarks/results/plan/<scenario>.json, so that scenarios can be rerun alone
+(``--scenarios``), even from separate processes, and keep the others' rows.
 Each run is a fresh plan_scenario() call in this process; the first run of a
 scenario also pays one-off costs (CasADi solver build), which is why the median
 is quoted.
@@ -108,13 +109,13 @@ def main() -> None:
     parser.add_argument("--scenarios", nargs="*", default=None)
     args = parser.parse_args()
     names = args.scenarios or builtin_scenarios()
-    cache = RESULTS / "plan.json"
-    stored = json.loads(cache.read_text()) if cache.is_file() else {}
+    cache = RESULTS / "plan"
+    cache.mkdir(parents=True, exist_ok=True)
     for name in names:
-        stored[name] = run(name, args.seeds or DEFAULT_SEEDS.get(name, 20))
-        stored[name]["machine"] = machine_line()
-        RESULTS.mkdir(exist_ok=True)
-        cache.write_text(json.dumps(stored, indent=1))
+        result = run(name, args.seeds or DEFAULT_SEEDS.get(name, 20))
+        result["machine"] = machine_line()
+        (cache / f"{name}.json").write_text(json.dumps(result, indent=1))
+    stored = {p.stem: json.loads(p.read_text()) for p in cache.glob("*.json")}
     results = [stored[name] for name in builtin_scenarios() if name in stored]
     machines = sorted({res["machine"] for res in results})
     text = (
