@@ -287,3 +287,25 @@ def solve_capture(
         ee_velocities=np.array([J @ theta_dot for J in jacobians]),
         velocity_residual=residual,
     )
+
+
+#: Smallest singular value of the normalised stacked [J; R] under which a
+#: configuration counts as near a dynamic singularity.
+SINGULARITY_WARNING = 1e-2
+
+
+def stacked_singular_values(
+    robot: SpaceRobot, theta: np.ndarray, frames: Sequence[str]
+) -> np.ndarray:
+    """Singular values of the stacked ``[J; R]`` with unit-norm rows (dimensionless).
+
+    The capture velocity solves ``[J; R] θ̇ = [v; 0]`` (see :func:`capture_velocity`);
+    where this matrix loses rank (a dynamic singularity of the free-floating
+    robot) some end-effector velocities need unbounded joint rates. Rows are
+    normalised so that metres and kg m² compare.
+    """
+    rows = robot.task_rows()
+    A = np.vstack([rows @ J for J in robot.reactionless_jacobians(theta, frames)])
+    A = np.vstack([A, robot.reaction_matrix(theta)])
+    A = A / np.maximum(np.linalg.norm(A, axis=1, keepdims=True), 1e-300)
+    return np.linalg.svd(A, compute_uv=False)

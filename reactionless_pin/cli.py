@@ -163,10 +163,38 @@ def _urdf_of(traj, path) -> str:
     return urdf
 
 
+def _capture_singularity(args, robot) -> dict | None:
+    """With ``--scenario``: the stacked [J; R] at its capture configuration."""
+    if not args.scenario:
+        return None
+    from .capture import SINGULARITY_WARNING, solve_capture, stacked_singular_values
+    from .scenario import load_scenario, validate_against
+
+    sc = load_scenario(args.scenario)
+    validate_against(sc, robot)
+    cap = sc.capture
+    frames = list(sc.robot.end_effectors)
+    theta = (
+        cap.joints
+        if cap.joints is not None
+        else solve_capture(
+            robot, sc.start, frames, ee_position=cap.ee_position, ee_orientation=cap.ee_orientation
+        ).theta
+    )
+    sv = stacked_singular_values(robot, theta, frames)
+    return {
+        "scenario": sc.name,
+        "smallest_singular_value": float(sv[-1]),
+        "near_singularity": bool(sv[-1] < SINGULARITY_WARNING),
+        "threshold": SINGULARITY_WARNING,
+    }
+
+
 def cmd_info(args) -> int:
     from .robot import SpaceRobot
 
     robot = SpaceRobot.from_urdf(args.urdf)
+    singular = _capture_singularity(args, robot)
     masses = {
         robot.model.names[i]: robot.model.inertias[i].mass for i in range(1, robot.model.njoints)
     }
@@ -189,6 +217,7 @@ def cmd_info(args) -> int:
         "total_mass": robot.total_mass,
         "reaction_constraints": robot.n_constraints,
         "null_space_dimension": robot.null_space_dimension(theta),
+        "capture": singular,
     }
     if args.json:
         print(json.dumps(info, indent=2))
@@ -210,6 +239,18 @@ def cmd_info(args) -> int:
         f"null space   dimension {info['null_space_dimension']} "
         f"({robot.n} joints - {robot.n_constraints} base-rotation constraints)"
     )
+    if singular is not None:
+        print(
+            f"capture      smallest singular value of [J; R] (unit rows) "
+            f"{singular['smallest_singular_value']:.3e} at the capture of {singular['scenario']}"
+        )
+        if singular["near_singularity"]:
+            print(
+                f"warning: the capture configuration is near a dynamic singularity (smallest "
+                f"singular value {singular['smallest_singular_value']:.3e} < "
+                f"{singular['threshold']:g}); move the capture state away from it",
+                file=sys.stderr,
+            )
     return 0
 
 
@@ -288,6 +329,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("info", help="joints, masses and null-space dimension of a URDF")
     p.add_argument("urdf", help="URDF file or built-in robot name")
+    p.add_argument(
+        "--scenario", help="also check its capture configuration for a dynamic singularity"
+    )
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_info)
     return parser

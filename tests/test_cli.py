@@ -256,3 +256,20 @@ def test_bad_trajectory_file(tmp_path, capsys):
     ):
         assert main(command) == 2
         assert "missing keys" in capsys.readouterr().err
+
+
+def test_info_warns_near_a_dynamic_singularity(tmp_path, capsys):
+    """Both arms stretched straight at capture: the stacked [J; R] loses rank."""
+    straight = TABLE1.replace(
+        "joints = [0.7854, -0.7854, 0.5236, -0.7854, 1.0472, 0.5236]",
+        "joints = [0.5, 0.0, 0.0, -0.5, 0.0, 0.0]",
+    )
+    path = scenario(tmp_path, straight)
+    assert main(["info", "planar_dual_arm", "--scenario", str(path)]) == 0
+    captured = capsys.readouterr()
+    assert "near a dynamic singularity" in captured.err
+    assert main(["info", "planar_dual_arm", "--scenario", "planar_table1", "--json"]) == 0
+    captured = capsys.readouterr()
+    info = json.loads(captured.out)
+    assert not info["capture"]["near_singularity"] and captured.err == ""
+    assert info["capture"]["smallest_singular_value"] > 1e-2
