@@ -9,6 +9,7 @@ from pathlib import Path
 from . import __version__
 from .capture import solve_capture
 from .collision import CollisionModel
+from .errors import PlanningFailed
 from .planner import PlannerSettings, PlanResult, plan
 from .robot import SpaceRobot
 from .robot_data import package_dirs
@@ -135,4 +136,13 @@ def plan_scenario(
             robot, trajectory, sc.timing.duration, limits=limits
         ).trajectory
     report = trajectory.check(robot, limits, collision=collision)
+    if report.collision_free is False:
+        # Never hand out a colliding trajectory (e.g. a retimed sample between knots).
+        raise PlanningFailed(
+            0.0,
+            result.nodes,
+            result.elapsed,
+            f"the result comes within {report.min_clearance:.4g} m of collision "
+            f"({' / '.join(report.clearance_pair)}), below the margin {collision.margin:g} m",
+        )
     return Outcome(sc, robot, result, trajectory, report)
