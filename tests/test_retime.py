@@ -1,0 +1,62 @@
+"""Retiming trajectory files: the paper's Fig. 9 experiment on planar_table1 (issue 5).
+
+The path is planned as in the paper: 100 % goal bias, stopping within 2° of the
+start (``exact_start=False``), which gives a 4.6 s path like the paper's 4.62 s.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from reactionless_pin.capture import solve_capture
+from reactionless_pin.errors import InfeasibleDuration
+from reactionless_pin.planner import PlannerSettings, plan
+from reactionless_pin.retime import retime_trajectory
+from reactionless_pin.timescale import as_path
+
+from .conftest import TABLE1_CAPTURE, TABLE1_EE_VELOCITY, TABLE1_START
+
+
+@pytest.fixture(scope="module")
+def paper_path(planar_robot, planar_limits):
+    capture = solve_capture(
+        planar_robot,
+        TABLE1_START,
+        ["arm1_ee", "arm2_ee"],
+        joints=TABLE1_CAPTURE,
+        ee_velocity=TABLE1_EE_VELOCITY,
+    )
+    settings = PlannerSettings(exact_start=False, goal_tolerance=np.deg2rad(2.0))
+    return plan(planar_robot, TABLE1_START, capture, planar_limits, settings).trajectory
+
+
+@pytest.mark.parametrize("target", [4.0, 6.0, "0.9x", "1.3x"])
+def test_fig9_retiming(paper_path, planar_robot, planar_limits, target):
+    T = (
+        paper_path.duration * {"0.9x": 0.9, "1.3x": 1.3}[target]
+        if isinstance(target, str)
+        else target
+    )
+    result = retime_trajectory(planar_robot, paper_path, T, k=20)
+    traj, scaling = result.trajectory, result.scaling
+    assert abs(traj.duration - T) <= 1e-9 and abs(scaling.T - T) <= 1e-9
+    # s2 = 1: the capture state is kept.
+    assert np.abs(traj.qd[-1] - paper_path.qd[-1]).max() <= 1e-9
+    assert np.abs(traj.q[-1] - paper_path.q[-1]).max() <= 1e-12
+    # The solver's own check grid is 10x denser than its grid; relative excess ≤ 1e-6.
+    assert scaling.max_violation <= 1e-6
+    report = traj.check(planar_robot, planar_limits)
+    assert report.max_acceleration_ratio <= 1.0 and report.max_velocity_ratio <= 1.0
+    assert report.max_base_rate <= 1e-6 and report.start_speed == 0.0
+    # The geometric path is unchanged: every retimed sample is the original path at t(τ).
+    original = as_path(paper_path)
+    theta, _, _ = original(scaling.t_of_tau(traj.t))
+    assert np.abs(theta - traj.q).max() <= 1e-6
+    assert traj.meta["time_scaling"]["k"] == 20
+
+
+def test_shorter_than_the_minimum_is_refused_with_the_minimum(paper_path, planar_robot):
+    with pytest.raises(InfeasibleDuration) as info:
+        retime_trajectory(planar_robot, paper_path, 1.0, k=20)
+    assert 1.0 < info.value.minimum < paper_path.duration
