@@ -18,6 +18,7 @@ import numpy as np
 
 from . import __version__
 from .errors import InputError, ReactionlessError, SolverError
+from .trajectory import json_default
 
 
 def _progress_bar(enabled: bool, time_limit: float):
@@ -255,13 +256,11 @@ def cmd_info(args) -> int:
 
 
 def _json_default(obj):
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, Path):
+    """Numbers, arrays and paths as the trajectory metadata writes them; anything else as text."""
+    try:
+        return json_default(obj)
+    except TypeError:
         return str(obj)
-    return str(obj)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -125,7 +125,7 @@ class Trajectory:
             "qdd": self.qdd,
             "base": self.base,
             "joint_names": np.array(self.joint_names, dtype=str),
-            "meta": np.array(json.dumps(self.meta, sort_keys=True, default=_json_default)),
+            "meta": np.array(json.dumps(self.meta, sort_keys=True, default=json_default)),
         }
         return atomic_write(path, lambda handle: np.savez(handle, **arrays))
 
@@ -425,7 +425,8 @@ def limits_from_meta(meta: dict, robot) -> Limits:
     )
 
 
-def _json_default(obj):
+def json_default(obj):
+    """JSON encoding of numpy arrays and scalars and of paths (``json.dumps(default=...)``)."""
     if isinstance(obj, np.ndarray):
         return obj.tolist()
     if isinstance(obj, np.generic):
