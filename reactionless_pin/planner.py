@@ -299,7 +299,16 @@ def plan(
             progress(tree.size, best, time.perf_counter() - t0)
         if not settings.exact_start:
             if d_new <= settings.goal_tolerance:
-                result = _stop_within(robot, limits, edge.last(), start, settings, collision, com)
+                result = _steer_to_start(
+                    robot,
+                    limits,
+                    edge.last(),
+                    start,
+                    settings,
+                    collision,
+                    com,
+                    radius=settings.goal_tolerance,
+                )
                 if result is not None:
                     finish = (new, result)
             continue
@@ -327,17 +336,9 @@ def plan(
     )
 
 
-def _steer_to_start(robot, limits, state, start, settings, collision, com):
+def _steer_to_start(robot, limits, state, start, settings, collision, com, radius=0.0):
+    """Steering to rest at the start (within ``radius`` [rad, max-norm]); None on failure."""
     from .steer import steer  # CasADi is only needed once a node is close
-
-    try:
-        return steer(robot, limits, state, start, h=settings.h, collision=collision, com=com)
-    except SteeringFailed:
-        return None
-
-
-def _stop_within(robot, limits, state, start, settings, collision, com):
-    from .steer import steer
 
     try:
         return steer(
@@ -348,7 +349,7 @@ def _stop_within(robot, limits, state, start, settings, collision, com):
             h=settings.h,
             collision=collision,
             com=com,
-            target_radius=settings.goal_tolerance,
+            target_radius=radius,
         )
     except SteeringFailed:
         return None
