@@ -46,7 +46,9 @@ class PlannerSettings:
         goal_bias: Fraction of extensions that target the start, in (0, 1].
         goal_tolerance: Distance [rad, max-norm] at which a node counts as
             arrived when ``exact_start`` is False.
-        time_limit: Planning time budget [s].
+        time_limit: Planning time budget [s], wall clock. It bounds the whole
+            search, steering included: IPOPT stops at its next iteration once it
+            is spent (a plan found before it does not depend on it).
         max_nodes: Node budget.
         exact_start: Steer to the start exactly (default) instead of stopping
             within ``goal_tolerance``.
@@ -203,6 +205,8 @@ def plan(
     """
     settings.validate()
     t0 = time.perf_counter()
+    # Steering stops at the budget too: time_limit bounds the whole search.
+    deadline = t0 + settings.time_limit
     start = np.asarray(start, float)
     rng = np.random.default_rng(settings.seed)
     extender = Extender(
@@ -242,7 +246,7 @@ def plan(
         if np.linalg.norm(state.theta - start) > settings.connect_radius:
             return None
         steer_attempts += 1
-        return _steer_to_start(robot, limits, state, start, settings, collision, com)
+        return _steer_to_start(robot, limits, state, start, settings, collision, com, deadline)
 
     while finish is None:
         elapsed = time.perf_counter() - t0
@@ -307,6 +311,7 @@ def plan(
                     settings,
                     collision,
                     com,
+                    deadline,
                     radius=settings.goal_tolerance,
                 )
                 if result is not None:
@@ -336,8 +341,9 @@ def plan(
     )
 
 
-def _steer_to_start(robot, limits, state, start, settings, collision, com, radius=0.0):
-    """Steering to rest at the start (within ``radius`` [rad, max-norm]); None on failure."""
+def _steer_to_start(robot, limits, state, start, settings, collision, com, deadline, radius=0.0):
+    """Steering to rest at the start (within ``radius`` [rad, max-norm]) before the
+    ``deadline`` (a perf_counter value [s]); None on failure."""
     from .steer import steer  # CasADi is only needed once a node is close
 
     try:
@@ -350,6 +356,7 @@ def _steer_to_start(robot, limits, state, start, settings, collision, com, radiu
             collision=collision,
             com=com,
             target_radius=radius,
+            deadline=deadline,
         )
     except SteeringFailed:
         return None

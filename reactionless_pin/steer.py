@@ -144,6 +144,39 @@ class _LimitsExceeded(SteeringFailed):
     """A refined motion that left a limit (handled inside :func:`steer`)."""
 
 
+class _Deadline(ca.Callback):
+    """IPOPT iteration callback that stops the solve once ``deadline`` has passed.
+
+    ``deadline`` is a :func:`time.perf_counter` value [s] set before each solve
+    (inf: never stop). It only reads the clock, so a solve that ends before the
+    deadline is the same, bit for bit, as without the callback.
+    """
+
+    def __init__(self, nx: int, ng: int, n_par: int):
+        ca.Callback.__init__(self)
+        self.deadline = float("inf")
+        self._sizes = {"x": nx, "lam_x": nx, "f": 1, "g": ng, "lam_g": ng, "lam_p": n_par}
+        self.construct("deadline", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "stop"
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(self._sizes[ca.nlpsol_out(i)])
+
+    def eval(self, arg):
+        return [1 if time.perf_counter() > self.deadline else 0]
+
+
 @dataclass(frozen=True)
 class SteerResult:
     """A reactionless motion from rest at the target to the tree state, forward time.
@@ -237,10 +270,23 @@ class _NLP:
         self.n_eq = eq.shape[0]
         jac_g, hess_lag = _derivatives(sym, X, P, f, g, Th, W, N)
         nlp = {"x": X, "p": P, "f": f, "g": g}
-        options = {**IPOPT_OPTIONS, "jac_g": jac_g, "hess_lag": hess_lag}
+        self.deadline = _Deadline(X.shape[0], g.shape[0], P.shape[0])
+        options = {
+            **IPOPT_OPTIONS,
+            "jac_g": jac_g,
+            "hess_lag": hess_lag,
+            "iteration_callback": self.deadline,
+        }
         self.solver = ca.nlpsol("steer", "ipopt", nlp, options)
 
-    def solve(self, guess: np.ndarray, end: np.ndarray, bounds, jerk_limit: np.ndarray):
+    def solve(
+        self,
+        guess: np.ndarray,
+        end: np.ndarray,
+        bounds,
+        jerk_limit: np.ndarray,
+        deadline: float = float("inf"),
+    ):
         """IPOPT from a guess (N+1, 3n).
 
         Args:
@@ -248,6 +294,8 @@ class _NLP:
             end: The end knot (3n,).
             bounds: ((lower, upper) of a knot [θ; w; a] (3n,), (lower, upper) of θ_0 (n,)).
             jerk_limit: j_max (n,) [rad/s³].
+            deadline: :func:`time.perf_counter` value [s] after which IPOPT stops
+                (status ``User_Requested_Stop``).
 
         Returns:
             Knots (N+1, 3n), IPOPT status, iterations, and the largest violation
@@ -257,6 +305,7 @@ class _NLP:
         N, n = self.N, self.n
         x0 = np.concatenate([np.clip(guess[0, :n], lo0, hi0), np.clip(guess[1:-1], lo, hi).ravel()])
         jump = np.tile(jerk_limit * self.H, N)
+        self.deadline.deadline = deadline
         sol = self.solver(
             x0=x0,
             p=np.concatenate([end, 1.0 / jerk_limit]),
@@ -591,6 +640,7 @@ def steer(
     reverse_time: bool = True,
     coarse: bool = True,
     attempts: int = 3,
+    deadline: float | None = None,
 ) -> SteerResult:
     """Reactionless motion from rest at ``target`` to ``state``, exactly (forward time).
 
@@ -615,6 +665,11 @@ def steer(
         coarse: Solve on the coarse grid first (module docstring); False runs
             IPOPT on the h grid directly.
         attempts: Horizons tried when ``horizon`` is None.
+        deadline: Wall-clock bound, a :func:`time.perf_counter` value [s]: no
+            horizon is started after it and IPOPT stops at its next iteration
+            once it has passed (a Gauss-Newton refinement, at most
+            :data:`NEWTON_STEPS` sparse solves, still completes). None: no bound.
+            A solve that finishes before the deadline is unaffected by it.
 
     Returns:
         The motion: rest at (or within ``target_radius`` of) ``target`` first,
@@ -622,8 +677,9 @@ def steer(
 
     Raises:
         SteeringFailed: The target or the state breaks the limits, the state is
-            not reactionless, or no attempt gave a verified motion (residual and
-            status of the last attempt).
+            not reactionless, no attempt gave a verified motion (residual and
+            status of the last attempt), or the deadline passed (status
+            ``deadline``).
         ValueError: ``collision`` without ``com``.
     """
     target = np.asarray(target, dtype=float)
@@ -680,11 +736,20 @@ def steer(
         result = _verify(robot, theta, w, a, h, target, target_radius, status, iterations, elapsed)
         return result, _reject(result, limits, tol, target_radius, target, collision, com)
 
+    stop = float("inf") if deadline is None else float(deadline)
+
+    def out_of_time(status):
+        return SteeringFailed(np.inf, f"deadline: wall-clock budget exhausted ({status})")
+
     failure = SteeringFailed(np.inf, "no horizon tried")
     for N in ladder:
+        if time.perf_counter() > stop:
+            raise out_of_time(f"before the horizon of {N} segments")
         knots, status, iterations, violation = cached(_NLP, N, H).solve(
-            _guess(start, end, N, H, loop), s1, bounds, limits.jerk
+            _guess(start, end, N, H, loop), s1, bounds, limits.jerk, stop
         )
+        if status == "User_Requested_Stop":
+            raise out_of_time(f"IPOPT stopped after {iterations} iterations")
         # any nearly feasible iterate is worth refining: the checks decide, not
         # IPOPT's optimality test (the objective only regularises)
         if status not in _SUCCESS and not violation <= REFINABLE:
@@ -701,7 +766,10 @@ def steer(
                 s1,
                 fine_bounds,
                 limits.jerk,
+                stop,
             )
+            if status == "User_Requested_Stop":
+                raise out_of_time(f"IPOPT stopped on the h grid after {more} iterations")
             if status in _SUCCESS or violation <= REFINABLE:
                 result, failure = finish(knots, status, iterations + more)
         if failure is None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 
@@ -109,6 +111,30 @@ def test_budget_exhausted_raises_with_context(planar_robot, planar_limits, captu
     err = info.value
     assert err.nodes >= 1 and err.elapsed >= 0.02 and err.best_distance > 0
     assert "time limit" in str(err)
+
+
+def test_steering_is_bounded_by_the_planning_budget(
+    planar_robot, planar_limits, capture, table1_plan, monkeypatch
+):
+    """time_limit bounds steering too: every steering call gets the deadline
+    t0 + time_limit (steer's own tests show IPOPT stops there)."""
+    import reactionless_pin.steer as steer_module
+
+    deadlines = []
+    original = steer_module.steer
+
+    def spy(*args, **kwargs):
+        deadlines.append(kwargs["deadline"])
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(steer_module, "steer", spy)
+    before = time.perf_counter()
+    result = plan(planar_robot, TABLE1_START, capture, planar_limits, PlannerSettings(seed=0))
+    after = time.perf_counter()
+    assert deadlines and len(set(deadlines)) == 1
+    assert before + 60.0 <= deadlines[0] <= after + 60.0  # PlannerSettings().time_limit = 60 s
+    # a plan that ends within its budget does not depend on it
+    assert np.array_equal(result.trajectory.q, table1_plan.trajectory.q)
 
 
 @pytest.mark.parametrize(

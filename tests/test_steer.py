@@ -6,6 +6,8 @@ every knot, the base angular velocity from the CRBA momentum equations, and
 every limit without any relaxation.
 """
 
+import time
+
 import casadi as ca
 import numpy as np
 import pinocchio as pin
@@ -203,6 +205,51 @@ def test_refinement_past_a_limit_falls_back_to_the_fine_grid(planar, monkeypatch
     assert spacings == [0.05, H]
     check(robot, limits, result, START, state)
     assert np.abs(result.a).max() > 0.999  # the motion does use the whole acceleration range
+
+
+def test_deadline_does_not_change_a_solve_that_ends_before_it(planar):
+    robot, limits = planar
+    state = at_rest(START + 0.03)
+    free = steer(robot, limits, state, START)
+    bounded = steer(robot, limits, state, START, deadline=time.perf_counter() + 3600.0)
+    for name in ("theta", "w", "a"):
+        assert np.array_equal(getattr(free, name), getattr(bounded, name))
+    assert free.iterations == bounded.iterations
+
+
+def test_deadline_already_passed_raises_before_any_solve(planar, monkeypatch):
+    import reactionless_pin.steer as steer_module
+
+    robot, limits = planar
+    solves = []
+    monkeypatch.setattr(steer_module._NLP, "solve", lambda *a, **k: solves.append(a))
+    with pytest.raises(SteeringFailed, match="deadline.*before the horizon") as info:
+        steer(robot, limits, at_rest(START + 0.03), START, deadline=time.perf_counter() - 1.0)
+    assert info.value.status.startswith("deadline") and not solves
+
+
+def test_deadline_stops_ipopt_at_its_next_iteration(planar, monkeypatch):
+    """The deadline passes during the solve (after IPOPT's third iteration here, made
+    deterministic by moving the deadline from the callback): IPOPT stops at once and
+    no further horizon is tried."""
+    import reactionless_pin.steer as steer_module
+
+    robot, limits = planar
+    calls = []
+    original = steer_module._Deadline.eval
+
+    def clock(self, arg):
+        calls.append(1)
+        if len(calls) == 3:
+            self.deadline = -np.inf
+        return original(self, arg)
+
+    monkeypatch.setattr(steer_module._Deadline, "eval", clock)
+    R = robot.reaction_matrix(START)[0]
+    state = at_rest(START + 0.15 * R / np.linalg.norm(R))  # needs a loop: many iterations
+    with pytest.raises(SteeringFailed, match=r"IPOPT stopped after [23] iterations"):
+        steer(robot, limits, state, START, deadline=time.perf_counter() + 3600.0)
+    assert len(calls) == 3  # one solve, stopped at the callback that saw the passed deadline
 
 
 def test_spatial_robot_from_ten_degrees(spatial):
