@@ -39,6 +39,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/plan.py
 	$(BIN)/python benchmarks/compare_toppra.py
 	$(BIN)/python benchmarks/compare_ompl.py
+	$(BIN)/python benchmarks/batch_dask.py
 	$(BIN)/python benchmarks/report.py
 
 clean:
