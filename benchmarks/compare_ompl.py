@@ -582,10 +582,11 @@ def render(all_results: dict, args, command: str) -> str:
         "",
         f"Machine: {machine_line()}; {versions(('ompl',))}",
         "",
-        f"Source: {_revision()}",
+        f"Source: {'; '.join(args.sources) if args.sources else _revision()}",
         "",
         f"Command: `{command}`",
         "",
+        *([args.note, ""] if args.note else []),
         "| " + " | ".join(COLUMNS) + " |",
         "|" + "---|" * len(COLUMNS),
     ]
@@ -596,18 +597,22 @@ def render(all_results: dict, args, command: str) -> str:
             )
             continue
         lines += scenario_table(name, results, args.budget)
-    loads = [
-        f"{'ours' if p == OURS else 'oc.' + p} {np.median([r['load'] for r in rows]):.1f}"
-        for results in all_results.values()
-        if not isinstance(results, str)
-        for p, rows in results.items()
-        if rows and rows[0].get("constructible", True) and all("load" in r for r in rows)
-    ]
+    loads = []
+    for name, results in all_results.items():
+        if isinstance(results, str):
+            continue
+        per = [
+            f"{'ours' if p == OURS else 'oc.' + p} {np.median([r['load'] for r in rows]):.1f}"
+            for p, rows in results.items()
+            if rows and rows[0].get("constructible", True) and all("load" in r for r in rows)
+        ]
+        if per:
+            loads.append(f"{name}: {', '.join(per)}")
     if loads:
         lines += [
             "",
-            "Median 1-minute load average at the end of the runs (2 cores, shared with other "
-            f"work, which slows a planner): {', '.join(loads)}.",
+            f"Median 1-minute load average at the end of the runs ({os.cpu_count()} cores; a "
+            f"load above the number of cores slows every planner): {'; '.join(loads)}.",
         ]
     deterministic = [n for n, notes in args.notes.items() if notes.get("goal_bias", 0) >= 1.0]
     if deterministic:
@@ -659,18 +664,28 @@ def render(all_results: dict, args, command: str) -> str:
     return "\n".join(lines)
 
 
-def _load_runs(path: Path | None, args) -> dict:
-    """Rows of earlier runs with the same budget, control and seeds (``--runs``), else empty."""
+def _load_runs(path: Path | None, args) -> tuple[dict, list[str]]:
+    """Rows of earlier runs with the same budget and control (``--runs``), and the source
+    revisions that made them; both empty if there are none."""
     if path is None or not path.is_file():
-        return {}
+        return {}, []
     saved = json.loads(path.read_text())
-    same = (saved["budget"], saved["control"]) == (args.budget, args.control)
-    return saved["results"] if same else {}
+    if (saved["budget"], saved["control"]) != (args.budget, args.control):
+        return {}, []
+    return saved["results"], list(saved.get("sources", []))
 
 
 def _save_runs(path: Path | None, args, results: dict) -> None:
+    """Write every row so far, and the revisions of the code that produced them."""
     if path is not None:
-        payload = {"budget": args.budget, "control": args.control, "results": results}
+        if _revision() not in args.sources:
+            args.sources.append(_revision())
+        payload = {
+            "budget": args.budget,
+            "control": args.control,
+            "sources": args.sources,
+            "results": results,
+        }
         path.write_text(json.dumps(payload, indent=1))
 
 
@@ -690,7 +705,11 @@ def main() -> None:
         type=Path,
         default=None,
         help="JSON file of per-run rows: saved after every run, and runs already in it (same "
-        "budget and control) are not repeated, so an interrupted comparison resumes",
+        "budget and control) are not repeated, so an interrupted comparison resumes; the "
+        "report's Source line then lists the revisions that made the rows",
+    )
+    parser.add_argument(
+        "--note", default="", help="a sentence for the report on how the runs were made"
     )
     args = parser.parse_args()
     if args.quick:
@@ -702,7 +721,7 @@ def main() -> None:
         f".venv/bin/python benchmarks/compare_ompl.py --seeds {args.seeds} "
         f"--budget {args.budget:g} --control {args.control}"
     )
-    saved = _load_runs(args.runs, args)
+    saved, args.sources = _load_runs(args.runs, args)
     args.notes = {}
     all_results: dict[str, dict[str, list[dict]] | str] = {}
     for name in args.scenarios or builtin_scenarios():

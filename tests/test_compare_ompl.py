@@ -105,3 +105,46 @@ def test_exact_ompl_solutions_pass_the_recheck(table1, monkeypatch):
     assert check["jerk_ratio"] <= 1 + bench.LIMIT_SLACK
     assert check["within_limits"]
     assert check["goal_distance"] <= 2.07
+
+
+def test_report_of_saved_runs(tmp_path):
+    """The report is generated from the rows: counts, bounds, sources, note and loads."""
+    import argparse
+
+    ours = [
+        {"seed": s, "ok": True, "time": t, "nodes": 50, "load": 1.0}
+        for s, t in enumerate([1, 2, 3])
+    ]
+    rrt = [
+        {
+            "seed": s,
+            "ok": False,
+            "constructible": True,
+            "approximate": True,
+            "time": 30.0,
+            "nodes": 1000,
+            "distance": 1.5,
+            "load": 2.0,
+        }
+        for s in range(3)
+    ]
+    sst = [{"seed": 0, "ok": False, "constructible": False, "why": "no constructor defined!"}]
+    results = {"planar_table1": {bench.OURS: ours, "RRT": rrt, "SST": sst}}
+    args = argparse.Namespace(budget=30.0, control="jerk", seeds=3, runs=tmp_path / "runs.json")
+    args.sources, args.note, args.notes = [], "Two runs at a time.", {}
+    bench._save_runs(args.runs, args, results)
+    saved, sources = bench._load_runs(args.runs, args)
+    assert saved == results and sources == args.sources and len(sources) == 1
+    text = bench.render(saved, args, "CMD")
+    assert f"Source: {sources[0]}" in text and "Two runs at a time." in text
+    assert "| planar_table1 | reactionless_pin | 3/3 | 2.000 | 1.500–2.500 | 50 |" in text
+    assert (
+        "| planar_table1 | oc.RRT | 0/3 | – | – | 1000 | 3 | 1.5 | "
+        "< 0.0667 (never solved in 30 s) |" in text
+    )
+    assert "oc.SST | not constructible" in text
+    assert "planar_table1: ours 1.0, oc.RRT 2.0." in text
+    assert "the ratio is < 0.0667 (a bound, goal of ≤ 0.1 met)" in text
+    # Rows of another budget are not reused.
+    args.budget = 20.0
+    assert bench._load_runs(args.runs, args) == ({}, [])
