@@ -578,7 +578,7 @@ def render(all_results: dict, args, command: str) -> str:
     )
     lines = [
         f"## Against OMPL's control planners (`benchmarks/compare_ompl.py`, "
-        f"control = {args.control})",
+        f"control = {args.control}, {args.seeds} seeds, {args.budget:g} s budget)",
         "",
         f"Machine: {machine_line()}; {versions(('ompl',))}",
         "",
