@@ -27,7 +27,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from machine import RESULTS, machine_line  # noqa: E402
+from machine import RESULTS, machine_line, revision  # noqa: E402
 
 #: Columns that depend on the clock, not on the job.
 CLOCKS = ("planning_time", "job_time")
@@ -81,6 +81,8 @@ def render(args, local, walls: dict[str, float], diff: list[str], command: str) 
         "## The same batch on the local pool and on a Dask cluster (`benchmarks/batch_dask.py`)",
         "",
         f"Machine: {machine_line()}",
+        "",
+        f"Source: {revision()}",
         "",
         f"Command: `{command}`",
         "",

@@ -29,7 +29,6 @@ import argparse
 import json
 import math
 import os
-import subprocess
 import sys
 import time
 from dataclasses import dataclass, replace
@@ -39,7 +38,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from machine import RESULTS, machine_line, median_iqr, versions  # noqa: E402
+from machine import RESULTS, machine_line, median_iqr, revision, versions  # noqa: E402
 
 from reactionless_pin.capture import CaptureState, solve_capture  # noqa: E402
 from reactionless_pin.collision import CollisionModel  # noqa: E402
@@ -542,26 +541,6 @@ def headline(name: str, results: dict[str, list[dict]], budget: float) -> str:
     )
 
 
-def _revision() -> str:
-    """Git commit of the tree the runs used, and whether it had uncommitted changes."""
-    root = Path(__file__).resolve().parent.parent
-    try:
-        head = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain", "reactionless_pin"],
-            cwd=root,
-            capture_output=True,
-            text=True,
-        ).stdout.strip()
-    except OSError:
-        return "git not available"
-    return f"commit {head or '?'}" + (
-        " with uncommitted or untracked files in reactionless_pin/" if dirty else ""
-    )
-
-
 def render(all_results: dict, args, command: str) -> str:
     setup = SETUP.format(
         tol=GOAL_TOLERANCE,
@@ -582,7 +561,7 @@ def render(all_results: dict, args, command: str) -> str:
         "",
         f"Machine: {machine_line()}; {versions(('ompl',))}",
         "",
-        f"Source: {'; '.join(args.sources) if args.sources else _revision()}",
+        f"Source: {'; '.join(args.sources) if args.sources else revision()}",
         "",
         f"Command: `{command}`",
         "",
@@ -678,8 +657,8 @@ def _load_runs(path: Path | None, args) -> tuple[dict, list[str]]:
 def _save_runs(path: Path | None, args, results: dict) -> None:
     """Write every row so far, and the revisions of the code that produced them."""
     if path is not None:
-        if _revision() not in args.sources:
-            args.sources.append(_revision())
+        if revision() not in args.sources:
+            args.sources.append(revision())
         payload = {
             "budget": args.budget,
             "control": args.control,

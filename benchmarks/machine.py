@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import platform
+import subprocess
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
@@ -46,3 +47,23 @@ def median_iqr(values):
         return float("nan"), float("nan"), float("nan")
     q1, med, q3 = np.percentile(values, [25, 50, 75])
     return float(med), float(q1), float(q3)
+
+
+def revision() -> str:
+    """Git commit of the tree the runs used, and whether it had uncommitted changes."""
+    root = Path(__file__).resolve().parent.parent
+    try:
+        head = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "reactionless_pin"],
+            cwd=root,
+            capture_output=True,
+            text=True,
+        ).stdout.strip()
+    except OSError:
+        return "git not available"
+    return f"commit {head or '?'}" + (
+        " with uncommitted or untracked files in reactionless_pin/" if dirty else ""
+    )
