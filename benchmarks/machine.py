@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import os
 import platform
 import subprocess
@@ -49,8 +50,13 @@ def median_iqr(values):
     return float(med), float(q1), float(q3)
 
 
+@functools.cache
 def revision() -> str:
-    """Git commit of the tree the runs used, and whether it had uncommitted changes."""
+    """Git commit of the tree the runs used, and whether it had uncommitted changes.
+
+    Read once per process (two git calls), when the code was already imported: later
+    edits to the tree do not change what this process runs.
+    """
     root = Path(__file__).resolve().parent.parent
     try:
         head = subprocess.run(
