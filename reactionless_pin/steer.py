@@ -138,6 +138,8 @@ IPOPT_OPTIONS = {
     "ipopt.obj_scaling_factor": 1e-2,
 }
 _SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+#: IPOPT's status when the iteration callback (:class:`_Deadline`) stopped it.
+_STOPPED = "User_Requested_Stop"
 
 
 class _LimitsExceeded(SteeringFailed):
@@ -295,7 +297,7 @@ class _NLP:
             bounds: ((lower, upper) of a knot [θ; w; a] (3n,), (lower, upper) of θ_0 (n,)).
             jerk_limit: j_max (n,) [rad/s³].
             deadline: :func:`time.perf_counter` value [s] after which IPOPT stops
-                (status ``User_Requested_Stop``).
+                (status :data:`_STOPPED`).
 
         Returns:
             Knots (N+1, 3n), IPOPT status, iterations, and the largest violation
@@ -748,7 +750,7 @@ def steer(
         knots, status, iterations, violation = cached(_NLP, N, H).solve(
             _guess(start, end, N, H, loop), s1, bounds, limits.jerk, stop
         )
-        if status == "User_Requested_Stop":
+        if status == _STOPPED:
             raise out_of_time(f"IPOPT stopped after {iterations} iterations")
         # any nearly feasible iterate is worth refining: the checks decide, not
         # IPOPT's optimality test (the objective only regularises)
@@ -768,7 +770,7 @@ def steer(
                 limits.jerk,
                 stop,
             )
-            if status == "User_Requested_Stop":
+            if status == _STOPPED:
                 raise out_of_time(f"IPOPT stopped on the h grid after {more} iterations")
             if status in _SUCCESS or violation <= REFINABLE:
                 result, failure = finish(knots, status, iterations + more)
