@@ -273,9 +273,15 @@ def solve_capture(
     fast = np.flatnonzero(np.abs(theta_dot) > robot.velocity_limit)
     if fast.size:
         i = int(fast[0])
+        limit = robot.velocity_limit[i]
         raise LimitViolation(
-            f"capture joint velocity of {robot.joint_names[i]!r} is {theta_dot[i]:.4g} rad/s, "
-            f"beyond its limit {robot.velocity_limit[i]:.4g}; ask for a slower capture"
+            "capture",
+            "velocity",
+            robot.joint_names[i],
+            theta_dot[i],
+            -limit,
+            limit,
+            "ask for a slower capture",
         )
     jacobians = robot.reactionless_jacobians(theta, frames)
     return CaptureState(

@@ -318,7 +318,7 @@ class CollisionModel:
             )
         except Exception as exc:  # yourdfpy raises lxml, KeyError, ValueError, ...
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            raise RobotError(f"URDF {urdf_path} does not parse for collision: {first}") from exc
+            raise RobotError(urdf_path, f"does not parse for collision: {first}") from exc
         body = _rigid_bodies(urdf.robot)
         adjacent = {
             tuple(sorted((body[j.parent], body[j.child])))
@@ -346,7 +346,7 @@ class CollisionModel:
             if not link.collisions:
                 continue
             if not robot.model.existFrame(link.name, pin.BODY):
-                raise RobotError(f"link {link.name!r} of {urdf_path.name} is not in the model")
+                raise RobotError(urdf_path.name, f"link {link.name!r} is not in the model")
             frame = robot.model.getFrameId(link.name, pin.BODY)
             for element in link.collisions:
                 shape = _urdf_shape(element.geometry, link.name, urdf_path, roots)
@@ -565,8 +565,9 @@ def _urdf_shape(
         low, high = vertices.min(axis=0), vertices.max(axis=0)
         return _Shape("mesh", high - low, (low + high) / 2, bvh, bvh)
     raise RobotError(
-        f"link {link!r} of {urdf_path.name} has a <collision> without box, cylinder, sphere or "
-        f"mesh; add a geometry or remove the element"
+        urdf_path.name,
+        f"link {link!r} has a <collision> without box, cylinder, sphere or mesh; add a geometry "
+        f"or remove the element",
     )
 
 
@@ -586,12 +587,13 @@ def _resolve_mesh(filename: str, link: str, urdf_path: Path, roots: Sequence[Pat
     ``roots[0]`` is the URDF's folder, the others the package folders.
     """
     allowed = ", ".join(str(r) for r in roots)
-    where = f"link {link!r} of {urdf_path.name}: collision mesh {filename!r}"
+    where = f"link {link!r}: collision mesh {filename!r}"
     if filename.startswith("package://"):
         relative = filename[len("package://") :]
         if len(roots) == 1:
             raise RobotError(
-                f"{where} needs a package folder; pass package_dirs (allowed folders: {allowed})"
+                urdf_path.name,
+                f"{where} needs a package folder; pass package_dirs (allowed folders: {allowed})",
             )
         candidates = [root / relative for root in roots[1:]]
     else:
@@ -601,13 +603,16 @@ def _resolve_mesh(filename: str, link: str, urdf_path: Path, roots: Sequence[Pat
         resolved = candidate.resolve()
         if not any(resolved.is_relative_to(root) for root in roots):
             raise RobotError(
+                urdf_path.name,
                 f"{where} resolves to {resolved}, outside the allowed folders ({allowed}); "
-                f"move the mesh below one of them or add its package folder to package_dirs"
+                f"move the mesh below one of them or add its package folder to package_dirs",
             )
         if resolved.is_file():
             return resolved
     looked = ", ".join(str(c.resolve()) for c in candidates)
-    raise RobotError(f"{where} not found (looked at {looked}; allowed folders: {allowed})")
+    raise RobotError(
+        urdf_path.name, f"{where} not found (looked at {looked}; allowed folders: {allowed})"
+    )
 
 
 def _load_mesh(path: Path, link: str) -> trimesh.Trimesh:
@@ -615,9 +620,11 @@ def _load_mesh(path: Path, link: str) -> trimesh.Trimesh:
         mesh = trimesh.load(str(path), force="mesh")
     except Exception as exc:  # trimesh raises ValueError, KeyError, ... by format
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise RobotError(f"link {link!r}: collision mesh {path} cannot be read: {first}") from exc
+        raise RobotError(
+            path.name, f"collision mesh of link {link!r} cannot be read: {first}"
+        ) from exc
     if len(getattr(mesh, "faces", ())) == 0:
-        raise RobotError(f"link {link!r}: collision mesh {path} has no triangles")
+        raise RobotError(path.name, f"collision mesh of link {link!r} has no triangles")
     return mesh
 
 

@@ -124,7 +124,7 @@ def compose_dual_arm(
     names = [e.get("name") for e in robot if e.tag in ("link", "joint")]
     clash = sorted({n for n in names if names.count(n) > 1})
     if clash:
-        raise RobotError(f"composed URDF has duplicate link/joint names: {', '.join(clash)}")
+        raise RobotError(out, f"the composition has duplicate link/joint names: {', '.join(clash)}")
     ET.indent(robot, space="  ")
     text = ET.tostring(robot, encoding="unicode")
     _write_atomically(out, f'<?xml version="1.0"?>\n{text}\n')
@@ -213,7 +213,7 @@ def _append_arm(
     parent_joint = {j.find("child").get("link"): j for j in joints}
     roots = [n for n in links if n not in parent_joint]
     if len(roots) != 1:
-        raise RobotError(f"{urdf} has {len(roots)} root links ({', '.join(roots)}); need one")
+        raise RobotError(urdf, f"has {len(roots)} root links ({', '.join(roots)}); need one")
     root = roots[0]
     dropped = set()
     while _is_empty_link(links[root]):
@@ -224,7 +224,7 @@ def _append_arm(
         dropped |= {root, children[0].get("name")}
         root = children[0].find("child").get("link")
     if model.flange not in links:
-        raise RobotError(f"{urdf} has no flange link {model.flange!r}")
+        raise RobotError(urdf, f"has no flange link {model.flange!r}")
     chain, link = set(), model.flange
     while link != root:
         joint = parent_joint[link]
@@ -251,7 +251,7 @@ def _append_arm(
             _freeze(joint, urdf)
             frozen.append(joint.get("name"))
         elif joint.get("type") not in _MOVABLE | {"fixed"}:
-            raise RobotError(f"{urdf}: joint {joint.get('name')!r} of type {joint.get('type')!r}")
+            raise RobotError(urdf, f"joint {joint.get('name')!r} of type {joint.get('type')!r}")
         robot.append(joint)
     mount_joint = ET.SubElement(robot, "joint", name=f"{prefix}mount", type="fixed")
     ET.SubElement(mount_joint, "parent", link="base")
@@ -272,8 +272,9 @@ def _freeze(joint: ET.Element, urdf: Path) -> None:
         lower, upper = float(limit.get("lower", "0")), float(limit.get("upper", "0"))
         if not lower <= 0.0 <= upper:
             raise RobotError(
-                f"{urdf}: joint {joint.get('name')!r} cannot be frozen at 0, outside its "
-                f"limits [{lower:g}, {upper:g}]"
+                urdf,
+                f"joint {joint.get('name')!r} cannot be frozen at 0, outside its limits "
+                f"[{lower:g}, {upper:g}]",
             )
     for tag in _JOINT_MOTION_TAGS:
         for child in joint.findall(tag):
@@ -315,14 +316,14 @@ def _mesh_uri(filename: str, urdf: Path) -> str:
         else:
             path = urdf.parent / filename.removeprefix("file://")
     except InputError as exc:
-        raise RobotError(f"{urdf}: mesh {filename}: {exc}") from None
+        raise RobotError(urdf, f"mesh {filename}: {exc}") from None
     robots = robot_data.robots_dir()
     try:
         relative = path.resolve(strict=True).relative_to(robots)
     except FileNotFoundError:
-        raise RobotError(f"{urdf}: mesh {filename} is missing ({path})") from None
+        raise RobotError(urdf, f"mesh {filename} is missing ({path})") from None
     except ValueError:
-        raise RobotError(f"{urdf}: mesh {filename} lies outside {robots}") from None
+        raise RobotError(urdf, f"mesh {filename} lies outside {robots}") from None
     return f"package://{relative.as_posix()}"
 
 

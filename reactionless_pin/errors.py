@@ -41,7 +41,17 @@ class ScenarioError(InputError):
 
 
 class RobotError(InputError):
-    """A URDF cannot be used: it does not parse, or has nothing to move."""
+    """A URDF cannot be used: it is not found, does not parse, or has nothing to move.
+
+    Attributes:
+        urdf: The URDF as given (path or built-in name).
+        why: What is wrong and what to change.
+    """
+
+    def __init__(self, urdf: str | object, why: str):
+        self.urdf = str(urdf)
+        self.why = why
+        super().__init__(f"URDF {self.urdf}: {why}")
 
 
 class FrameNotFound(InputError):
@@ -98,7 +108,39 @@ class CaptureUnreachable(InputError):
 
 
 class LimitViolation(InputError):
-    """A given state violates the robot's limits (e.g. start outside joint limits)."""
+    """A given state violates the robot's limits (e.g. the start outside the joint limits).
+
+    Attributes:
+        what: Which state, e.g. ``"start"`` or ``"capture"``.
+        quantity: ``"position"`` [rad] or ``"velocity"`` [rad/s].
+        joint: The joint's name.
+        value: Its value, in the unit of ``quantity``.
+        lower: Smallest allowed value.
+        upper: Largest allowed value.
+        hint: What to change.
+    """
+
+    def __init__(
+        self,
+        what: str,
+        quantity: str,
+        joint: str,
+        value: float,
+        lower: float,
+        upper: float,
+        hint: str,
+    ):
+        self.what = what
+        self.quantity = quantity
+        self.joint = joint
+        self.value = float(value)
+        self.lower = float(lower)
+        self.upper = float(upper)
+        self.hint = hint
+        super().__init__(
+            f"{what} {quantity} of joint {joint!r} is {self.value:.6g}, outside its limits "
+            f"[{self.lower:.6g}, {self.upper:.6g}]; {hint}"
+        )
 
 
 class CollisionError(InputError):
@@ -122,7 +164,20 @@ class CollisionError(InputError):
 
 
 class TrajectoryFileError(InputError):
-    """A trajectory file violates the ``.npz`` contract of DESIGN.md."""
+    """A trajectory file violates the ``.npz`` contract of DESIGN.md.
+
+    Attributes:
+        path: The file (or ``"<memory>"`` for a trajectory not read from disk).
+        key: The offending entry, e.g. ``"qd"`` or ``"meta.limits"``; ``""`` for the whole file.
+        why: What is wrong and what to change.
+    """
+
+    def __init__(self, path: str | object, key: str, why: str):
+        self.path = str(path)
+        self.key = key
+        self.why = why
+        where = f"{self.path}: '{key}'" if key else self.path
+        super().__init__(f"{where} {why}")
 
 
 class PlanningFailed(SolverError):
@@ -144,6 +199,27 @@ class PlanningFailed(SolverError):
             f"planning failed ({reason}): best distance to the start {self.best_distance:.4g} rad "
             f"after {self.nodes} nodes in {self.elapsed:.2f} s; raise planner.time_limit, lower "
             f"goal_bias, or move obstacles"
+        )
+
+
+class UnsafeTrajectory(SolverError):
+    """A computed trajectory comes closer to a collision than the margin allows.
+
+    Attributes:
+        min_clearance: Smallest signed distance over the samples [m].
+        pair: The two geometries attaining it.
+        margin: The clearance required [m].
+    """
+
+    def __init__(self, min_clearance: float, pair: tuple[str, str], margin: float):
+        self.min_clearance = float(min_clearance)
+        self.pair = tuple(pair)
+        self.margin = float(margin)
+        super().__init__(
+            f"the result comes within {self.min_clearance:.4g} m of collision "
+            f"({' / '.join(self.pair)}), below the margin {self.margin:g} m; nothing was written "
+            f"(retimed samples lie between the planned knots: retime to another duration, or "
+            f"move the obstacle)"
         )
 
 

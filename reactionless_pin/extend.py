@@ -32,13 +32,9 @@ from dataclasses import dataclass
 import numpy as np
 import proxsuite
 
-from .limits import Limits
+from .limits import SOLVER_TIGHTENING, Limits
 from .robot import SpaceRobot
 
-#: The QP's bounds are tightened by this relative amount so that the exact
-#: null-space projection after the solve (a change of the order of the QP's
-#: tolerance) can never push a knot past a true limit.
-LIMIT_TIGHTENING = 1e-6
 #: Most passes of the QP with R re-evaluated at the knot reached.
 _RELINEARISATIONS = 4
 
@@ -123,7 +119,9 @@ class Extender:
         self.lookahead = float(lookahead)
         self.n = robot.n
         self.m = robot.n_constraints
-        shrink = 1.0 - LIMIT_TIGHTENING
+        # Tightened bounds: the exact null-space projection after the solve (a change
+        # of the order of the QP's tolerance) never pushes a knot past a true limit.
+        shrink = 1.0 - SOLVER_TIGHTENING
         self._acc = limits.acceleration * shrink
         self._djerk = limits.jerk * self.h * shrink
         self._vel = np.where(np.isfinite(limits.velocity), limits.velocity * shrink, 1e6)

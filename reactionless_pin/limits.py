@@ -8,6 +8,11 @@ import numpy as np
 
 from .errors import InputError
 
+#: Relative amount by which the solvers tighten the rate bounds they are given, so that
+#: the exact corrections after a solve (a null-space projection of the velocity, a
+#: resampling) can never push a sample past a true limit.
+SOLVER_TIGHTENING = 1e-6
+
 
 @dataclass(frozen=True)
 class Limits:
@@ -83,3 +88,18 @@ class Limits:
         """Limits with the robot's URDF position limits and, by default, its velocity limits."""
         vel = robot.velocity_limit if velocity is None else velocity
         return cls.build(robot.n, acceleration, jerk, vel, robot.lower, robot.upper)
+
+    def tightened(self, fraction: float = SOLVER_TIGHTENING) -> Limits:
+        """These limits with the acceleration, jerk and velocity bounds scaled by ``1 - fraction``.
+
+        Position limits are kept. Solvers run on the tightened limits so that the
+        true ones hold strictly after their round-off corrections.
+        """
+        keep = 1.0 - fraction
+        return Limits(
+            self.acceleration * keep,
+            self.jerk * keep,
+            self.velocity * keep,
+            self.lower,
+            self.upper,
+        )

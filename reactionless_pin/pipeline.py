@@ -9,7 +9,7 @@ from pathlib import Path
 from . import __version__
 from .capture import solve_capture
 from .collision import CollisionModel
-from .errors import PlanningFailed
+from .errors import UnsafeTrajectory
 from .planner import PlannerSettings, PlanResult, plan
 from .robot import SpaceRobot
 from .robot_data import package_dirs
@@ -80,6 +80,7 @@ def plan_scenario(
         CaptureUnreachable: The capture state cannot be attained.
         CollisionError: The start or capture configuration is in collision.
         PlanningFailed: The planner ran out of budget.
+        UnsafeTrajectory: The (retimed) result comes closer to a collision than the margin.
         InfeasibleDuration: ``[timing] duration`` is below the minimum reachable.
     """
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
@@ -138,11 +139,5 @@ def plan_scenario(
     report = trajectory.check(robot, limits, collision=collision)
     if report.collision_free is False:
         # Never hand out a colliding trajectory (e.g. a retimed sample between knots).
-        raise PlanningFailed(
-            0.0,
-            result.nodes,
-            result.elapsed,
-            f"the result comes within {report.min_clearance:.4g} m of collision "
-            f"({' / '.join(report.clearance_pair)}), below the margin {collision.margin:g} m",
-        )
+        raise UnsafeTrajectory(report.min_clearance, report.clearance_pair, collision.margin)
     return Outcome(sc, robot, result, trajectory, report)

@@ -19,7 +19,6 @@ from pathlib import Path
 
 import numpy as np
 
-from .extend import LIMIT_TIGHTENING
 from .limits import Limits
 from .robot import SpaceRobot
 from .timescale import TimeScaling, as_path, minimum_time_scaling, retime_samples, time_scale
@@ -69,15 +68,8 @@ def retime_trajectory(
     """
     limits = limits or limits_from_meta(traj.meta, robot)
     # The scaling meets its limits to a relative 1e-8 on its check grid: solve
-    # against limits tightened by 1e-6 so that the true limits hold strictly.
-    shrink = 1.0 - LIMIT_TIGHTENING
-    solve_limits = Limits(
-        limits.acceleration * shrink,
-        limits.jerk * shrink,
-        limits.velocity * shrink,
-        limits.lower,
-        limits.upper,
-    )
+    # against tightened limits so that the true limits hold strictly.
+    solve_limits = limits.tightened()
     path = as_path(traj)
     options = dict(k=k, enforce_jerk=enforce_jerk)
     if duration is None:

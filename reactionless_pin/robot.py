@@ -55,8 +55,9 @@ def resolve_urdf(name_or_path: str | Path, relative_to: Path | None = None) -> P
         return builtin
     known = sorted(p.stem for p in BUILTIN_ROBOTS.glob("*.urdf"))
     raise RobotError(
-        f"URDF {str(name_or_path)!r} not found (looked at {path}); give a path to a .urdf "
-        f"file or a built-in robot: {', '.join(known)}"
+        name_or_path,
+        f"not found (looked at {path}); give a path to a .urdf file or a built-in robot: "
+        f"{', '.join(known)}",
     )
 
 
@@ -92,7 +93,7 @@ class SpaceRobot:
         self.model = model
         self.data = model.createData()
         self.urdf_path = Path(urdf_path)
-        self._slots = self._joint_slots(model)
+        self._slots = self._joint_slots(model, self.urdf_path.name)
         self.joint_names = [s.name for s in self._slots]
         self.n = len(self._slots)
         self.total_mass = float(sum(inertia.mass for inertia in model.inertias))
@@ -117,8 +118,9 @@ class SpaceRobot:
             planar = self.plane_normal is not None and self._out_of_plane_rows_vanish()
         elif planar and self.plane_normal is None:
             raise RobotError(
-                f"{self.urdf_path.name}: planar=True but the revolute joint axes are not all "
-                f"parallel; drop the planar override"
+                self.urdf_path.name,
+                "planar=True but the revolute joint axes are not all parallel; drop the planar "
+                "override",
             )
         self.planar = bool(planar)
         if not self.planar:
@@ -149,23 +151,24 @@ class SpaceRobot:
             model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
         except Exception as exc:  # Pinocchio raises RuntimeError / ValueError
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            raise RobotError(f"URDF {urdf} does not parse: {first}") from exc
+            raise RobotError(urdf, f"does not parse: {first}") from exc
         return cls(model, urdf, planar=planar)
 
     @staticmethod
-    def _joint_slots(model: pin.Model) -> list[_JointSlot]:
+    def _joint_slots(model: pin.Model, urdf: str) -> list[_JointSlot]:
         slots = []
         for jid in range(2, model.njoints):  # 0: universe, 1: free flyer
             joint = model.joints[jid]
             name = model.names[jid]
             if joint.nv != 1:
                 raise RobotError(
+                    urdf,
                     f"joint {name!r} has {joint.nv} degrees of freedom ({joint.shortname()}); "
-                    f"only revolute, continuous and prismatic joints are supported"
+                    f"only revolute, continuous and prismatic joints are supported",
                 )
             slots.append(_JointSlot(name, joint.idx_q, joint.idx_v, continuous=joint.nq == 2))
         if not slots:
-            raise RobotError("the URDF has no movable joint: nothing can move reactionlessly")
+            raise RobotError(urdf, "has no movable joint: nothing can move reactionlessly")
         return slots
 
     @staticmethod
@@ -272,8 +275,13 @@ class SpaceRobot:
         if bad.size:
             i = int(bad[0])
             raise LimitViolation(
-                f"{what} joint {self.joint_names[i]!r} = {theta[i]:.6g} is outside its limits "
-                f"[{self.lower[i]:.6g}, {self.upper[i]:.6g}]; move it inside"
+                what,
+                "position",
+                self.joint_names[i],
+                theta[i],
+                self.lower[i],
+                self.upper[i],
+                "move it inside",
             )
 
     # ---------------------------------------------------------------- momentum

@@ -128,8 +128,9 @@ class SymbolicRobot:
             kind = model.joints[jid].shortname()
             if kind not in _REVOLUTE + _PRISMATIC:
                 raise RobotError(
+                    robot.urdf_path.name,
                     f"joint {model.names[jid]!r} has type {kind}; the symbolic model supports "
-                    f"revolute, continuous and prismatic joints only"
+                    f"revolute, continuous and prismatic joints only",
                 )
             S = np.asarray(data.joints[jid].S).reshape(6, -1)[:, 0]  # [linear; angular], local
             is_rev = kind in _REVOLUTE

@@ -139,37 +139,39 @@ class Trajectory:
         """
         path = Path(path)
         if not path.is_file():
-            raise TrajectoryFileError(f"trajectory file {path} does not exist")
+            raise TrajectoryFileError(
+                path, "", "does not exist; give the path of a trajectory file"
+            )
         try:
             # Our own handle: numpy leaves the file open when the zip is corrupt.
             with path.open("rb") as handle, np.load(handle, allow_pickle=False) as data:
                 missing = [k for k in _KEYS if k not in data.files]
                 if missing:
                     raise TrajectoryFileError(
-                        f"{path}: missing keys {missing}; a trajectory file has {list(_KEYS)}"
+                        path, "", f"missing keys {missing}; a trajectory file has {list(_KEYS)}"
                     )
                 arrays = {k: data[k] for k in _KEYS}
         except TrajectoryFileError:
             raise
         except Exception as exc:
-            raise TrajectoryFileError(f"{path} is not a readable .npz file: {exc}") from exc
+            raise TrajectoryFileError(path, "", f"is not a readable .npz file: {exc}") from exc
         for key, value in arrays.items():
             # numpy hands back the raw bytes of a member that is not a .npy array.
             if not isinstance(value, np.ndarray):
-                raise TrajectoryFileError(f"{path}: '{key}' is not a .npy array")
+                raise TrajectoryFileError(path, key, "is not a .npy array")
             if key not in ("joint_names", "meta") and value.dtype.kind not in "biuf":
                 raise TrajectoryFileError(
-                    f"{path}: '{key}' must be a real numeric array, got dtype {value.dtype}"
+                    path, key, f"must be a real numeric array, got dtype {value.dtype}"
                 )
         try:
             meta = json.loads(str(arrays["meta"][()]))
         except (ValueError, TypeError, RecursionError) as exc:
-            raise TrajectoryFileError(f"{path}: 'meta' is not a JSON string: {exc}") from exc
+            raise TrajectoryFileError(path, "meta", f"is not a JSON string: {exc}") from exc
         if not isinstance(meta, dict):
-            raise TrajectoryFileError(f"{path}: 'meta' must be a JSON object")
+            raise TrajectoryFileError(path, "meta", "must be a JSON object")
         names = arrays["joint_names"]
         if names.dtype.kind not in "US" or names.ndim != 1:
-            raise TrajectoryFileError(f"{path}: 'joint_names' must be a 1-D array of strings")
+            raise TrajectoryFileError(path, "joint_names", "must be a 1-D array of strings")
         try:
             traj = cls(
                 *(np.asarray(arrays[k], dtype=float) for k in ("t", "q", "qd", "qdd", "base")),
@@ -177,7 +179,7 @@ class Trajectory:
                 meta,
             )
         except (TypeError, ValueError) as exc:
-            raise TrajectoryFileError(f"{path}: arrays must be numeric: {exc}") from exc
+            raise TrajectoryFileError(path, "", f"arrays must be numeric: {exc}") from exc
         traj.validate(str(path))
         return traj
 
@@ -185,31 +187,31 @@ class Trajectory:
         """Check the contract; raise :class:`TrajectoryFileError` naming the rule broken."""
         t = self.t
         if t.ndim != 1 or t.size < 2:
-            raise TrajectoryFileError(f"{where}: 't' must be 1-D with at least 2 samples")
+            raise TrajectoryFileError(where, "t", "must be 1-D with at least 2 samples")
         N, n = t.size, len(self.joint_names)
         for key, width in (("q", n), ("qd", n), ("qdd", n), ("base", 7)):
             arr = getattr(self, key)
             if arr.shape != (N, width):
                 raise TrajectoryFileError(
-                    f"{where}: '{key}' has shape {arr.shape}, expected ({N}, {width})"
+                    where, key, f"has shape {arr.shape}, expected ({N}, {width})"
                 )
         for key in ("t", "q", "qd", "qdd", "base"):
             if not np.all(np.isfinite(getattr(self, key))):
-                raise TrajectoryFileError(f"{where}: '{key}' contains NaN or inf")
+                raise TrajectoryFileError(where, key, "contains NaN or inf")
         if abs(t[0]) > 1e-12:
-            raise TrajectoryFileError(f"{where}: 't' must start at 0, starts at {t[0]}")
+            raise TrajectoryFileError(where, "t", f"must start at 0, starts at {t[0]}")
         dt = np.diff(t)
         if np.any(dt <= 0):
-            raise TrajectoryFileError(f"{where}: 't' must be strictly increasing")
+            raise TrajectoryFileError(where, "t", "must be strictly increasing")
         if dt.max() > MAX_SPACING + 1e-9:
             raise TrajectoryFileError(
-                f"{where}: sample spacing {dt.max():.4g} s exceeds {MAX_SPACING} s; resample"
+                where, "t", f"sample spacing {dt.max():.4g} s exceeds {MAX_SPACING} s; resample"
             )
         if len(set(self.joint_names)) != n:
-            raise TrajectoryFileError(f"{where}: 'joint_names' has duplicates")
+            raise TrajectoryFileError(where, "joint_names", "has duplicates")
         if any("\x00" in str(name) for name in self.joint_names):
             # numpy's fixed-width strings drop trailing NULs: the file would name other joints.
-            raise TrajectoryFileError(f"{where}: 'joint_names' must not contain NUL characters")
+            raise TrajectoryFileError(where, "joint_names", "must not contain NUL characters")
 
     # ----------------------------------------------------------------- check
     def check(

@@ -183,8 +183,9 @@ def test_obstacles_from_metadata_and_their_errors(planar):
     with pytest.raises(TrajectoryFileError, match=r"obstacles\[0\]\.shape"):
         obstacles(bad, "f.npz")
     bad.meta["scenario"]["obstacles"][0].update(shape="box")
-    with pytest.raises(TrajectoryFileError, match=r"obstacles\[0\]\.size must be 3"):
+    with pytest.raises(TrajectoryFileError, match=r"obstacles\[0\]\.size' must be 3") as info:
         obstacles(bad, "f.npz")
+    assert (info.value.path, info.value.key) == ("f.npz", "meta.scenario.obstacles[0].size")
 
 
 # ------------------------------------------------------------------- replay

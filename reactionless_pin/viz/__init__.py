@@ -133,24 +133,28 @@ def obstacles(traj: Trajectory, where: str = "trajectory") -> list[ObstacleSpec]
     entries = (traj.meta.get("scenario") or {}).get("obstacles") or []
     out = []
     for i, entry in enumerate(entries):
-        key = f"{where}: meta.scenario.obstacles[{i}]"
+        key = f"meta.scenario.obstacles[{i}]"
         shape = entry.get("shape") if isinstance(entry, dict) else None
         if shape not in _SIZES:
-            raise TrajectoryFileError(f"{key}.shape is {shape!r}; use one of box, sphere, cylinder")
-        size = _vector(entry.get("size"), _SIZES[shape], f"{key}.size")
-        position = _vector(entry.get("position"), 3, f"{key}.position")
-        quat = _vector(entry.get("orientation", [0.0, 0.0, 0.0, 1.0]), 4, f"{key}.orientation")
+            raise TrajectoryFileError(
+                where, f"{key}.shape", f"is {shape!r}; use one of box, sphere, cylinder"
+            )
+        size = _vector(entry.get("size"), _SIZES[shape], where, f"{key}.size")
+        position = _vector(entry.get("position"), 3, where, f"{key}.position")
+        quat = _vector(
+            entry.get("orientation", [0.0, 0.0, 0.0, 1.0]), 4, where, f"{key}.orientation"
+        )
         if np.any(size <= 0) or np.linalg.norm(quat) == 0:
-            raise TrajectoryFileError(f"{key}: sizes must be > 0 and the quaternion non-zero")
+            raise TrajectoryFileError(where, key, "sizes must be > 0 and the quaternion non-zero")
         name = entry.get("name") or f"obstacle{i}"
         out.append(ObstacleSpec(shape, size, position, quat / np.linalg.norm(quat), str(name)))
     return out
 
 
-def _vector(value, n: int, key: str) -> np.ndarray:
+def _vector(value, n: int, where: str, key: str) -> np.ndarray:
     arr = np.atleast_1d(np.asarray(value if value is not None else [], dtype=float))
     if arr.shape != (n,) or not np.all(np.isfinite(arr)):
-        raise TrajectoryFileError(f"{key} must be {n} finite numbers, got {value!r}")
+        raise TrajectoryFileError(where, key, f"must be {n} finite numbers, got {value!r}")
     return arr
 
 

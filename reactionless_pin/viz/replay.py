@@ -169,8 +169,9 @@ def _geometry(robot: SpaceRobot, kind: pin.GeometryType, dirs: list[str]) -> pin
     except (RuntimeError, ValueError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise RobotError(
-            f"{robot.urdf_path.name}: geometry does not load ({first}); give the folders where "
-            f"its package:// meshes resolve (looked in {', '.join(dirs)})"
+            robot.urdf_path.name,
+            f"geometry does not load ({first}); give the folders where its package:// meshes "
+            f"resolve (looked in {', '.join(dirs)})",
         ) from exc
 
 
