@@ -98,6 +98,7 @@ import scipy.sparse.linalg as spla
 
 from .errors import SteeringFailed
 from .extend import KnotState
+from .ipopt import nlpsol
 from .limits import Limits
 from .robot import SpaceRobot
 from .symbolic import SymbolicRobot
@@ -279,7 +280,7 @@ class _NLP:
             "hess_lag": hess_lag,
             "iteration_callback": self.deadline,
         }
-        self.solver = ca.nlpsol("steer", "ipopt", nlp, options)
+        self.solver = nlpsol("steer", nlp, options)
 
     def solve(
         self,

@@ -44,6 +44,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import InfeasibleDuration, InputError, SolverError
+from .ipopt import nlpsol
 from .limits import Limits
 
 #: Relative excess of any limit on the dense check grid that counts as a violation.
@@ -685,7 +686,7 @@ def _build_nlp(cfg: _Settings, grid: _Grid, active: np.ndarray, minimise_time: b
         ubg.append(np.zeros(1))
         f = _smoothness(cfg, rho_n, L)
     nlp = {"x": x, "f": f, "g": ca.vertcat(*g)}
-    solver = ca.nlpsol("timescale", "ipopt", nlp, _IPOPT_OPTIONS)
+    solver = nlpsol("timescale", nlp, _IPOPT_OPTIONS)
     return solver, np.concatenate(lbg), np.concatenate(ubg)
 
 
