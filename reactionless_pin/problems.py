@@ -93,11 +93,11 @@ _TIP_WORDS = ("tool", "ee", "gripper", "tip", "hand", "effector")
 
 #: Outward normals of the bus faces arms are mounted on (planar: the four side faces).
 _FACES = ((1, 1.0), (1, -1.0), (0, 1.0), (0, -1.0), (2, 1.0), (2, -1.0))  # (axis, sign)
-#: Unit-time horizon [1] the pilot integration may use to reach its displacement.
+#: Horizon [unit τ] within which the pilot integration must reach its displacement.
 _PILOT_HORIZON = 4.0
-#: RK4 step of the pilot integration [1 of τ].
+#: RK4 step of the pilot integration [unit τ].
 _PILOT_STEP = 0.01
-#: Step [1 of τ] of the central difference along the flow that gives θ̈: its
+#: Step [unit τ] of the central difference along the flow that gives θ̈: its
 #: truncation error (~ε² |θ⃛|) and round-off (~1e-16/ε) are both ~1e-10 rad/s².
 _FLOW_EPS = 1e-5
 #: Distance [rad] the witness keeps from the joint position limits.
@@ -152,6 +152,12 @@ class Family:
     planar: bool
     obstacle: bool
 
+    def __post_init__(self):
+        if isinstance(self.arms, bool) or not isinstance(self.arms, int) or not 1 <= self.arms <= 4:
+            raise InputError(
+                f"a family has 1 to 4 arms (each on its own side of the bus), got {self.arms!r}"
+            )
+
     @property
     def tag(self) -> str:
         """Short name, e.g. ``"spatial-2arm-sphere"``."""
@@ -164,7 +170,7 @@ class GeneratorSettings:
     """What :func:`generate_problem` draws from. Ranges are inclusive ``(low, high)``.
 
     Attributes:
-        arms: Number of arms (1 to 4).
+        arms: Number of arms (1 to 4: each on its own side face of the bus).
         planar_joints: Total joints of a planar robot (more than its 1 constraint).
         spatial_joints: Total joints of a spatial robot (more than its 3 constraints).
         joints_per_arm: Joints of one arm.
@@ -219,21 +225,25 @@ class GeneratorSettings:
         for name in ("acceleration", "jerk", "velocity", "displacement", "sphere_radius"):
             _check_range(self, name, 0.0, math.inf, open_low=True)
         _check_range(self, "position", 0.0, math.pi, open_low=True)
-        for name, low, high in (("spatial_fraction", 0, 1), ("obstacle_fraction", 0, 1)):
-            _check_number(self, name, low <= getattr(self, name) <= high, f"[{low}, {high}]")
-        _check_number(self, "usage", 0 < self.usage <= 1, "(0, 1]")
-        _check_number(self, "margin", self.margin >= 0, ">= 0 [m]")
-        _check_number(self, "clearance", self.clearance >= 0, ">= 0 [m]")
-        _check_number(self, "effort_factor", self.effort_factor >= 1, ">= 1")
-        _check_number(self, "effort_floor", 0 <= self.effort_floor <= 1, "[0, 1]")
-        _check_number(self, "max_duration", self.max_duration > 0, "> 0 [s]")
-        _check_number(self, "attempts", self.attempts >= 1, "an integer >= 1")
-        _check_number(self, "witness_tries", self.witness_tries >= 1, "an integer >= 1")
+        for name in ("spatial_fraction", "obstacle_fraction", "effort_floor"):
+            _check_number(self, name, lambda x: 0 <= x <= 1, "a number in [0, 1]")
+        _check_number(self, "usage", lambda x: 0 < x <= 1, "a number in (0, 1]")
+        _check_number(self, "margin", lambda x: x >= 0, "a number >= 0 [m]")
+        _check_number(self, "clearance", lambda x: x >= 0, "a number >= 0 [m]")
+        _check_number(self, "effort_factor", lambda x: x >= 1, "a number >= 1")
+        _check_number(self, "max_duration", lambda x: x > 0, "a number > 0 [s]")
+        for name in ("attempts", "witness_tries"):
+            _check_number(self, name, lambda x: x >= 1, "an integer >= 1", integer=True)
 
 
-def _check_number(settings, name: str, ok: bool, allowed: str) -> None:
-    if not ok:
-        raise GeneratorError(name, getattr(settings, name), allowed)
+def _check_number(settings, name: str, ok, allowed: str, integer: bool = False) -> None:
+    """Raise :class:`GeneratorError` unless the setting is a (finite) number and ``ok(value)``."""
+    value = getattr(settings, name)
+    kind = int if integer else int | float
+    if isinstance(value, bool) or not isinstance(value, kind) or not math.isfinite(value):
+        raise GeneratorError(name, value, allowed)
+    if not ok(value):
+        raise GeneratorError(name, value, allowed)
 
 
 def _check_range(settings, name, low, high, integer=False, open_low=False) -> None:
@@ -245,7 +255,8 @@ def _check_range(settings, name, low, high, integer=False, open_low=False) -> No
         lo, hi = value
     except (TypeError, ValueError):
         raise GeneratorError(name, value, allowed) from None
-    numbers = all(isinstance(v, int if integer else int | float) for v in (lo, hi))
+    kind = int if integer else int | float
+    numbers = all(isinstance(v, kind) and not isinstance(v, bool) for v in (lo, hi))
     above = lo > low if open_low else lo >= low
     if not (numbers and above and lo <= hi <= high):
         raise GeneratorError(name, value, allowed)
@@ -262,12 +273,17 @@ def draw_family(rng: np.random.Generator, settings: GeneratorSettings) -> Family
 def family_plan(count: int, settings: GeneratorSettings | None = None) -> list[Family]:
     """The families of a suite, composed deterministically (no randomness).
 
-    Problem i has ``arms[0] + i mod (number of arm counts)`` arms; within each
-    round of arm counts the spatial robots are spread evenly at
-    ``spatial_fraction`` and, over the problems, the obstacles at
-    ``obstacle_fraction`` (each to within one problem of its share). With the
-    defaults a 50-problem suite has 17/17/16 one-, two- and three-arm robots, 25
-    spatial ones and 15 with an obstacle.
+    Problem i has ``arms[0] + i mod (number of arm counts)`` arms. The spatial
+    robots are spread evenly over the rounds of arm counts (all arm counts of a
+    round share planar or spatial, so every combination occurs), the obstacles
+    over the problems; the share of each is rounded, and the first round is
+    spatial when ``spatial_fraction >= 0.5``. With the defaults a 50-problem
+    suite has 17/17/16 one-, two- and three-arm robots, 26 spatial ones and 15
+    with an obstacle.
+
+    Args:
+        count: Number of problems (>= 1).
+        settings: Arms range and fractions; the defaults if None.
 
     Raises:
         InputError: ``count`` < 1.
@@ -279,8 +295,10 @@ def family_plan(count: int, settings: GeneratorSettings | None = None) -> list[F
     spatial = Fraction(settings.spatial_fraction).limit_denominator(1000)
     obstacle = Fraction(settings.obstacle_fraction).limit_denominator(1000)
 
-    def spread(k: int, share: Fraction) -> bool:  # the k-th of an even spread at `share`
-        return math.floor((k + 1) * share) > math.floor(k * share)
+    def spread(k: int, share: Fraction) -> bool:
+        """Whether item k is picked: round(K share) of the first K items are, for every K."""
+        half = Fraction(1, 2)
+        return math.floor((k + 1) * share + half) > math.floor(k * share + half)
 
     return [
         Family(
@@ -867,7 +885,9 @@ def _effort_limits(robot: SpaceRobot, witness: Trajectory, settings) -> dict[str
 def _round_up(x: float) -> float:
     """x rounded up to two significant digits (x > 0)."""
     unit = 10.0 ** (math.floor(math.log10(x)) - 1)
-    return float(f"{math.ceil(x / unit) * unit:.3g}")
+    k = math.ceil(x / unit)
+    value = float(f"{k * unit:.3g}")
+    return value if value >= x else float(f"{(k + 1) * unit:.3g}")  # x / unit rounded down
 
 
 # ------------------------------------------------------------------ verification
@@ -926,10 +946,10 @@ def verify_problem(folder: str | Path) -> Verification:
     validate_against(sc, robot)
     limits = limits_for(sc, robot)
     cap = sc.capture
+    frames = list(sc.robot.end_effectors)
     capture = solve_capture(
-        robot, sc.start, list(sc.robot.end_effectors), joints=cap.joints,
-        joint_velocity=cap.joint_velocity,
-    )  # fmt: skip
+        robot, sc.start, frames, joints=cap.joints, joint_velocity=cap.joint_velocity
+    )
     collision = collision_model(sc, robot)
     collision.check_state(sc.start, capture.com, "start")
     collision.check_state(capture.theta, capture.com, "capture")
@@ -1193,9 +1213,7 @@ def generate_problem(
         GeneratorError: The settings leave no joint count for the family.
         GenerationFailed: No candidate passed within ``settings.attempts``.
     """
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise InputError(f"the problem seed must be a non-negative integer, got {seed!r}")
-    seed = int(seed)
+    seed = _check_seed(seed, "problem")
     settings = settings or GeneratorSettings()
     family = family or draw_family(np.random.default_rng([seed, 1]), settings)
     name = name or f"problem-{seed}-{family.tag}"
@@ -1208,6 +1226,13 @@ def generate_problem(
             except _Rejected as exc:
                 reasons[exc.reason] += 1
     raise GenerationFailed(seed, family, settings.attempts, reasons)
+
+
+def _check_seed(seed, what: str) -> int:
+    """The seed as an int; raises InputError unless it is a non-negative integer."""
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise InputError(f"the {what} seed must be a non-negative integer, got {seed!r}")
+    return int(seed)
 
 
 def _attempt(rng, seed, family, settings, name, folder: Path) -> Problem:
@@ -1338,8 +1363,7 @@ def write_suite(
     """
     settings = settings or GeneratorSettings()
     plan = family_plan(count, settings)
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise InputError(f"the suite seed must be a non-negative integer, got {seed!r}")
+    seed = _check_seed(seed, "suite")
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     paths, rows = [], []
