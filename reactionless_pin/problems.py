@@ -1024,6 +1024,21 @@ class Problem:
     attempts: int
 
     @property
+    def arms(self) -> int:
+        """Number of arms."""
+        return self.family.arms
+
+    @property
+    def planar(self) -> bool:
+        """Whether all joint axes are parallel (one reaction constraint)."""
+        return self.family.planar
+
+    @property
+    def has_obstacle(self) -> bool:
+        """Whether a sphere blocks the straight path."""
+        return self.family.obstacle
+
+    @property
     def joints(self) -> int:
         """Total number of joints."""
         return len(self.witness.joint_names)
@@ -1045,12 +1060,12 @@ class Problem:
             "name": self.name,
             "seed": self.seed,
             "family": self.family.tag,
-            "arms": self.family.arms,
+            "arms": self.arms,
             "joints": self.joints,
             "joints_per_arm": list(self.joints_per_arm),
-            "planar": self.family.planar,
+            "planar": self.planar,
             "null_space_dimension": self.null_space_dimension,
-            "has_obstacle": self.family.obstacle,
+            "has_obstacle": self.has_obstacle,
             "witness_duration": self.witness_duration,
             "displacement": self.displacement,
             "capture_speed": float(np.abs(self.witness.qd[-1]).max()),

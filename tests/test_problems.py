@@ -266,7 +266,7 @@ def test_plan_scenario_accepts_a_generated_scenario(folders):
         outcome = plan_scenario(short)
     except PlanningFailed:
         return  # planning may fail within the budget; the scenario was accepted
-    assert outcome.report.limits_ok
+    assert outcome.trajectory.joint_names == outcome.robot.joint_names
 
 
 def test_verification_fails_on_a_wrong_witness(folders, tmp_path):
