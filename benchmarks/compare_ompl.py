@@ -43,6 +43,7 @@ from machine import RESULTS, machine_line, median_iqr, revision, versions  # noq
 from reactionless_pin.capture import CaptureState, solve_capture  # noqa: E402
 from reactionless_pin.collision import CollisionModel  # noqa: E402
 from reactionless_pin.errors import PlanningFailed, ReactionlessError  # noqa: E402
+from reactionless_pin.knots import Step  # noqa: E402
 from reactionless_pin.limits import Limits  # noqa: E402
 from reactionless_pin.pipeline import collision_model, plan_scenario  # noqa: E402
 from reactionless_pin.robot import SpaceRobot  # noqa: E402
@@ -213,13 +214,12 @@ class ReactionlessDynamics:
                 return None
             return np.concatenate([theta1, w1])
         a = x[2 * n :]
-        c = w + 0.5 * h * a
-        base = theta + h * w + (h * h / 3.0) * a
+        step = Step.from_knot(theta, w, a, h)
         a1 = a + h * u
         for _ in range(FIXED_POINT_PASSES):
-            theta1 = base + (h * h / 6.0) * a1
-            w1 = self.robot.project(theta1, c + 0.5 * h * a1)
-            a_new = (w1 - c) * (2.0 / h)
+            theta1 = step.position(a1)
+            w1 = self.robot.project(theta1, step.velocity(a1))
+            a_new = step.acceleration(w1)
             done = np.abs(a_new - a1).max() <= 1e-13 * (1.0 + np.abs(a1).max())
             a1 = a_new
             if done:

@@ -44,6 +44,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import InfeasibleDuration, InputError, SolverError
+from .knots import defects
 from .limits import Limits
 
 #: Relative excess of any limit on the dense check grid that counts as a violation.
@@ -94,10 +95,10 @@ class PathEvaluator:
     """θ(t) and its derivatives between the knots of the discrete trajectory model.
 
     On each knot interval [t_i, t_{i+1}] the path is the quintic Hermite polynomial
-    that matches (q, qd, qdd) at both ends. For knots that obey the discrete model
-    (constant jerk between knots, HELPERS.md) this quintic *is* the model's cubic:
-    its u⁴ and u⁵ coefficients vanish, qd is its exact derivative and qdd is linear
-    between knots. For knots that do not obey the model it still interpolates all
+    that matches (q, qd, qdd) at both ends. For knots that obey the knot model
+    (constant jerk between knots, :mod:`reactionless_pin.knots`) this quintic *is*
+    the model's cubic: its u⁴ and u⁵ coefficients vanish, qd is its exact derivative
+    and qdd is linear between knots. For knots that do not obey the model it still interpolates all
     given data and is C2 across knots (θ'' continuous, θ''' jumps at knots).
 
     Args:
@@ -161,18 +162,16 @@ class PathEvaluator:
         return float(self.t[-1] - self.t[0])
 
     def model_residual(self) -> float:
-        """Largest mismatch of the knots with the discrete model's recurrences.
+        """Largest mismatch of the knots with the knot model (:mod:`reactionless_pin.knots`).
 
         Returns:
-            max over knots of |θ_{i+1} - θ_i - h w_i - h²/3 a_i - h²/6 a_{i+1}| / h² and
-            |w_{i+1} - w_i - h/2 (a_i + a_{i+1})| / h [rad/s²]; ~1e-12 for knots of the
-            model, where the evaluator is exactly its cubic.
+            max over intervals of |e_θ|/h and |e_w|/h [rad/s²] with e_θ, e_w the
+            defects of :func:`~reactionless_pin.knots.defects`; round-off for knots of
+            the model, where the evaluator is exactly its cubic.
         """
         h = np.diff(self.t)[:, None]
-        q, w, a = self.q, self.qd, self.qdd
-        rq = q[1:] - q[:-1] - h * w[:-1] - h**2 / 3 * a[:-1] - h**2 / 6 * a[1:]
-        rw = w[1:] - w[:-1] - h / 2 * (a[:-1] + a[1:])
-        return float(max(np.abs(rq / h**2).max(), np.abs(rw / h).max()))
+        e_theta, e_w = defects(self.q, self.qd, self.qdd, h)
+        return float(max(np.abs(e_theta / h).max(), np.abs(e_w / h).max()))
 
     def evaluate(self, t, order: int = 2, side: str = "right") -> tuple[np.ndarray, ...]:
         """θ and its time derivatives up to ``order`` at times t.

@@ -17,7 +17,8 @@ from reactionless_pin.dynamics import (
     torques_path,
 )
 from reactionless_pin.errors import InputError
-from reactionless_pin.extend import Extender, KnotState, step_position, step_velocity
+from reactionless_pin.extend import Extender, KnotState
+from reactionless_pin.knots import advance
 from reactionless_pin.limits import Limits
 from reactionless_pin.robot import SpaceRobot
 from reactionless_pin.trajectory import Trajectory
@@ -57,8 +58,7 @@ def smooth_trajectory(robot, theta0, amplitude, duration) -> Trajectory:
     w = np.zeros((N, robot.n))
     theta[0] = theta0
     for k in range(N - 1):
-        theta[k + 1] = step_position(theta[k], w[k], a[k], a[k + 1], H)
-        w[k + 1] = step_velocity(w[k], a[k], a[k + 1], H)
+        theta[k + 1], w[k + 1] = advance(theta[k], w[k], a[k], a[k + 1], H)
     meta = {"urdf": str(robot.urdf_path), "planar": robot.planar}
     return Trajectory.from_knots(robot, t, theta, w, a, np.zeros(3), meta)
 

@@ -1,0 +1,160 @@
+"""The discrete knot model shared by the extend step, the steering and the time scaling.
+
+Knots every ``h`` seconds. The state at knot k is (θ_k, w_k, a_k): joint positions
+[rad], velocities [rad/s] and accelerations [rad/s²]. Between knots the jerk is
+constant, j_k = (a_{k+1} - a_k)/h [rad/s³], so the motion is a cubic in time and
+
+    θ_{k+1} = θ_k + h w_k + h²/3 a_k + h²/6 a_{k+1}
+    w_{k+1} = w_k + h/2 (a_k + a_{k+1}).
+
+This is how the paper's limits become finite: the acceleration is linear between
+knots, so the acceleration limit of eq. (9) holds everywhere when it holds at the
+knots, and the jerk limit of eq. (10) reads |a_{k+1} - a_k| ≤ j_max h.
+
+The model is time-reversible: the same formulas map knot k+1 back to knot k with the
+velocities negated and the accelerations unchanged (w → -w, a → a).
+
+Every function is elementwise and broadcasts; :func:`defects` also takes CasADi
+symbols. The arithmetic of each formula is fixed (same inputs, same bits), so the
+planner's trajectories are reproducible.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class KnotState:
+    """State at one knot of the discrete model.
+
+    Attributes:
+        theta: Joint positions (n,) [rad].
+        w: Joint velocities (n,) [rad/s] in the integration's time direction.
+        a: Joint accelerations (n,) [rad/s²].
+    """
+
+    theta: np.ndarray
+    w: np.ndarray
+    a: np.ndarray
+
+
+@dataclass(frozen=True)
+class Step:
+    """One knot interval from a known knot: the next knot is affine in its acceleration.
+
+    With θ̄ = θ_k + h w_k + h²/3 a_k and w̄ = w_k + h/2 a_k, the next knot is
+    θ_{k+1} = θ̄ + h²/6 a_{k+1} and w_{k+1} = w̄ + h/2 a_{k+1}.
+
+    Attributes:
+        theta: θ̄, the next position if a_{k+1} = 0 [rad].
+        w: w̄, the next velocity if a_{k+1} = 0 [rad/s].
+        h: Knot spacing [s].
+    """
+
+    theta: np.ndarray
+    w: np.ndarray
+    h: float
+
+    @classmethod
+    def from_knot(cls, theta, w, a, h: float) -> Step:
+        """The interval that starts at (θ_k [rad], w_k [rad/s], a_k [rad/s²])."""
+        return cls(theta + h * w + (h * h / 3.0) * a, w + 0.5 * h * a, h)
+
+    def position(self, a_next):
+        """θ_{k+1} [rad] reached with the acceleration a_{k+1} [rad/s²]."""
+        return self.theta + (self.h * self.h / 6.0) * a_next
+
+    def velocity(self, a_next):
+        """w_{k+1} [rad/s] reached with the acceleration a_{k+1} [rad/s²]."""
+        return self.w + 0.5 * self.h * a_next
+
+    def acceleration(self, w_next):
+        """The a_{k+1} [rad/s²] that reaches the velocity w_{k+1} [rad/s] (inverse of velocity)."""
+        return (w_next - self.w) * (2.0 / self.h)
+
+    def acceleration_to(self, theta_next):
+        """The a_{k+1} [rad/s²] that reaches the position θ_{k+1} [rad] (inverse of position)."""
+        return (theta_next - self.theta) * (6.0 / (self.h * self.h))
+
+
+def advance(theta, w, a, a_next, h: float):
+    """The next knot's position [rad] and velocity [rad/s] from knot k and a_{k+1}.
+
+    Args:
+        theta, w, a: Knot k: θ_k [rad], w_k [rad/s], a_k [rad/s²].
+        a_next: a_{k+1} [rad/s²].
+        h: Knot spacing [s].
+
+    Returns:
+        (θ_{k+1}, w_{k+1}). With (θ_{k+1}, -w_{k+1}, a_{k+1}, a_k) it returns
+        (θ_k, -w_k): the model run backward in time.
+    """
+    step = Step.from_knot(theta, w, a, h)
+    return step.position(a_next), step.velocity(a_next)
+
+
+def cubic(theta, w, a, jerk, t):
+    """The constant-jerk motion at time ``t`` [s] after a knot (the model between knots).
+
+    Args:
+        theta, w, a: The knot: θ [rad], w [rad/s], a [rad/s²].
+        jerk: The segment's jerk (a_{k+1} - a_k)/h [rad/s³].
+        t: Time after the knot [s], in [0, h].
+
+    Returns:
+        θ(t) [rad], w(t) [rad/s], a(t) [rad/s²].
+    """
+    return (
+        theta + w * t + a * t**2 / 2 + jerk * t**3 / 6,
+        w + a * t + jerk * t**2 / 2,
+        a + jerk * t,
+    )
+
+
+def subdivide(theta, w, a, factor: int, h: float):
+    """Knots of spacing ``h`` from knots (N+1, n) of spacing ``factor·h``.
+
+    A constant-jerk segment of length factor·h is exactly ``factor`` constant-jerk
+    segments of length h with the same jerk, so the result obeys the h-model.
+
+    Returns:
+        θ, w, a (factor·N + 1, n); every ``factor``-th knot is an input knot.
+    """
+    jerk = (a[1:, None] - a[:-1, None]) / (factor * h)
+    t = (np.arange(factor) * h)[None, :, None]
+    inside = cubic(theta[:-1, None], w[:-1, None], a[:-1, None], jerk, t)
+    n = theta.shape[1]
+    return tuple(
+        np.vstack([fine.reshape(-1, n), knots[-1:]])
+        for fine, knots in zip(inside, (theta, w, a), strict=True)
+    )
+
+
+def defects(theta, w, a, h, axis: int = 0):
+    """How far consecutive knots are from the model: zero for knots of the model.
+
+    Args:
+        theta, w, a: Knot sequences [rad], [rad/s], [rad/s²]: numpy arrays with time
+            along ``axis`` (0 or 1), or CasADi matrices.
+        h: Knot spacing [s]: a scalar, or an array that broadcasts against the
+            N intervals (a non-uniform grid).
+        axis: The time axis.
+
+    Returns:
+        e_θ = (θ_{k+1} - θ_k - h w_k)/h - h/3 a_k - h/6 a_{k+1} and
+        e_w = w_{k+1} - w_k - h/2 (a_k + a_{k+1}), both [rad/s], one per interval.
+    """
+    (th0, th1), (w0, w1), (a0, a1) = (_pairs(x, axis) for x in (theta, w, a))
+    e_theta = (th1 - th0 - h * w0) / h - h / 3 * a0 - h / 6 * a1
+    e_w = w1 - w0 - h / 2 * (a0 + a1)
+    return e_theta, e_w
+
+
+def _pairs(x, axis: int):
+    """(x_k, x_{k+1}) for all intervals along ``axis``."""
+    if axis == 0:
+        return x[:-1], x[1:]
+    return x[:, :-1], x[:, 1:]

@@ -1,0 +1,121 @@
+"""The knot model (knots.py) against an exact cubic, time reversal, and its CasADi form."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from reactionless_pin.knots import Step, advance, cubic, defects, subdivide
+
+H = 0.01
+#: Round-off of a few operations on values of order 1 [rad, rad/s]: 1e-14 leaves room
+#: for cancellation without hiding a wrong coefficient (an error in h²/3 or h²/6 is of
+#: order h² |a| ~ 1e-4 here).
+ROUND_OFF = 1e-14
+
+
+def exact_cubic(theta0, w0, a0, jerk, t):
+    """θ(t), w(t), a(t) of a constant-jerk motion, from the polynomial's coefficients."""
+    coeffs = np.stack([theta0, w0, a0 / 2, jerk / 6])  # powers 0..3 of t
+    theta = sum(c * t**p for p, c in enumerate(coeffs))
+    w = sum(p * c * t ** (p - 1) for p, c in enumerate(coeffs) if p)
+    a = sum(p * (p - 1) * c * t ** (p - 2) for p, c in enumerate(coeffs) if p > 1)
+    return theta, w, a
+
+
+def random_knots(rng, count, n=4, h=H):
+    """Knots of the model: random accelerations, positions and velocities by the recurrence."""
+    a = rng.uniform(-1, 1, (count, n))
+    theta, w = np.empty((count, n)), np.empty((count, n))
+    theta[0], w[0] = rng.uniform(-2, 2, n), rng.uniform(-0.5, 0.5, n)
+    for k in range(count - 1):
+        theta[k + 1], w[k + 1] = advance(theta[k], w[k], a[k], a[k + 1], h)
+    return theta, w, a
+
+
+def test_one_step_is_the_constant_jerk_cubic():
+    rng = np.random.default_rng(0)
+    theta, w, a, a_next = rng.uniform(-2, 2, (4, 5))
+    jerk = (a_next - a) / H
+    exact = exact_cubic(theta, w, a, jerk, H)
+    theta1, w1 = advance(theta, w, a, a_next, H)
+    np.testing.assert_allclose(theta1, exact[0], rtol=0, atol=ROUND_OFF)
+    np.testing.assert_allclose(w1, exact[1], rtol=0, atol=ROUND_OFF)
+    # cubic() is that polynomial at any time inside the interval
+    for t in (0.0, 0.3 * H, H):
+        for ours, ref in zip(
+            cubic(theta, w, a, jerk, t), exact_cubic(theta, w, a, jerk, t), strict=True
+        ):
+            np.testing.assert_allclose(ours, ref, rtol=0, atol=ROUND_OFF)
+
+
+def test_step_is_affine_in_the_next_acceleration_and_inverts():
+    rng = np.random.default_rng(1)
+    theta, w, a, a_next = rng.uniform(-2, 2, (4, 3))
+    step = Step.from_knot(theta, w, a, H)
+    np.testing.assert_array_equal(step.position(np.zeros(3)), step.theta)
+    np.testing.assert_array_equal(step.velocity(np.zeros(3)), step.w)
+    # The inverses give back the acceleration, to the round-off of θ̄ and w̄ (|θ̄| ~ 2,
+    # |w̄| ~ 2) amplified by 6/h² and 2/h: ~3e-11 and ~1e-13.
+    np.testing.assert_allclose(step.acceleration(step.velocity(a_next)), a_next, atol=1e-12)
+    np.testing.assert_allclose(step.acceleration_to(step.position(a_next)), a_next, atol=1e-9)
+
+
+def test_time_reversal_maps_the_next_knot_back():
+    """Knot k+1 with w → -w and the accelerations swapped advances to knot k (w → -w)."""
+    rng = np.random.default_rng(2)
+    theta, w, a = random_knots(rng, 50)
+    back_theta, back_w = theta[-1], -w[-1]
+    for k in range(len(a) - 2, -1, -1):
+        back_theta, back_w = advance(back_theta, back_w, a[k + 1], a[k], H)
+    # 49 steps of round-off on values of order 1
+    np.testing.assert_allclose(back_theta, theta[0], rtol=0, atol=50 * ROUND_OFF)
+    np.testing.assert_allclose(-back_w, w[0], rtol=0, atol=50 * ROUND_OFF)
+
+
+def test_defects_vanish_on_the_model_and_see_a_wrong_knot():
+    rng = np.random.default_rng(3)
+    theta, w, a = random_knots(rng, 30)
+    e_theta, e_w = defects(theta, w, a, H)
+    assert e_theta.shape == e_w.shape == (29, 4)
+    # e_θ is a position difference divided by h: round-off / h
+    assert np.abs(e_theta).max() < ROUND_OFF / H and np.abs(e_w).max() < ROUND_OFF
+    theta[10, 2] += 1e-6
+    e_theta, _ = defects(theta, w, a, H)
+    bad = np.argwhere(np.abs(e_theta) > 1e-6 / H / 2)
+    np.testing.assert_array_equal(bad, [[9, 2], [10, 2]])  # the intervals on either side
+
+
+def test_defects_take_the_time_axis_and_a_nonuniform_spacing():
+    rng = np.random.default_rng(4)
+    theta, w, a = random_knots(rng, 12)
+    rows = defects(theta, w, a, H)
+    columns = defects(theta.T, w.T, a.T, H, axis=1)
+    for r, c in zip(rows, columns, strict=True):
+        np.testing.assert_array_equal(r, c.T)
+    spacing = np.full((11, 1), H)
+    for r, s in zip(rows, defects(theta, w, a, spacing), strict=True):
+        np.testing.assert_array_equal(r, s)
+
+
+def test_subdivision_obeys_the_fine_model_and_keeps_the_coarse_knots():
+    rng = np.random.default_rng(5)
+    M = 5
+    theta, w, a = random_knots(rng, 8, h=M * H)
+    fine = subdivide(theta, w, a, M, H)
+    assert all(x.shape == (7 * M + 1, 4) for x in fine)
+    for x, y in zip(fine, (theta, w, a), strict=True):
+        np.testing.assert_allclose(x[::M], y, rtol=0, atol=ROUND_OFF)
+    e_theta, e_w = defects(*fine, H)
+    assert np.abs(e_theta).max() < 10 * ROUND_OFF / H and np.abs(e_w).max() < 10 * ROUND_OFF
+
+
+def test_numpy_and_casadi_defects_agree_bit_for_bit():
+    rng = np.random.default_rng(6)
+    # (n, N+1): time along columns; perturbed off the model, so that the defects are not 0
+    theta, w, a = (x.T + rng.normal(scale=1e-3, size=x.T.shape) for x in random_knots(rng, 9, 3))
+    symbols = [ca.MX.sym(name, *theta.shape) for name in ("theta", "w", "a")]
+    function = ca.Function("defects", symbols, list(defects(*symbols, H, axis=1)))
+    for ours, theirs in zip(defects(theta, w, a, H, axis=1), function(theta, w, a), strict=True):
+        assert np.abs(ours).max() > 1e-4  # perturbed: far from round-off
+        np.testing.assert_array_equal(ours, np.asarray(theirs))
