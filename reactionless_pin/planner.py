@@ -21,15 +21,19 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .capture import CaptureState
 from .errors import InputError, PlanningFailed, SteeringFailed
-from .extend import Edge, Extender, KnotState
+from .extend import Edge, Extender, ExtendSettings, KnotState
 from .limits import Limits
 from .robot import SpaceRobot
 from .trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from .steer import SteeringSolvers, SteerResult
 
 #: Progress a goal-directed extension must make [rad] to count as progress.
 _MIN_PROGRESS = 1e-5
@@ -172,11 +176,178 @@ class _Tree:
         return np.vstack(thetas), np.vstack(ws), np.vstack(accs)
 
 
+class _Search:
+    """The reverse-time search of one plan: the tree, its counters, the random stream.
+
+    Each :meth:`iterate` chooses a target, extends the tree toward it and decides
+    whether to connect the new node to the start; :meth:`run` iterates until a
+    connection is found (:attr:`connection`) and raises :class:`PlanningFailed`
+    when a budget is spent or the search stalled.
+    """
+
+    def __init__(self, robot, start, capture, limits, settings: PlannerSettings, collision):
+        self.t0 = time.perf_counter()
+        # Steering stops at the budget too: time_limit bounds the whole search.
+        self.deadline = self.t0 + settings.time_limit
+        self.robot, self.limits, self.settings = robot, limits, settings
+        self.start = start
+        self.rng = np.random.default_rng(settings.seed)
+        self.extender = Extender(
+            robot,
+            limits,
+            settings=ExtendSettings(
+                h=settings.h,
+                steps=settings.edge_steps,
+                gain=settings.gain,
+                lookahead=settings.lookahead,
+            ),
+        )
+        com = capture.com
+        self.valid = (
+            None if collision is None else (lambda thetas: collision.first_collision(thetas, com))
+        )
+        # Reverse time: the velocity flips sign, the acceleration does not.
+        root = KnotState(capture.theta.copy(), -capture.theta_dot, np.zeros(robot.n))
+        self.tree = _Tree(root)
+        self.box = _sample_box(start, capture.theta, limits, settings.sample_margin)
+        self.best = self.distance(root.theta)
+        self.iterations = self.rejected = self.infeasible = self.steer_attempts = 0
+        self.steered: set[int] = set()
+        self.solvers: SteeringSolvers | None = None  # built at the first steering attempt
+        #: (node, steering result) once the tree is connected to the start.
+        self.connection: tuple[int, SteerResult] | None = None
+
+    def distance(self, theta: np.ndarray) -> float:
+        """Distance to the start [rad, max-norm]."""
+        return float(np.abs(theta - self.start).max())
+
+    def elapsed(self) -> float:
+        """Time since the search started [s]."""
+        return time.perf_counter() - self.t0
+
+    def run(self, progress) -> tuple[int, SteerResult]:
+        """Iterate until connected; the (node, steering result) of the connection."""
+        while self.connection is None:
+            self.check_budget()
+            self.iterate(progress)
+        return self.connection
+
+    def check_budget(self) -> None:
+        """Raise PlanningFailed once the time or node budget is spent."""
+        elapsed = self.elapsed()
+        if elapsed > self.settings.time_limit:
+            raise PlanningFailed(self.best, self.tree.size, elapsed, "time limit")
+        if self.tree.size >= self.settings.max_nodes:
+            raise PlanningFailed(self.best, self.tree.size, elapsed, "node limit")
+
+    def iterate(self, progress) -> None:
+        """One extension toward a chosen target, then maybe a connection attempt."""
+        self.iterations += 1
+        to_goal, target = self.choose_target()
+        node = self.tree.nearest(target, skip_blocked=to_goal)
+        if node is None:
+            self.connect_stalled()
+            return
+        new = self.extend(node, target, to_goal)
+        if new is None:
+            return
+        if progress is not None:
+            progress(self.tree.size, self.best, self.elapsed())
+        self.decide_connection(new)
+
+    def choose_target(self) -> tuple[bool, np.ndarray]:
+        """(toward the start?, target [rad]): the start with probability goal_bias,
+        else a uniform sample of the box."""
+        to_goal = self.rng.random() < self.settings.goal_bias
+        return to_goal, self.start if to_goal else self.rng.uniform(*self.box)
+
+    def extend(self, node: int, target: np.ndarray, to_goal: bool) -> int | None:
+        """Extend ``node`` toward ``target``; the new node, or None if the edge is empty."""
+        source = self.tree.states[node]
+        edge = self.extender.extend(source, target, valid=self.valid)
+        if to_goal:
+            # The goal-directed extension is deterministic: from this node it
+            # would only be repeated. The descent continues from the new node.
+            self.tree.blocked[node] = True
+        if edge.stopped == "collision":
+            self.rejected += 1
+        elif edge.stopped == "infeasible":
+            self.infeasible += 1
+        if len(edge) == 0:
+            return None
+        new = self.tree.add(edge.last(), node, edge)
+        # Progress in the metric the QP descends (Euclidean, eq. 7-8); the
+        # max-norm can grow while the Euclidean distance shrinks.
+        progress_made = np.linalg.norm(source.theta - self.start) - np.linalg.norm(
+            edge.theta[-1] - self.start
+        )
+        # Stalled: no progress although nearly at rest. (A moving node may first
+        # have to brake and turn: no progress then is not a stall.)
+        if to_goal and progress_made < _MIN_PROGRESS and np.abs(edge.w[-1]).max() < _REST_SPEED:
+            self.tree.blocked[new] = True
+        self.best = min(self.best, self.distance(edge.theta[-1]))
+        return new
+
+    def decide_connection(self, new: int) -> None:
+        """Connect a new node: within goal_tolerance (``exact_start`` False), or once its
+        goal-directed descent has stalled (exactly, within connect_radius)."""
+        if not self.settings.exact_start:
+            if self.distance(self.tree.theta[new]) <= self.settings.goal_tolerance:
+                self.connect(new, radius=self.settings.goal_tolerance)
+        elif self.tree.blocked[new] and new not in self.steered:
+            self.connect_exactly(new)
+
+    def connect_stalled(self) -> None:
+        """Every node's biased descent has stalled: steer from the closest ones."""
+        order = np.argsort(np.abs(self.tree.theta[: self.tree.size] - self.start).max(axis=1))
+        for candidate in order[:5]:
+            if int(candidate) not in self.steered:
+                self.connect_exactly(int(candidate))
+                if self.connection is not None:
+                    return
+        if self.settings.goal_bias >= 1.0:
+            raise PlanningFailed(
+                self.best, self.tree.size, self.elapsed(), "goal-biased descent stalled"
+            )
+
+    def connect_exactly(self, node: int) -> None:
+        """Steer ``node`` to rest exactly at the start if it is within connect_radius."""
+        self.steered.add(node)
+        theta = self.tree.states[node].theta
+        if np.linalg.norm(theta - self.start) > self.settings.connect_radius:
+            return
+        self.steer_attempts += 1
+        self.connect(node, radius=0.0)
+
+    def connect(self, node: int, radius: float) -> None:
+        """Steer ``node`` to rest at the start (within ``radius`` [rad, max-norm]) before
+        the deadline; on success the search is connected."""
+        from . import steer  # CasADi is only needed once a node is close
+
+        if self.solvers is None:
+            self.solvers = steer.SteeringSolvers(self.robot)
+        try:
+            result = steer.steer(
+                self.robot,
+                self.limits,
+                self.tree.states[node],
+                self.start,
+                settings=steer.SteerSettings(h=self.settings.h, target_radius=radius),
+                collision=self.valid,
+                deadline=self.deadline,
+                solvers=self.solvers,
+            )
+        except SteeringFailed:
+            return
+        self.connection = (node, result)
+
+
 def plan(
     robot: SpaceRobot,
     start: np.ndarray,
     capture: CaptureState,
     limits: Limits,
+    *,
     settings: PlannerSettings = PlannerSettings(),
     collision=None,
     progress: Callable[[int, float, float], None] | None = None,
@@ -192,174 +363,55 @@ def plan(
         settings: Planner settings.
         collision: Optional collision model with ``first_collision(thetas, com)``
             (index of the first invalid knot or None); every knot is checked.
-        progress: Called as ``progress(nodes, best_distance, elapsed)`` after
-            every extension.
+        progress: Called as ``progress(nodes, best_distance [rad], elapsed [s])``
+            after every extension that adds a node.
         meta: Metadata stored in the trajectory (scenario, settings, ...).
 
     Returns:
         The plan.
 
     Raises:
+        InputError: Settings out of range.
         PlanningFailed: Time or node budget exhausted, or (with ``goal_bias`` 1)
             the biased descent stalled everywhere; with the best distance.
     """
     settings.validate()
-    t0 = time.perf_counter()
-    # Steering stops at the budget too: time_limit bounds the whole search.
-    deadline = t0 + settings.time_limit
     start = np.asarray(start, float)
-    rng = np.random.default_rng(settings.seed)
-    extender = Extender(
-        robot,
-        limits,
-        h=settings.h,
-        steps=settings.edge_steps,
-        gain=settings.gain,
-        lookahead=settings.lookahead,
+    search = _Search(robot, start, capture, limits, settings, collision)
+    node, steer_result = search.run(progress)
+    elapsed = search.elapsed()
+    trajectory = _assemble(
+        robot, search.tree, node, steer_result, settings.h, capture.com, capture, start, limits
     )
-    com = capture.com
-    valid = None if collision is None else (lambda thetas: collision.first_collision(thetas, com))
-    # Reverse time: the velocity flips sign, the acceleration does not.
-    root = KnotState(capture.theta.copy(), -capture.theta_dot, np.zeros(robot.n))
-    tree = _Tree(root)
-    lo = np.maximum(
-        np.minimum(start, capture.theta) - settings.sample_margin,
-        np.where(np.isfinite(limits.lower), limits.lower, -np.inf),
-    )
-    hi = np.minimum(
-        np.maximum(start, capture.theta) + settings.sample_margin,
-        np.where(np.isfinite(limits.upper), limits.upper, np.inf),
-    )
-
-    def dist(theta):
-        return float(np.abs(theta - start).max())
-
-    best = dist(root.theta)
-    iterations = rejected = infeasible = steer_attempts = 0
-    steered: set[int] = set()
-    finish = None  # (node, steer result or None)
-
-    def try_steer(node: int):
-        nonlocal steer_attempts
-        steered.add(node)
-        state = tree.states[node]
-        if np.linalg.norm(state.theta - start) > settings.connect_radius:
-            return None
-        steer_attempts += 1
-        return _steer_to_start(robot, limits, state, start, settings, collision, com, deadline)
-
-    while finish is None:
-        elapsed = time.perf_counter() - t0
-        if elapsed > settings.time_limit or tree.size >= settings.max_nodes:
-            reason = "time limit" if elapsed > settings.time_limit else "node limit"
-            raise PlanningFailed(best, tree.size, elapsed, reason)
-        iterations += 1
-        to_goal = rng.random() < settings.goal_bias
-        target = start if to_goal else rng.uniform(lo, hi)
-        node = tree.nearest(target, skip_blocked=to_goal)
-        if node is None:
-            # Every node's biased descent has stalled: steer from the closest ones.
-            order = np.argsort(np.abs(tree.theta[: tree.size] - start).max(axis=1))
-            for candidate in order[:5]:
-                if int(candidate) in steered:
-                    continue
-                result = try_steer(int(candidate))
-                if result is not None:
-                    finish = (int(candidate), result)
-                    break
-            if finish is not None:
-                break
-            if settings.goal_bias >= 1.0:
-                raise PlanningFailed(
-                    best, tree.size, time.perf_counter() - t0, "goal-biased descent stalled"
-                )
-            continue
-        source = tree.states[node]
-        edge = extender.extend(source, target, valid=valid)
-        if to_goal:
-            # The goal-directed extension is deterministic: from this node it
-            # would only be repeated. The descent continues from the new node.
-            tree.blocked[node] = True
-        if edge.stopped == "collision":
-            rejected += 1
-        elif edge.stopped == "infeasible":
-            infeasible += 1
-        if len(edge) == 0:
-            continue
-        new = tree.add(edge.last(), node, edge)
-        d_new = dist(edge.theta[-1])
-        # Progress in the metric the QP descends (Euclidean, eq. 7-8); the
-        # max-norm can grow while the Euclidean distance shrinks.
-        progress_made = np.linalg.norm(source.theta - start) - np.linalg.norm(
-            edge.theta[-1] - start
-        )
-        # Stalled: no progress although nearly at rest. (A moving node may first
-        # have to brake and turn: no progress then is not a stall.)
-        if to_goal and progress_made < _MIN_PROGRESS and np.abs(edge.w[-1]).max() < _REST_SPEED:
-            tree.blocked[new] = True
-        if d_new < best:
-            best = d_new
-        if progress is not None:
-            progress(tree.size, best, time.perf_counter() - t0)
-        if not settings.exact_start:
-            if d_new <= settings.goal_tolerance:
-                result = _steer_to_start(
-                    robot,
-                    limits,
-                    edge.last(),
-                    start,
-                    settings,
-                    collision,
-                    com,
-                    deadline,
-                    radius=settings.goal_tolerance,
-                )
-                if result is not None:
-                    finish = (new, result)
-            continue
-        if tree.blocked[new] and new not in steered:
-            result = try_steer(new)
-            if result is not None:
-                finish = (new, result)
-
-    node, steer_result = finish
-    elapsed = time.perf_counter() - t0
-    trajectory = _assemble(robot, tree, node, steer_result, settings.h, com, capture, start, limits)
     trajectory.meta.update(meta or {})
     trajectory.meta["planning_time"] = elapsed
+    start_error = search.distance(trajectory.q[0])
     return PlanResult(
         trajectory=trajectory,
-        nodes=tree.size,
-        iterations=iterations,
-        rejected=rejected,
-        infeasible=infeasible,
-        steer_attempts=steer_attempts,
+        nodes=search.tree.size,
+        iterations=search.iterations,
+        rejected=search.rejected,
+        infeasible=search.infeasible,
+        steer_attempts=search.steer_attempts,
         elapsed=elapsed,
-        best_distance=min(best, dist(trajectory.q[0])),
-        start_error=dist(trajectory.q[0]),
+        best_distance=min(search.best, start_error),
+        start_error=start_error,
         steer=_steer_summary(steer_result),
     )
 
 
-def _steer_to_start(robot, limits, state, start, settings, collision, com, deadline, radius=0.0):
-    """Steering to rest at the start (within ``radius`` [rad, max-norm]) before the
-    ``deadline`` (a perf_counter value [s]); None on failure."""
-    from .steer import steer  # CasADi is only needed once a node is close
-
-    try:
-        return steer(
-            robot,
-            limits,
-            state,
-            start,
-            h=settings.h,
-            collision=collision,
-            com=com,
-            target_radius=radius,
-            deadline=deadline,
-        )
-    except SteeringFailed:
-        return None
+def _sample_box(start, capture_theta, limits: Limits, margin: float):
+    """(lo, hi) [rad] of the random targets: the box spanned by the start and capture
+    configurations, grown by ``margin`` on every side and clipped to the joint limits."""
+    lo = np.maximum(
+        np.minimum(start, capture_theta) - margin,
+        np.where(np.isfinite(limits.lower), limits.lower, -np.inf),
+    )
+    hi = np.minimum(
+        np.maximum(start, capture_theta) + margin,
+        np.where(np.isfinite(limits.upper), limits.upper, np.inf),
+    )
+    return lo, hi
 
 
 def _steer_summary(result) -> dict:

@@ -1,94 +1,38 @@
 """Exact reactionless steering: connect a tree state to a configuration at rest.
 
-The reverse-time planner (paper Algorithm 1) drives its tree toward the start
-configuration θ_s with the control law of eq. (7)-(8), but that descent only
-moves in the null space of R(θ) and stalls where the remaining error points in
-the forbidden directions (the row space of R): the system is nonholonomic.
-Reaching θ_s exactly needs closed loops in the null space whose Lie brackets
-move the robot along the forbidden directions. :func:`steer` finds such a
-motion by direct collocation on the shared discrete trajectory model
-(notes/HELPERS.md) and solves it with IPOPT through CasADi, with exact second
-derivatives of the symbolic R of :mod:`reactionless_pin.symbolic`.
+Null-space descent (paper eq. 7-8) moves only in the null space of R(θ) and stalls
+where the remaining error lies in the forbidden directions, the row space of R:
+the reactionless constraint (eq. 2) is nonholonomic. :func:`steer` reaches a
+target configuration exactly, at rest, by direct collocation on the knot model of
+:mod:`reactionless_pin.knots`, solved with IPOPT through CasADi with exact second
+derivatives of the symbolic R of :mod:`reactionless_pin.symbolic`, refined by
+Gauss-Newton on the fine grid and checked with Pinocchio.
 
-Time direction. The model is time-reversible (w → -w, a unchanged), so the
-problem is posed in forward time: knot 0 is the rest state (θ_s, 0, 0), knot N
-the tree state with its velocity flipped, (θ_n, -w_n, a_n). The result is in
-forward time, rest first, and ends exactly at that state, ready to be followed
-by the tree's path.
+Time direction: the problem is posed in forward time. Knot 0 is the rest state
+(θ_s, 0, 0), knot N the given state with its velocity flipped if it is a
+reverse-time velocity, (θ_n, -w_n, a_n). Both boundary states hold exactly.
 
-The NLP on N segments of spacing H (variables: θ_0 and knots 1..N-1; the end
-knot is a parameter and w_0 = a_0 = 0, so both boundary states hold exactly)::
+The NLP on N segments of spacing H (variables θ_0 and knots 1..N-1)::
 
     min   (1/N) Σ_k |(a_{k+1} - a_k) / (H j_max)|² + ε (1/N) Σ_k |w_k|²
-    s.t.  θ_{k+1} = θ_k + H w_k + H²/3 a_k + H²/6 a_{k+1}      (model, k = 0..N-1)
+    s.t.  θ_{k+1} = θ_k + H w_k + H²/3 a_k + H²/6 a_{k+1}      (knot model, k = 0..N-1)
           w_{k+1} = w_k + H/2 (a_k + a_{k+1})
           |a_{k+1} - a_k| ≤ j_max H                           (paper eq. 10)
           R(θ_k) w_k = 0                                      (paper eq. 2, k = 1..N-1)
           |a_k| ≤ a_max, |w_k| ≤ v_max, lower ≤ θ_k ≤ upper    (eq. 9: variable bounds)
           θ_0 = θ_s   (or |θ_0 - θ_s| ≤ target_radius)
 
-Two stages, so that IPOPT works on few knots:
+Units: positions [rad], velocities [rad/s], accelerations [rad/s²], jerks
+[rad/s³], times [s]. Design, stages and measurements: notes/steering.md.
 
-1. *Coarse solve.* The NLP above with H = M h ≈ :data:`COARSE_SPACING`. A
-   constant-jerk segment of length M h is exactly M constant-jerk segments of
-   length h with the same jerk, so the coarse solution *is* a trajectory of the
-   h-model; only R w = 0 is missing at the M - 1 knots inside each coarse
-   segment (measured: ~1e-6 relative).
-2. *Exact refinement.* Gauss-Newton on all the equations of the h-model (model
-   updates at every knot and R w = 0 at every interior knot, boundary knots
-   fixed), least-norm steps with the exact sparse Jacobian, until round-off.
-   The correction is tiny but not zero (~1e-3 of the acceleration limit), so
-   the coarse NLP runs on limits tightened by :data:`COARSE_MARGIN`, and its
-   velocity and position bounds also by the largest overshoot of a knot-bounded
-   constant-jerk segment (j_max H²/8 and a_max H²/8). Near a dynamic
-   singularity of R (σ_min(R) ≪ ‖R‖) the correction is amplified and can still
-   cross a limit; the NLP is then solved once more on the h grid itself,
-   starting from the refined knots (a few iterations).
-
-With ``coarse=False`` (or h ≥ COARSE_SPACING) stage 1 runs on the h grid itself
-with the bounds tightened by :data:`BOUND_MARGIN` only. IPOPT always runs with
-``bound_relax_factor = 0``, so its iterates never leave the bounds. The
-objective only regularises: IPOPT's optimality tolerance is loose and its
-objective scaled down (:data:`IPOPT_OPTIONS`), feasibility is tight, and an
-iterate that IPOPT did not finish (iteration limit) but that violates the
-constraints by less than :data:`REFINABLE` is refined and checked like any
-other. Only R w is nonlinear and it couples the (θ_k, w_k) of one knot, so the
-constraint Jacobian and the Hessian of the Lagrangian are assembled from one
-small SX block per knot (:func:`_derivatives`), several times faster than
-CasADi's generic derivatives of the same functions. Finally
-each interior w_k is projected exactly onto the null space
-(:meth:`SpaceRobot.project`, a round-off change after stage 2) and everything
-is checked again with Pinocchio (:meth:`SpaceRobot.reaction_matrix`),
-independently of the symbolic model: model residual, roll-out distance to the
-target, R w at every knot, every limit (untightened), collisions.
-
-Initial guess. A quintic Hermite interpolation between the two boundary states
-plus one closed loop in the null space at θ_s whose first-order Lie-bracket
-displacement (:meth:`SymbolicRobot.curvature`) is the forbidden part
-R(θ_s)(θ_n - θ_s) of the displacement. The loop's phase has zero rate,
-acceleration and jerk at both ends, so the boundary states are untouched.
-Without the loop IPOPT often declares a forbidden-direction request infeasible.
-
-Horizon. Solvers are built once per (robot, N, H) and cached, so N comes from a
-geometric ladder :data:`HORIZONS` (coarse segments). The automatic choice is
-the shortest rung on which the initial guess uses at most :data:`GUESS_USAGE`
-of the acceleration, jerk and velocity limits; on failure the next
-``attempts - 1`` rungs are tried. A forbidden displacement d needs a loop of
-area ∝ d, so its duration grows like d^(1/4) and is seconds even for small d
-(planar robot at 1 rad/s²: at least ~2.5 s for 0.05 rad, ~3.5 s for 0.15 rad).
-Where the Lie brackets are weak (some base-rotation directions of a spatial
-robot) the first-order loop is huge, the real solution leaves the
-neighbourhood of θ_s, and the solve needs long horizons and many iterations
-(tens of seconds at worst).
-
-Everything is deterministic: same inputs, same knots, bit for bit.
+Raises :class:`~reactionless_pin.errors.SteeringFailed` when no verified motion is
+found (the message says why: limits, residual, collision, deadline).
 """
 
 from __future__ import annotations
 
 import time
-import weakref
-from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import casadi as ca
@@ -96,15 +40,18 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from .errors import SteeringFailed
-from .extend import KnotState
+from .errors import InputError, SteeringFailed
+from .knots import KnotState, advance, defects, subdivide
 from .limits import Limits
 from .robot import SpaceRobot
 from .symbolic import SymbolicRobot
 
-__all__ = ["KnotState", "SteerResult", "steer"]
+__all__ = ["KnotState", "SteerResult", "SteerSettings", "SteeringSolvers", "steer"]
 
-#: Ladder of horizons [coarse segments], ~25 % apart, so that cached solvers are reused.
+#: Collision check of a motion: positions (k, n) [rad] → index of the first invalid knot or None.
+Validity = Callable[[np.ndarray], "int | None"]
+
+#: Ladder of horizons [coarse segments], ~25 % apart, so that built solvers are reused.
 HORIZONS: tuple[int, ...] = tuple(int(round(4 * 1.25**i)) for i in range(24))
 #: Target knot spacing of the coarse stage [s].
 COARSE_SPACING = 0.05
@@ -143,7 +90,22 @@ _STOPPED = "User_Requested_Stop"
 
 
 class _LimitsExceeded(SteeringFailed):
-    """A refined motion that left a limit (handled inside :func:`steer`)."""
+    """A refined motion that left a limit (handled inside :func:`steer`).
+
+    Attributes:
+        result: The refined motion, the start of the fallback solve on the h grid.
+    """
+
+    def __init__(self, residual: float, status: str, result: SteerResult):
+        super().__init__(residual, status)
+        self.result = result
+
+
+class _OutOfTime(SteeringFailed):
+    """The deadline passed (status ``deadline: ...``); no further horizon is tried."""
+
+    def __init__(self, when: str):
+        super().__init__(np.inf, f"deadline: wall-clock budget exhausted ({when})")
 
 
 class _Deadline(ca.Callback):
@@ -180,6 +142,34 @@ class _Deadline(ca.Callback):
 
 
 @dataclass(frozen=True)
+class SteerSettings:
+    """Settings of :func:`steer`.
+
+    Attributes:
+        h: Knot spacing [s] of the result.
+        horizon: Number of h-segments N (rounded up to a multiple of the coarse
+            factor); None chooses it from :data:`HORIZONS` and tries ``attempts``
+            rungs (notes/steering.md).
+        tol: Largest accepted ``residual`` [rad] and ``model_residual``.
+        target_radius: Accept rest anywhere within this max-norm distance [rad]
+            of the target (the paper's tolerance); 0 reaches it exactly.
+        reverse_time: Whether the state's velocity is a reverse-time velocity
+            (the planner's tree: w = dθ/ds, s = -t).
+        coarse: Solve on a grid of spacing ≈ :data:`COARSE_SPACING` first, then
+            refine on the h grid; False runs IPOPT on the h grid directly.
+        attempts: Horizons tried when ``horizon`` is None.
+    """
+
+    h: float = 0.01
+    horizon: int | None = None
+    tol: float = 1e-9
+    target_radius: float = 0.0
+    reverse_time: bool = True
+    coarse: bool = True
+    attempts: int = 3
+
+
+@dataclass(frozen=True)
 class SteerResult:
     """A reactionless motion from rest at the target to the tree state, forward time.
 
@@ -192,14 +182,16 @@ class SteerResult:
             state.
         h: Knot spacing [s].
         residual: Distance to the target [rad, max-norm] (beyond
-            ``target_radius``) at the rest end when the model is rolled out from
-            the tree state with the returned accelerations: how exactly the
+            ``target_radius``) at the rest end when the model is run backward
+            from the tree state with the returned accelerations: how exactly the
             knots chain to the target.
-        model_residual: Largest residual of the two model update equations over
-            all segments [rad and rad/s].
+        model_residual: Largest defect of the knot model over all segments:
+            ``h·e_θ`` [rad] and ``e_w`` [rad/s] of
+            :func:`~reactionless_pin.knots.defects`.
         reactionless_residual: ``max_k |R(θ_k) w_k| / (‖R(θ_k)‖₂ max_k ‖w_k‖)``
             with Pinocchio's R, after the exact projection.
-        status: IPOPT's return status of the coarse solve. A nearly feasible
+        status: IPOPT's return status of the solve whose knots were refined
+            (the coarse one, or the fallback on the h grid). A nearly feasible
             iterate that IPOPT did not call optimal (iteration limit) is refined
             and accepted if it passes every check: the objective only regularises.
         iterations: IPOPT iterations of the successful attempt.
@@ -238,10 +230,10 @@ def _knot_matrices(X: ca.MX, P: ca.MX, n: int):
 
 
 def _equations(sym: SymbolicRobot, Th, W, A, H: float):
-    """Model update residuals (both ~[rad/s]) and scaled R w at the interior knots."""
+    """Model defects (:func:`~reactionless_pin.knots.defects`, both [rad/s]) and the scaled
+    R w at the interior knots."""
     n = sym.n
-    e_theta = (Th[:, 1:] - Th[:, :-1] - H * W[:, :-1]) / H - H / 3 * A[:, :-1] - H / 6 * A[:, 1:]
-    e_w = W[:, 1:] - W[:, :-1] - H / 2 * (A[:, :-1] + A[:, 1:])
+    e_theta, e_w = defects(Th, W, A, H, axis=1)
     th, w = ca.SX.sym("theta", n), ca.SX.sym("w", n)
     rw = ca.Function("rw", [th, w], [sym.reaction(th) @ w / sym.reaction_scale])
     RW = rw.map(Th.shape[1] - 2)(Th[:, 1:-1], W[:, 1:-1])
@@ -432,31 +424,49 @@ def _to_scipy(M: ca.DM) -> sp.csc_matrix:
     return sp.csc_matrix((np.asarray(M.nonzeros()), (rows, cols)), shape=M.shape)
 
 
-#: Built solvers and refiners per symbolic robot, keyed by (class, N, spacing).
-_CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-#: Symbolic robots built on demand for the last few SpaceRobot objects (a
-#: SymbolicRobot refers to its robot, so a weak mapping could never drop it).
-_SYMBOLIC: OrderedDict = OrderedDict()
-_SYMBOLIC_KEEP = 4
+class SteeringSolvers:
+    """The symbolic model and the built IPOPT solvers and refiners of one robot.
 
+    Building an NLP costs more than most solves, so a planner creates one of these
+    per plan and passes it to every :func:`steer` call; solvers are built on first
+    use per (kind, N, spacing) and kept.
 
-def _symbolic_for(robot: SpaceRobot) -> SymbolicRobot:
-    sym = _SYMBOLIC.get(id(robot))
-    if sym is None or sym.robot is not robot:
-        sym = _SYMBOLIC[id(robot)] = SymbolicRobot(robot)
-        while len(_SYMBOLIC) > _SYMBOLIC_KEEP:
-            _SYMBOLIC.popitem(last=False)
-    _SYMBOLIC.move_to_end(id(robot))
-    return sym
+    Args:
+        robot: The robot.
+        symbolic: Its :class:`SymbolicRobot`; built here if None.
 
+    Attributes:
+        robot: The robot.
+        symbolic: The symbolic model every solver is built from.
+        build_time: Wall time spent building solvers so far [s].
 
-def _cached(kind, sym: SymbolicRobot, N: int, spacing: float):
-    """The ``kind`` (_NLP or _Refiner) of (sym, N, spacing), built on first use."""
-    per_robot = _CACHE.setdefault(sym, {})
-    key = (kind.__name__, N, float(spacing))
-    if key not in per_robot:
-        per_robot[key] = kind(sym, N, spacing)
-    return per_robot[key]
+    Raises:
+        InputError: ``symbolic`` was built from another robot.
+    """
+
+    def __init__(self, robot: SpaceRobot, symbolic: SymbolicRobot | None = None):
+        if symbolic is not None and symbolic.robot is not robot:
+            raise InputError("SteeringSolvers: the symbolic model was built from another robot")
+        self.robot = robot
+        self.symbolic = SymbolicRobot(robot) if symbolic is None else symbolic
+        self.build_time = 0.0
+        self._built: dict = {}
+
+    def nlp(self, N: int, H: float) -> _NLP:
+        """The NLP on N segments of spacing H [s]."""
+        return self._get(_NLP, N, H)
+
+    def refiner(self, N: int, h: float) -> _Refiner:
+        """The Gauss-Newton refiner on N segments of spacing h [s]."""
+        return self._get(_Refiner, N, h)
+
+    def _get(self, kind, N: int, spacing: float):
+        key = (kind.__name__, N, float(spacing))
+        if key not in self._built:
+            tic = time.perf_counter()
+            self._built[key] = kind(self.symbolic, N, spacing)
+            self.build_time += time.perf_counter() - tic
+        return self._built[key]
 
 
 def _quintic(start: KnotState, end: KnotState, T: float, t: np.ndarray):
@@ -569,7 +579,7 @@ def _usage(knots: np.ndarray, limits: Limits, H: float) -> float:
 
 
 def _bounds(limits: Limits, H: float, coarse: bool, target: np.ndarray, radius: float):
-    """Knot bounds (3n,) and θ_0 bounds (n,) of the NLP, tightened (module docstring).
+    """Knot bounds (3n,) and θ_0 bounds (n,) of the NLP, tightened (notes/steering.md).
 
     θ_0 is the target itself, or a point of the box ``|θ_0 - target| ≤ radius``
     (shrunk like the position bounds, so that the refinement stays inside).
@@ -593,20 +603,16 @@ def _bounds(limits: Limits, H: float, coarse: bool, target: np.ndarray, radius: 
     )
 
 
-def _refine_grid(knots: np.ndarray, M: int, h: float, n: int) -> np.ndarray:
-    """Knots of spacing h from knots of spacing M h, constant jerk on each coarse segment."""
-    theta, w, a = knots[:-1, None, :n], knots[:-1, None, n : 2 * n], knots[:-1, None, 2 * n :]
-    jerk = (knots[1:, None, 2 * n :] - a) / (M * h)
-    t = (np.arange(M) * h)[None, :, None]
-    fine = np.concatenate(
-        [
-            theta + w * t + a * t**2 / 2 + jerk * t**3 / 6,
-            w + a * t + jerk * t**2 / 2,
-            a + jerk * t,
-        ],
-        axis=2,
-    ).reshape(-1, 3 * n)
-    return np.vstack([fine, knots[-1]])
+def _refine_grid(packed: np.ndarray, M: int, h: float, n: int) -> np.ndarray:
+    """Knots (M N + 1, 3n) of spacing h from knots (N+1, 3n) of spacing M h, constant jerk
+    on each coarse segment (:func:`~reactionless_pin.knots.subdivide`)."""
+    theta, w, a = _split(packed, n)
+    return np.hstack(subdivide(theta, w, a, M, h))
+
+
+def _split(packed: np.ndarray, n: int):
+    """θ, w, a (views) of knots packed as rows [θ; w; a] (N+1, 3n)."""
+    return packed[:, :n], packed[:, n : 2 * n], packed[:, 2 * n :]
 
 
 def _check_state(robot: SpaceRobot, limits: Limits, state: KnotState, what: str) -> None:
@@ -632,151 +638,156 @@ def steer(
     limits: Limits,
     state: KnotState,
     target: np.ndarray,
-    h: float = 0.01,
-    horizon: int | None = None,
-    symbolic: SymbolicRobot | None = None,
-    collision=None,
-    com: np.ndarray | None = None,
-    tol: float = 1e-9,
-    target_radius: float = 0.0,
-    reverse_time: bool = True,
-    coarse: bool = True,
-    attempts: int = 3,
+    *,
+    settings: SteerSettings = SteerSettings(),
+    collision: Validity | None = None,
     deadline: float | None = None,
+    solvers: SteeringSolvers | None = None,
 ) -> SteerResult:
     """Reactionless motion from rest at ``target`` to ``state``, exactly (forward time).
 
     Args:
         robot: The robot; Pinocchio checks the result.
         limits: Acceleration, jerk, velocity and position limits (eq. 9-10).
-        state: The state to connect, e.g. a tree node. Its velocity is in
-            reverse time (the planner's tree: w = dθ/ds, s = -t) unless
-            ``reverse_time`` is False.
+        state: The state to connect, e.g. a tree node; its velocity is in reverse
+            time unless ``settings.reverse_time`` is False.
         target: Configuration (n,) [rad] to reach at rest, e.g. the start θ_s.
-        h: Knot spacing [s] of the result.
-        horizon: Number of h-segments N (rounded up to a multiple of the coarse
-            factor); None chooses it and retries longer ones (module docstring).
-        symbolic: The robot's :class:`SymbolicRobot`; built once and cached if None.
-        collision: Optional checker with ``first_collision(thetas (k, n), com) -> int | None``;
-            a colliding result counts as a failed attempt. Needs ``com``.
-        com: System COM [m, world] for the collision checker.
-        tol: Largest accepted ``residual`` and ``model_residual``.
-        target_radius: Accept rest anywhere within this max-norm distance [rad]
-            of ``target`` (the paper's tolerance); 0 reaches it exactly.
-        reverse_time: Whether ``state.w`` is a reverse-time velocity.
-        coarse: Solve on the coarse grid first (module docstring); False runs
-            IPOPT on the h grid directly.
-        attempts: Horizons tried when ``horizon`` is None.
+        settings: Knot spacing, horizon, tolerances (:class:`SteerSettings`).
+        collision: Collision check of the result's positions (k, n) → index of
+            the first invalid knot or None; a colliding result counts as a failed
+            attempt.
         deadline: Wall-clock bound, a :func:`time.perf_counter` value [s]: no
             horizon is started after it and IPOPT stops at its next iteration
             once it has passed (a Gauss-Newton refinement, at most
             :data:`NEWTON_STEPS` sparse solves, still completes). None: no bound.
             A solve that finishes before the deadline is unaffected by it.
+        solvers: Built solvers of ``robot`` to use and extend; None builds new ones.
 
     Returns:
-        The motion: rest at (or within ``target_radius`` of) ``target`` first,
-        ``state`` in forward time last.
+        The motion: rest at (or within ``settings.target_radius`` of) ``target``
+        first, ``state`` in forward time last.
 
     Raises:
         SteeringFailed: The target or the state breaks the limits, the state is
             not reactionless, no attempt gave a verified motion (residual and
             status of the last attempt), or the deadline passed (status
-            ``deadline``).
-        ValueError: ``collision`` without ``com``.
+            ``deadline: ...``).
+        InputError: ``solvers`` belong to another robot.
     """
-    target = np.asarray(target, dtype=float)
-    if collision is not None and com is None:
-        raise ValueError("steer: a collision checker needs the system COM `com`")
-    if symbolic is None:
-        symbolic = _symbolic_for(robot)
-    n = robot.n
-    end = KnotState(state.theta, -state.w if reverse_time else state.w, state.a)
-    _check_state(robot, limits, end, "state")
-    box = (target - target_radius, target + target_radius)
-    start = KnotState(np.clip(end.theta, *box), np.zeros(n), np.zeros(n))
-    _check_state(robot, limits, start, "target")
-    M = max(1, int(round(COARSE_SPACING / h))) if coarse else 1
-    H = M * h
-    loop = _loop(robot, symbolic, start.theta, end.theta)
+    if solvers is None:
+        solvers = SteeringSolvers(robot)
+    elif solvers.robot is not robot:
+        raise InputError("steer: the solvers belong to another robot; pass SteeringSolvers(robot)")
+    problem = _Steering(robot, limits, state, np.asarray(target, dtype=float), settings, solvers)
+    return problem.solve(collision, float("inf") if deadline is None else float(deadline))
 
-    if horizon is not None:
-        ladder = [max(2, -(-int(horizon) // M))]
-    else:
+
+class _Steering:
+    """One steering problem: its boundary states, grids and bounds, and its attempts."""
+
+    def __init__(self, robot, limits, state, target, settings: SteerSettings, solvers):
+        self.robot, self.limits, self.settings, self.solvers = robot, limits, settings, solvers
+        self.target, self.radius = target, settings.target_radius
+        n = robot.n
+        self.end = KnotState(state.theta, -state.w if settings.reverse_time else state.w, state.a)
+        _check_state(robot, limits, self.end, "state")
+        box = (target - self.radius, target + self.radius)
+        self.start = KnotState(np.clip(self.end.theta, *box), np.zeros(n), np.zeros(n))
+        _check_state(robot, limits, self.start, "target")
+        self.M = max(1, int(round(COARSE_SPACING / settings.h))) if settings.coarse else 1
+        self.H = self.M * settings.h
+        self.loop = _loop(robot, solvers.symbolic, self.start.theta, self.end.theta)
+        self.end_knot = np.concatenate([self.end.theta, self.end.w, self.end.a])
+        self.bounds = _bounds(limits, self.H, self.M > 1, target, self.radius)
+
+    def ladder(self) -> list[int]:
+        """Horizons [coarse segments] to try, shortest first."""
+        if self.settings.horizon is not None:
+            return [max(2, -(-int(self.settings.horizon) // self.M))]
         # the guess keeps the state's own rates at its end: allow at least those
-        own = max(
-            np.max(np.abs(end.w) / limits.velocity), np.max(np.abs(end.a) / limits.acceleration)
-        )
+        lim, end = self.limits, self.end
+        own = max(np.max(np.abs(end.w) / lim.velocity), np.max(np.abs(end.a) / lim.acceleration))
         fits = (
-            _usage(_guess(start, end, N, H, loop), limits, H) <= max(GUESS_USAGE, own)
+            _usage(_guess(self.start, end, N, self.H, self.loop), lim, self.H)
+            <= max(GUESS_USAGE, own)
             for N in HORIZONS
         )
         first = next((i for i, ok in enumerate(fits) if ok), len(HORIZONS) - 1)
-        ladder = list(HORIZONS[first : first + attempts])
+        return list(HORIZONS[first : first + self.settings.attempts])
 
-    s1 = np.concatenate([end.theta, end.w, end.a])
-    bounds = _bounds(limits, H, M > 1, target, target_radius)
-    t0 = time.perf_counter()
-    built = 0.0  # NLP construction time, excluded from solve_time
+    def solve(self, collision: Validity | None, deadline: float) -> SteerResult:
+        """The first verified motion over the ladder; raises the last attempt's failure."""
+        ladder = self.ladder()
+        self.collision, self.deadline = collision, deadline
+        self.t0, self.built0 = time.perf_counter(), self.solvers.build_time
+        failure = SteeringFailed(np.inf, "no horizon tried")
+        for N in ladder:
+            if time.perf_counter() > deadline:
+                raise _OutOfTime(f"before the horizon of {N} segments")
+            try:
+                return self.attempt(N)
+            except _OutOfTime:
+                raise
+            except SteeringFailed as exc:
+                failure = exc
+        raise failure
 
-    def cached(kind, N, spacing):
-        nonlocal built
-        tic = time.perf_counter()
-        out = _cached(kind, symbolic, N, spacing)
-        built += time.perf_counter() - tic
-        return out
-
-    def finish(knots, status, iterations):
-        """Refine h-grid knots, project, verify: (result, None) or (None, failure)."""
-        try:
-            cached(_Refiner, len(knots) - 1, h).refine(knots, s1, free_start=target_radius > 0)
-        except RuntimeError as exc:  # SuperLU: singular J Jᵀ (constraints not independent)
-            return None, SteeringFailed(np.inf, f"{status}, refinement failed: {exc}")
-        theta, w, a = knots[:, :n], knots[:, n : 2 * n], knots[:, 2 * n :]
-        for k in range(1, len(theta) - 1):
-            w[k] = robot.project(theta[k], w[k])
-        elapsed = time.perf_counter() - t0 - built
-        result = _verify(robot, theta, w, a, h, target, target_radius, status, iterations, elapsed)
-        return result, _reject(result, limits, tol, target_radius, target, collision, com)
-
-    stop = float("inf") if deadline is None else float(deadline)
-
-    def out_of_time(status):
-        return SteeringFailed(np.inf, f"deadline: wall-clock budget exhausted ({status})")
-
-    failure = SteeringFailed(np.inf, "no horizon tried")
-    for N in ladder:
-        if time.perf_counter() > stop:
-            raise out_of_time(f"before the horizon of {N} segments")
-        knots, status, iterations, violation = cached(_NLP, N, H).solve(
-            _guess(start, end, N, H, loop), s1, bounds, limits.jerk, stop
+    def attempt(self, N: int) -> SteerResult:
+        """Coarse solve on N segments, refinement, checks; the h-grid fallback if a limit broke."""
+        packed, status, iterations, violation = self._ipopt(
+            N, self.H, _guess(self.start, self.end, N, self.H, self.loop), self.bounds, ""
         )
-        if status == _STOPPED:
-            raise out_of_time(f"IPOPT stopped after {iterations} iterations")
         # any nearly feasible iterate is worth refining: the checks decide, not
         # IPOPT's optimality test (the objective only regularises)
         if status not in _SUCCESS and not violation <= REFINABLE:
-            theta, w, a = knots[:, :n], knots[:, n : 2 * n], knots[:, 2 * n :]
-            failure = SteeringFailed(_rollout(theta, w, a, H, target, target_radius), status)
-            continue
-        result, failure = finish(_refine_grid(knots, M, h, n), status, iterations)
-        if isinstance(failure, _LimitsExceeded) and M > 1:
-            # Near a dynamic singularity of R the refinement's correction can
-            # exceed the coarse margins: solve on the h grid from the refined knots.
-            fine_bounds = _bounds(limits, h, False, target, target_radius)
-            knots, status, more, violation = cached(_NLP, N * M, h).solve(
-                np.hstack([result.theta, result.w, result.a]),
-                s1,
-                fine_bounds,
-                limits.jerk,
-                stop,
+            theta, w, a = _split(packed, self.robot.n)
+            raise SteeringFailed(_rollout(theta, w, a, self.H, self.target, self.radius), status)
+        try:
+            return self._finish(
+                _refine_grid(packed, self.M, self.settings.h, self.robot.n), status, iterations
             )
-            if status == _STOPPED:
-                raise out_of_time(f"IPOPT stopped on the h grid after {more} iterations")
-            if status in _SUCCESS or violation <= REFINABLE:
-                result, failure = finish(knots, status, iterations + more)
-        if failure is None:
-            return result
-    raise failure
+        except _LimitsExceeded as exc:
+            if self.M == 1:
+                raise
+            return self._fine(N * self.M, exc, iterations)
+
+    def _fine(self, N: int, exceeded: _LimitsExceeded, iterations: int) -> SteerResult:
+        """Near a dynamic singularity of R the refinement's correction can exceed the
+        coarse margins: solve on the h grid (N segments) from the refined knots."""
+        h, refined = self.settings.h, exceeded.result
+        bounds = _bounds(self.limits, h, False, self.target, self.radius)
+        guess = np.hstack([refined.theta, refined.w, refined.a])
+        packed, status, more, violation = self._ipopt(N, h, guess, bounds, "on the h grid ")
+        if status in _SUCCESS or violation <= REFINABLE:
+            return self._finish(packed, status, iterations + more)
+        raise exceeded
+
+    def _ipopt(self, N: int, spacing: float, guess, bounds, where: str):
+        """IPOPT on N segments of ``spacing`` [s] (:meth:`_NLP.solve`); raises at the deadline."""
+        nlp = self.solvers.nlp(N, spacing)
+        out = nlp.solve(guess, self.end_knot, bounds, self.limits.jerk, self.deadline)
+        if out[1] == _STOPPED:
+            raise _OutOfTime(f"IPOPT stopped {where}after {out[2]} iterations")
+        return out
+
+    def _finish(self, packed: np.ndarray, status: str, iterations: int) -> SteerResult:
+        """Refine h-grid knots, project the velocities, verify; raises SteeringFailed."""
+        h, n = self.settings.h, self.robot.n
+        try:
+            self.solvers.refiner(len(packed) - 1, h).refine(
+                packed, self.end_knot, free_start=self.radius > 0
+            )
+        except RuntimeError as exc:  # SuperLU: singular J Jᵀ (constraints not independent)
+            raise SteeringFailed(np.inf, f"{status}, refinement failed: {exc}") from exc
+        theta, w, a = _split(packed, n)
+        for k in range(1, len(theta) - 1):
+            w[k] = self.robot.project(theta[k], w[k])
+        elapsed = time.perf_counter() - self.t0 - (self.solvers.build_time - self.built0)
+        result = _verify(
+            self.robot, theta, w, a, h, self.target, self.radius, status, iterations, elapsed
+        )
+        _accept(result, self.limits, self.settings.tol, self.target, self.radius, self.collision)
+        return result
 
 
 def _rollout(theta, w, a, h, target, radius) -> float:
@@ -784,15 +795,14 @@ def _rollout(theta, w, a, h, target, radius) -> float:
     model rolled back from the last knot with the accelerations (reverse time: w → -w)."""
     th, vel = theta[-1].copy(), w[-1].copy()
     for k in range(len(a) - 2, -1, -1):
-        th = th - h * vel + h**2 / 3 * a[k + 1] + h**2 / 6 * a[k]
-        vel = vel - h / 2 * (a[k] + a[k + 1])
+        th, backward = advance(th, -vel, a[k + 1], a[k], h)
+        vel = -backward
     return float(max(np.max(np.abs(th - target)) - radius, 0.0))
 
 
 def _verify(robot, theta, w, a, h, target, radius, status, iterations, elapsed) -> SteerResult:
     """The result with its residuals, computed with Pinocchio and numpy only."""
-    e_theta = theta[1:] - theta[:-1] - h * w[:-1] - h**2 / 3 * a[:-1] - h**2 / 6 * a[1:]
-    e_w = w[1:] - w[:-1] - h / 2 * (a[:-1] + a[1:])
+    e_theta, e_w = defects(theta, w, a, h)
     wmax = max(np.max(np.linalg.norm(w, axis=1)), 1e-300)
     rel = 0.0
     for th_k, w_k in zip(theta, w, strict=True):
@@ -804,7 +814,7 @@ def _verify(robot, theta, w, a, h, target, radius, status, iterations, elapsed) 
         a=a,
         h=h,
         residual=_rollout(theta, w, a, h, target, radius),
-        model_residual=float(max(np.max(np.abs(e_theta)), np.max(np.abs(e_w)))),
+        model_residual=float(max(h * np.max(np.abs(e_theta)), np.max(np.abs(e_w)))),
         reactionless_residual=float(rel),
         status=status,
         iterations=iterations,
@@ -812,13 +822,13 @@ def _verify(robot, theta, w, a, h, target, radius, status, iterations, elapsed) 
     )
 
 
-def _reject(result: SteerResult, limits, tol, radius, target, collision, com):
-    """Why a result is not acceptable (a SteeringFailed to raise), or None."""
+def _accept(result: SteerResult, limits, tol, target, radius, collision) -> None:
+    """Raise SteeringFailed (_LimitsExceeded for a limit) unless the result is acceptable."""
     residual = max(result.residual, result.model_residual)
     if residual > tol:
-        return SteeringFailed(residual, f"{result.status}, but the residual exceeds tol {tol:.3g}")
+        raise SteeringFailed(residual, f"{result.status}, but the residual exceeds tol {tol:.3g}")
     if result.reactionless_residual > 1e-12:
-        return SteeringFailed(
+        raise SteeringFailed(
             residual, f"reactionless residual {result.reactionless_residual:.3g} after projection"
         )
     over = max(
@@ -830,9 +840,8 @@ def _reject(result: SteerResult, limits, tol, radius, target, collision, com):
         np.max(np.abs(np.diff(result.a, axis=0)) - limits.jerk * result.h),
     )
     if over > 0:
-        return _LimitsExceeded(residual, f"limits exceeded by {over:.3g} after refinement")
+        raise _LimitsExceeded(residual, f"limits exceeded by {over:.3g} after refinement", result)
     if collision is not None:
-        hit = collision.first_collision(result.theta, com)
+        hit = collision(result.theta)
         if hit is not None:
-            return SteeringFailed(residual, f"collision at knot {hit} of {result.n_knots}")
-    return None
+            raise SteeringFailed(residual, f"collision at knot {hit} of {result.n_knots}")

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from reactionless_pin.extend import Extender, KnotState, step_position, step_velocity
+from reactionless_pin.extend import Extender, ExtendSettings, KnotState
+from reactionless_pin.knots import advance
 from reactionless_pin.limits import Limits
 
 from .conftest import TABLE1_CAPTURE, TABLE1_START
@@ -30,10 +31,9 @@ def test_edge_knots_obey_the_model_null_space_and_limits(planar_robot, planar_li
     h = ext.h
     for k0, k1 in zip(knots[:-1], knots[1:], strict=True):
         # Model equations: exact up to the round-off of a few additions.
-        np.testing.assert_allclose(
-            k1.theta, step_position(k0.theta, k0.w, k0.a, k1.a, h), atol=1e-14
-        )
-        np.testing.assert_allclose(k1.w, step_velocity(k0.w, k0.a, k1.a, h), atol=1e-14)
+        theta1, w1 = advance(k0.theta, k0.w, k0.a, k1.a, h)
+        np.testing.assert_allclose(k1.theta, theta1, atol=1e-14)
+        np.testing.assert_allclose(k1.w, w1, atol=1e-14)
         assert np.all(np.abs(k1.a) <= planar_limits.acceleration)
         assert np.all(np.abs(k1.a - k0.a) <= planar_limits.jerk * h)
         assert np.all(np.abs(k1.w) <= planar_limits.velocity)
@@ -51,7 +51,7 @@ def test_edge_knots_obey_the_model_null_space_and_limits(planar_robot, planar_li
 def test_lookahead_zero_is_eq7_projection(planar_robot):
     """Without active limits and lookahead 0, w_{k+1} is the null-space projection of θ̇_req."""
     limits = Limits.build(6, 1e6, 1e9, 1e6)
-    ext = Extender(planar_robot, limits, lookahead=0.0, speed_fraction=1.0)
+    ext = Extender(planar_robot, limits, settings=ExtendSettings(lookahead=0.0, speed_fraction=1.0))
     state = rest_at(TABLE1_CAPTURE)
     nxt = ext.step(state, TABLE1_START)
     w_req = ext.required_velocity(state.theta, TABLE1_START)
@@ -59,7 +59,7 @@ def test_lookahead_zero_is_eq7_projection(planar_robot):
 
 
 def test_collision_hook_sees_every_knot_and_cuts_the_edge(planar_robot, planar_limits):
-    ext = Extender(planar_robot, planar_limits, steps=20)
+    ext = Extender(planar_robot, planar_limits, settings=ExtendSettings(steps=20))
     seen = []
     wall = TABLE1_CAPTURE[0] - 0.002  # fake obstacle: joint 1 may not go below this
 

@@ -25,7 +25,9 @@ def capture(planar_robot):
 
 @pytest.fixture(scope="module")
 def table1_plan(planar_robot, planar_limits, capture):
-    return plan(planar_robot, TABLE1_START, capture, planar_limits, PlannerSettings(seed=0))
+    return plan(
+        planar_robot, TABLE1_START, capture, planar_limits, settings=PlannerSettings(seed=0)
+    )
 
 
 def test_table1_meets_every_guarantee(table1_plan, planar_robot, planar_limits, capture):
@@ -60,14 +62,20 @@ def test_samples_are_consistent_with_the_knot_model(table1_plan):
 
 
 def test_same_seed_same_trajectory_bit_for_bit(planar_robot, planar_limits, capture, table1_plan):
-    again = plan(planar_robot, TABLE1_START, capture, planar_limits, PlannerSettings(seed=0))
+    again = plan(
+        planar_robot, TABLE1_START, capture, planar_limits, settings=PlannerSettings(seed=0)
+    )
     for key in ("t", "q", "qd", "qdd", "base"):
         assert np.array_equal(getattr(again.trajectory, key), getattr(table1_plan.trajectory, key))
 
 
 def test_random_sampling_with_lower_goal_bias(planar_robot, planar_limits, capture):
     result = plan(
-        planar_robot, TABLE1_START, capture, planar_limits, PlannerSettings(seed=3, goal_bias=0.5)
+        planar_robot,
+        TABLE1_START,
+        capture,
+        planar_limits,
+        settings=PlannerSettings(seed=3, goal_bias=0.5),
     )
     report = result.trajectory.check(planar_robot, planar_limits)
     assert report.limits_ok and report.max_base_rate <= 1e-6 and report.start_error <= 1e-6
@@ -96,7 +104,7 @@ def test_collision_hook_is_honoured(planar_robot, planar_limits, capture, table1
         TABLE1_START,
         capture,
         planar_limits,
-        PlannerSettings(seed=0, goal_bias=0.5, time_limit=60),
+        settings=PlannerSettings(seed=0, goal_bias=0.5, time_limit=60),
         collision=ball,
     )
     assert ball.seen >= len(result.trajectory.t)  # every knot of the result was checked
@@ -107,7 +115,13 @@ def test_collision_hook_is_honoured(planar_robot, planar_limits, capture, table1
 
 def test_budget_exhausted_raises_with_context(planar_robot, planar_limits, capture):
     with pytest.raises(PlanningFailed) as info:
-        plan(planar_robot, TABLE1_START, capture, planar_limits, PlannerSettings(time_limit=0.02))
+        plan(
+            planar_robot,
+            TABLE1_START,
+            capture,
+            planar_limits,
+            settings=PlannerSettings(time_limit=0.02),
+        )
     err = info.value
     assert err.nodes >= 1 and err.elapsed >= 0.02 and err.best_distance > 0
     assert "time limit" in str(err)
@@ -129,7 +143,9 @@ def test_steering_is_bounded_by_the_planning_budget(
 
     monkeypatch.setattr(steer_module, "steer", spy)
     before = time.perf_counter()
-    result = plan(planar_robot, TABLE1_START, capture, planar_limits, PlannerSettings(seed=0))
+    result = plan(
+        planar_robot, TABLE1_START, capture, planar_limits, settings=PlannerSettings(seed=0)
+    )
     after = time.perf_counter()
     assert deadlines and len(set(deadlines)) == 1
     assert before + 60.0 <= deadlines[0] <= after + 60.0  # PlannerSettings().time_limit = 60 s
@@ -147,4 +163,4 @@ def test_steering_is_bounded_by_the_planning_budget(
 )
 def test_bad_settings(planar_robot, planar_limits, capture, settings, match):
     with pytest.raises(InputError, match=match):
-        plan(planar_robot, TABLE1_START, capture, planar_limits, settings)
+        plan(planar_robot, TABLE1_START, capture, planar_limits, settings=settings)

@@ -28,7 +28,7 @@ def paper_path(planar_robot, planar_limits):
         ee_velocity=TABLE1_EE_VELOCITY,
     )
     settings = PlannerSettings(exact_start=False, goal_tolerance=np.deg2rad(2.0))
-    return plan(planar_robot, TABLE1_START, capture, planar_limits, settings).trajectory
+    return plan(planar_robot, TABLE1_START, capture, planar_limits, settings=settings).trajectory
 
 
 @pytest.mark.parametrize("target", [4.0, 6.0, "0.9x", "1.3x"])

@@ -13,12 +13,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from reactionless_pin.errors import SteeringFailed
-from reactionless_pin.extend import Extender
+from reactionless_pin.errors import InputError, SteeringFailed
+from reactionless_pin.extend import Extender, ExtendSettings
+from reactionless_pin.knots import advance, defects
 from reactionless_pin.limits import Limits
 from reactionless_pin.robot import SpaceRobot
-from reactionless_pin.steer import _NLP, KnotState, steer
-from reactionless_pin.symbolic import SymbolicRobot
+from reactionless_pin.steer import _NLP, KnotState, SteeringSolvers, SteerSettings, steer
 
 START = np.array([2.3562, -1.5708, -1.5708, -2.3562, 1.5708, 1.5708])
 H = 0.01
@@ -62,8 +62,9 @@ def orthogonal_pair_urdf(length=0.8, mass=10.0, base_mass=350.0, half=0.7) -> st
 
 @pytest.fixture(scope="module")
 def planar():
+    """The robot, its limits and its steering solvers (built once for the module)."""
     robot = SpaceRobot.from_urdf("planar_dual_arm")
-    return robot, Limits.for_robot(robot, 1.0, 10.0)
+    return robot, Limits.for_robot(robot, 1.0, 10.0), SteeringSolvers(robot)
 
 
 @pytest.fixture(scope="module")
@@ -71,7 +72,7 @@ def spatial(tmp_path_factory):
     path = tmp_path_factory.mktemp("urdf") / "orthogonal_pair.urdf"
     path.write_text(orthogonal_pair_urdf())
     robot = SpaceRobot.from_urdf(path)
-    return robot, Limits.for_robot(robot, 1.0, 10.0)
+    return robot, Limits.for_robot(robot, 1.0, 10.0), SteeringSolvers(robot)
 
 
 def at_rest(theta):
@@ -97,15 +98,14 @@ def check(robot, limits, result, target, end: KnotState):
     assert np.array_equal(w[-1], -end.w) and np.array_equal(a[-1], end.a)
     # Model equations: after the Gauss-Newton refinement and the projection they
     # hold to round-off of the positions (|θ| ~ 3 rad: ~1e-15); 1e-10 leaves room.
-    e_theta = theta[1:] - theta[:-1] - H * w[:-1] - H**2 / 3 * a[:-1] - H**2 / 6 * a[1:]
-    e_w = w[1:] - w[:-1] - H / 2 * (a[:-1] + a[1:])
-    assert np.abs(e_theta).max() < 1e-10 and np.abs(e_w).max() < 1e-10
+    e_theta, e_w = defects(theta, w, a, H)
+    assert H * np.abs(e_theta).max() < 1e-10 and np.abs(e_w).max() < 1e-10
     # Roll the model back from the tree state with the accelerations alone: it
     # arrives at the target at rest (errors accumulate over N ~ 500 knots: 1e-8).
-    th, vel = theta[-1].copy(), w[-1].copy()
+    th, back = theta[-1].copy(), -w[-1]
     for k in range(len(a) - 2, -1, -1):
-        th = th - H * vel + H**2 / 3 * a[k + 1] + H**2 / 6 * a[k]
-        vel = vel - H / 2 * (a[k] + a[k + 1])
+        th, back = advance(th, back, a[k + 1], a[k], H)
+    vel = -back
     assert np.abs(th - target).max() < 1e-8 and np.abs(vel).max() < 1e-8
     # Reactionless at every knot: w_k is projected exactly on the null space of
     # Pinocchio's R(θ_k), so |R w| is round-off of ‖R‖ ‖w‖ (~1e-16); 1e-10 leaves
@@ -133,7 +133,7 @@ def check(robot, limits, result, target, end: KnotState):
 
 
 def test_forbidden_displacement_needs_a_loop_and_is_reached_exactly(planar):
-    robot, limits = planar
+    robot, limits, solvers = planar
     R = robot.reaction_matrix(START)[0]
     state = at_rest(START + 0.15 * R / np.linalg.norm(R))
     # Projected descent cannot start: the error lies (almost) along the forbidden direction.
@@ -141,7 +141,7 @@ def test_forbidden_displacement_needs_a_loop_and_is_reached_exactly(planar):
     assert np.linalg.norm(robot.null_space_projector(state.theta) @ error) < 0.05 * np.linalg.norm(
         error
     )
-    result = steer(robot, limits, state, START)
+    result = steer(robot, limits, state, START, solvers=solvers)
     check(robot, limits, result, START, state)
     # It had to move far away from the straight line: a loop.
     assert np.abs(result.theta - START).max() > 0.2
@@ -149,37 +149,39 @@ def test_forbidden_displacement_needs_a_loop_and_is_reached_exactly(planar):
 
 def test_moving_tree_state(planar):
     """A node of the planner's reverse-time tree: moving, accelerating, reactionless."""
-    robot, limits = planar
+    robot, limits, solvers = planar
     rng = np.random.default_rng(2)
     d = rng.normal(size=robot.n)
     node = at_rest(START + 0.3 * d / np.linalg.norm(d))
-    extender = Extender(robot, limits, h=H)
+    extender = Extender(robot, limits, settings=ExtendSettings(h=H))
     for _ in range(3):
         node = extender.extend(node, START).last()
     assert np.abs(node.w).max() > 0.05 and np.abs(node.a).max() > 0.05
-    result = steer(robot, limits, node, START)
+    result = steer(robot, limits, node, START, solvers=solvers)
     check(robot, limits, result, START, node)
 
 
 def test_forward_time_state_and_determinism(planar):
-    robot, limits = planar
+    robot, limits, solvers = planar
     rng = np.random.default_rng(3)
     d = rng.normal(size=robot.n)
     node = at_rest(START + 0.05 * d / np.linalg.norm(d))
-    node = Extender(robot, limits, h=H).extend(node, START).last()
+    node = Extender(robot, limits, settings=ExtendSettings(h=H)).extend(node, START).last()
     forward = KnotState(node.theta, -node.w, node.a)
-    first = steer(robot, limits, node, START)
-    again = steer(robot, limits, forward, START, reverse_time=False)
+    first = steer(robot, limits, node, START, solvers=solvers)
+    forward_settings = SteerSettings(reverse_time=False)
+    again = steer(robot, limits, forward, START, settings=forward_settings, solvers=solvers)
     for name in ("theta", "w", "a"):
         assert np.array_equal(getattr(first, name), getattr(again, name))
 
 
 def test_fine_grid_solve_without_coarse_stage(planar):
-    robot, limits = planar
+    robot, limits, solvers = planar
     rng = np.random.default_rng(4)
     d = rng.normal(size=robot.n)
     state = at_rest(START + 0.05 * d / np.linalg.norm(d))
-    result = steer(robot, limits, state, START, coarse=False, horizon=185, attempts=1)
+    settings = SteerSettings(coarse=False, horizon=185, attempts=1)
+    result = steer(robot, limits, state, START, settings=settings, solvers=solvers)
     check(robot, limits, result, START, state)
     assert result.n_knots == 186
 
@@ -189,7 +191,7 @@ def test_refinement_past_a_limit_falls_back_to_the_fine_grid(planar, monkeypatch
     leaves the limits; steer then solves on the h grid from the refined knots."""
     import reactionless_pin.steer as steer_module
 
-    robot, limits = planar
+    robot, limits, solvers = planar
     monkeypatch.setattr(steer_module, "COARSE_MARGIN", 0.0)
     spacings = []
     solve = steer_module._NLP.solve
@@ -201,17 +203,19 @@ def test_refinement_past_a_limit_falls_back_to_the_fine_grid(planar, monkeypatch
     monkeypatch.setattr(steer_module._NLP, "solve", spy)
     R = robot.reaction_matrix(START)[0]
     state = at_rest(START + 0.05 * R / np.linalg.norm(R))
-    result = steer(robot, limits, state, START, horizon=250, attempts=1)
+    settings = SteerSettings(horizon=250, attempts=1)
+    result = steer(robot, limits, state, START, settings=settings, solvers=solvers)
     assert spacings == [0.05, H]
     check(robot, limits, result, START, state)
     assert np.abs(result.a).max() > 0.999  # the motion does use the whole acceleration range
 
 
 def test_deadline_does_not_change_a_solve_that_ends_before_it(planar):
-    robot, limits = planar
+    robot, limits, solvers = planar
     state = at_rest(START + 0.03)
-    free = steer(robot, limits, state, START)
-    bounded = steer(robot, limits, state, START, deadline=time.perf_counter() + 3600.0)
+    free = steer(robot, limits, state, START, solvers=solvers)
+    later = time.perf_counter() + 3600.0
+    bounded = steer(robot, limits, state, START, deadline=later, solvers=solvers)
     for name in ("theta", "w", "a"):
         assert np.array_equal(getattr(free, name), getattr(bounded, name))
     assert free.iterations == bounded.iterations
@@ -220,11 +224,18 @@ def test_deadline_does_not_change_a_solve_that_ends_before_it(planar):
 def test_deadline_already_passed_raises_before_any_solve(planar, monkeypatch):
     import reactionless_pin.steer as steer_module
 
-    robot, limits = planar
+    robot, limits, solvers = planar
     solves = []
     monkeypatch.setattr(steer_module._NLP, "solve", lambda *a, **k: solves.append(a))
     with pytest.raises(SteeringFailed, match="deadline.*before the horizon") as info:
-        steer(robot, limits, at_rest(START + 0.03), START, deadline=time.perf_counter() - 1.0)
+        steer(
+            robot,
+            limits,
+            at_rest(START + 0.03),
+            START,
+            deadline=time.perf_counter() - 1.0,
+            solvers=solvers,
+        )
     assert info.value.status.startswith("deadline") and not solves
 
 
@@ -234,7 +245,7 @@ def test_deadline_stops_ipopt_at_its_next_iteration(planar, monkeypatch):
     no further horizon is tried."""
     import reactionless_pin.steer as steer_module
 
-    robot, limits = planar
+    robot, limits, solvers = planar
     calls = []
     original = steer_module._Deadline.eval
 
@@ -248,88 +259,98 @@ def test_deadline_stops_ipopt_at_its_next_iteration(planar, monkeypatch):
     R = robot.reaction_matrix(START)[0]
     state = at_rest(START + 0.15 * R / np.linalg.norm(R))  # needs a loop: many iterations
     with pytest.raises(SteeringFailed, match=r"IPOPT stopped after [23] iterations"):
-        steer(robot, limits, state, START, deadline=time.perf_counter() + 3600.0)
+        steer(robot, limits, state, START, deadline=time.perf_counter() + 3600.0, solvers=solvers)
     assert len(calls) == 3  # one solve, stopped at the callback that saw the passed deadline
 
 
 def test_spatial_robot_from_ten_degrees(spatial):
-    robot, limits = spatial
+    robot, limits, solvers = spatial
     assert not robot.planar and robot.null_space_dimension() == 3
     start = np.array([2.3562, -0.2618, -2.8798, 0.7854, -0.2618, -0.2618])
     rng = np.random.default_rng(0)
     d = rng.normal(size=robot.n)
     state = at_rest(start + np.deg2rad(10) * d / np.linalg.norm(d))
-    result = steer(robot, limits, state, start)
+    result = steer(robot, limits, state, start, solvers=solvers)
     check(robot, limits, result, start, state)
 
 
 def test_stop_within_radius(planar):
     """The paper's tolerance (planner option): rest anywhere within the radius."""
-    robot, limits = planar
+    robot, limits, solvers = planar
     rng = np.random.default_rng(5)
     d = rng.normal(size=robot.n)
     node = at_rest(START + 0.02 * d / np.linalg.norm(d))
-    node = Extender(robot, limits, h=H).extend(node, START).last()
-    result = steer(robot, limits, node, START, target_radius=0.03)
+    node = Extender(robot, limits, settings=ExtendSettings(h=H)).extend(node, START).last()
+    settings = SteerSettings(target_radius=0.03)
+    result = steer(robot, limits, node, START, settings=settings, solvers=solvers)
     assert np.abs(result.theta[0] - START).max() <= 0.03
     assert not np.any(result.w[0]) and not np.any(result.a[0])
     assert result.residual == 0.0
 
 
 def test_collision_checker_sees_every_knot_and_rejects(planar):
-    robot, limits = planar
+    robot, limits, solvers = planar
     state = at_rest(START + 0.02)
 
     class Recorder:
+        """A collision check: positions (k, n) -> first invalid knot; records its calls."""
+
         def __init__(self, hit):
             self.hit, self.calls = hit, []
 
-        def first_collision(self, thetas, com):
-            self.calls.append((thetas.copy(), np.array(com)))
+        def __call__(self, thetas):
+            self.calls.append(thetas.copy())
             return self.hit
 
     free = Recorder(None)
-    com = np.array([0.1, 0.2, 0.0])
-    result = steer(robot, limits, state, START, collision=free, com=com)
-    assert np.array_equal(free.calls[-1][0], result.theta)
-    assert np.array_equal(free.calls[-1][1], com)
+    result = steer(robot, limits, state, START, collision=free, solvers=solvers)
+    assert np.array_equal(free.calls[-1], result.theta)
     blocked = Recorder(7)
     with pytest.raises(SteeringFailed, match="collision at knot 7"):
-        steer(robot, limits, state, START, collision=blocked, com=com)
+        steer(robot, limits, state, START, collision=blocked, solvers=solvers)
     assert len(blocked.calls) == 3  # one per attempted horizon
-    with pytest.raises(ValueError, match="com"):
-        steer(robot, limits, state, START, collision=free)
+
+
+def test_solvers_of_another_robot_are_refused(planar, spatial):
+    robot, limits, _ = planar
+    with pytest.raises(InputError, match="another robot"):
+        steer(robot, limits, at_rest(START + 0.02), START, solvers=spatial[2])
 
 
 def test_target_outside_joint_limits_raises(planar):
-    robot, limits = planar
+    robot, limits, solvers = planar
     target = START.copy()
     target[0] = 3.2  # beyond the URDF limit pi
     with pytest.raises(SteeringFailed, match="target outside the limits"):
-        steer(robot, limits, at_rest(START), target)
+        steer(robot, limits, at_rest(START), target, solvers=solvers)
 
 
 def test_horizon_too_short_for_tiny_limits_raises(planar):
-    robot, _ = planar
+    robot, _, solvers = planar
     tiny = Limits.for_robot(robot, 0.01, 0.1)
+    settings = SteerSettings(horizon=50, attempts=1)
     with pytest.raises(SteeringFailed) as info:
-        steer(robot, tiny, at_rest(START + 0.05), START, horizon=50, attempts=1)
+        steer(robot, tiny, at_rest(START + 0.05), START, settings=settings, solvers=solvers)
     assert info.value.residual > 1e-6
 
 
 def test_state_that_rotates_the_base_raises(planar):
-    robot, limits = planar
+    robot, limits, solvers = planar
     R = robot.reaction_matrix(START)[0]
     with pytest.raises(SteeringFailed, match="not reactionless"):
         steer(
-            robot, limits, KnotState(START + 0.01, 0.01 * R / np.linalg.norm(R), np.zeros(6)), START
+            robot,
+            limits,
+            KnotState(START + 0.01, 0.01 * R / np.linalg.norm(R), np.zeros(6)),
+            START,
+            solvers=solvers,
         )
 
 
 def test_block_derivatives_equal_casadi_automatic(spatial):
     """The block-assembled Jacobian and Hessian given to IPOPT are CasADi's own derivatives."""
-    robot, _ = spatial
-    nlp = _NLP(SymbolicRobot(robot), 12, 0.05)
+    robot, _, solvers = spatial
+    nlp = _NLP(solvers.symbolic, 12, 0.05)
     oracle = nlp.solver.oracle()  # (x, p) -> (f, g)
     x, p = ca.MX.sym("x", oracle.size1_in(0)), ca.MX.sym("p", oracle.size1_in(1))
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", oracle.size1_out(1))
