@@ -236,9 +236,13 @@ class _Search:
         """Raise PlanningFailed once the time or node budget is spent."""
         elapsed = self.elapsed()
         if elapsed > self.settings.time_limit:
-            raise PlanningFailed(self.best, self.tree.size, elapsed, "time limit")
+            raise self.failed("time limit", elapsed)
         if self.tree.size >= self.settings.max_nodes:
-            raise PlanningFailed(self.best, self.tree.size, elapsed, "node limit")
+            raise self.failed("node limit", elapsed)
+
+    def failed(self, reason: str, elapsed: float) -> PlanningFailed:
+        """The error of a search that stops unconnected, with the best distance reached."""
+        return PlanningFailed(self.best, self.tree.size, elapsed, reason)
 
     def iterate(self, progress) -> None:
         """One extension toward a chosen target, then maybe a connection attempt."""
@@ -306,9 +310,7 @@ class _Search:
                 if self.connection is not None:
                     return
         if self.settings.goal_bias >= 1.0:
-            raise PlanningFailed(
-                self.best, self.tree.size, self.elapsed(), "goal-biased descent stalled"
-            )
+            raise self.failed("goal-biased descent stalled", self.elapsed())
 
     def connect_exactly(self, node: int) -> None:
         """Steer ``node`` to rest exactly at the start if it is within connect_radius."""

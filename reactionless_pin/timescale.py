@@ -32,6 +32,23 @@ the jerk is an impulse at a boundary; in the discrete model, resampled at spacin
 dt, the jump appears as an extra jerk |Δ|/dt over one sample interval. Inside the
 segments the jerk is θ_τττ above; it can be constrained (``enforce_jerk``). The
 jumps are kept small by the objective of :func:`time_scale` and reported.
+
+The solve (:func:`time_scale`, :func:`minimum_time_scaling`). The limits hold on the
+check grid: the solver grid (per segment its ends, the path knots inside it and
+``grid_per_segment`` uniform points) with every interval split into 10. IPOPT sees
+only an active set of (point, limit) rows (exchange method): first the 3 largest
+local maxima of each limit per segment at the initial scaling; after each solve
+every limit is recomputed on the check grid, each run of violated points adds its
+ends, quartiles and worst point, and IPOPT solves again from the last solution,
+until no point exceeds a limit by more than 1e-8 (relative). This keeps the NLP
+small (tens to hundreds of rows) whatever the path length.
+
+The objective of :func:`time_scale` (the paper's is min 0) is the smoothest
+scaling, Σ (jump of θ_ττ at an interior boundary / a_max)² + 1e-3 Σ (jump of dρ/dt ·
+mean adjacent segment length)². It vanishes for a single linear rate, so when that
+is feasible the result has no acceleration jump at all; otherwise it bends only
+where the limits force it, which keeps the jerk impulses at the boundaries as small
+as the limits allow.
 """
 
 from __future__ import annotations
@@ -427,21 +444,7 @@ def _settings(
         raise InputError(f"limits must be a Limits, got {type(limits).__name__}")
     if limits.acceleration.shape != (path.n,):
         raise InputError(f"limits are for {limits.acceleration.size} joints, the path has {path.n}")
-    if boundaries is None:
-        boundaries = select_boundaries(path, k)
-    else:
-        boundaries = np.asarray(boundaries, dtype=float)
-        _check_k(boundaries.size)
-        span = 1e-12 * max(path.duration, 1.0)
-        if abs(boundaries[0] - path.t_start) > span or abs(boundaries[-1] - path.t_end) > span:
-            raise InputError(
-                f"boundaries must start at the path start {path.t_start:.6g} s and end at its end "
-                f"{path.t_end:.6g} s, got {boundaries[0]:.6g} .. {boundaries[-1]:.6g}"
-            )
-        if np.any(np.diff(boundaries) <= 0):
-            raise InputError("boundaries must be strictly increasing")
-        boundaries = boundaries.copy()
-        boundaries[[0, -1]] = path.t_start, path.t_end
+    boundaries = _checked_boundaries(path, k, boundaries)
     for name, value in (("s2", s2), ("s1", s1)):
         if value is not None and not (np.isfinite(value) and value > 0):
             raise InputError(f"{name} = {value} must be a positive scaling value dt/dτ")
@@ -455,15 +458,7 @@ def _settings(
     if int(grid_per_segment) != grid_per_segment or grid_per_segment < 0:
         raise InputError(f"grid_per_segment = {grid_per_segment} must be an integer >= 0")
     if velocity_constraint is not None:
-        A_fn, c = velocity_constraint
-        c = np.asarray(c, dtype=float).ravel()
-        if not callable(A_fn) or not np.all(c > 0):
-            raise InputError(
-                "velocity_constraint must be (A_fn, c) with A_fn(theta) -> (m, n) and every "
-                "c > 0; rows with c = 0 (A θ̇ = 0) are invariant under time scaling: check "
-                "them on the path instead"
-            )
-        velocity_constraint = (A_fn, c)
+        velocity_constraint = _checked_velocity_constraint(velocity_constraint)
     if s1 is not None and boundaries.size == 2:
         raise InputError(
             "k = 2 with s1 given leaves nothing to choose (s1, s2 fix the duration); use k >= 3 "
@@ -480,6 +475,46 @@ def _settings(
         bool(enforce_jerk),
         float(max_scale),
     )
+
+
+def _checked_boundaries(path: PathEvaluator, k, boundaries) -> np.ndarray:
+    """The given boundaries [s] (ends snapped to the path's), or :func:`select_boundaries`.
+
+    Raises:
+        InputError: Fewer than 2, not strictly increasing, or not spanning the path.
+    """
+    if boundaries is None:
+        return select_boundaries(path, k)
+    boundaries = np.asarray(boundaries, dtype=float)
+    _check_k(boundaries.size)
+    span = 1e-12 * max(path.duration, 1.0)
+    if abs(boundaries[0] - path.t_start) > span or abs(boundaries[-1] - path.t_end) > span:
+        raise InputError(
+            f"boundaries must start at the path start {path.t_start:.6g} s and end at its end "
+            f"{path.t_end:.6g} s, got {boundaries[0]:.6g} .. {boundaries[-1]:.6g}"
+        )
+    if np.any(np.diff(boundaries) <= 0):
+        raise InputError("boundaries must be strictly increasing")
+    boundaries = boundaries.copy()
+    boundaries[[0, -1]] = path.t_start, path.t_end
+    return boundaries
+
+
+def _checked_velocity_constraint(velocity_constraint) -> VelocityConstraint:
+    """(A_fn, c) with c as a float array (m,).
+
+    Raises:
+        InputError: A_fn is not callable or some c ≤ 0.
+    """
+    A_fn, c = velocity_constraint
+    c = np.asarray(c, dtype=float).ravel()
+    if not callable(A_fn) or not np.all(c > 0):
+        raise InputError(
+            "velocity_constraint must be (A_fn, c) with A_fn(theta) -> (m, n) and every "
+            "c > 0; rows with c = 0 (A θ̇ = 0) are invariant under time scaling: check "
+            "them on the path instead"
+        )
+    return A_fn, c
 
 
 def _solver_grid(cfg: _Settings) -> tuple[np.ndarray, np.ndarray]:
@@ -801,6 +836,7 @@ def _ok(result: TimeScaling) -> bool:
 def minimum_time_scaling(
     path,
     limits: Limits,
+    *,
     k: int = 10,
     boundaries: Sequence[float] | None = None,
     s1: float | None = None,
@@ -846,15 +882,16 @@ def minimum_time_scaling(
     return result
 
 
-def minimum_duration(path, limits: Limits, k: int = 10, **options) -> float:
+def minimum_duration(path, limits: Limits, *, k: int = 10, **options) -> float:
     """Shortest duration [s] this family of scalings reaches (see :func:`minimum_time_scaling`)."""
-    return minimum_time_scaling(path, limits, k, **options).T
+    return minimum_time_scaling(path, limits, k=k, **options).T
 
 
 def time_scale(
     path,
     duration: float,
     limits: Limits,
+    *,
     k: int = 10,
     boundaries: Sequence[float] | None = None,
     s1: float | None = None,
@@ -870,23 +907,8 @@ def time_scale(
     eq. (18) T = duration; continuity of dt/dτ at interior boundaries (built in);
     dt/dτ(t_1) = s1 (free if None), dt/dτ(t_k) = s2 (exact); 0 < dt/dτ ≤ max_scale;
     |θ_ττ| ≤ a_max (eq. 16/17, with the derived 1/ρ³) and |θ' s| ≤ v_max, and
-    A(θ) θ' s ≤ c if given; optionally |θ_τττ| ≤ j_max inside the segments. The
-    limits hold on the check grid: the solver grid (per segment its ends, the path
-    knots inside it and ``grid_per_segment`` uniform points) with every interval
-    split into 10. IPOPT sees only an active set of (point, limit) rows (exchange
-    method): first the 3 largest local maxima of each limit per segment at the
-    initial scaling; after each solve every limit is recomputed on the check grid,
-    each run of violated points adds its ends, quartiles and worst point, and IPOPT
-    solves again from the last solution, until no point exceeds a limit by more than
-    1e-8 (relative). This keeps the NLP small (tens to hundreds of rows) whatever
-    the path length.
-
-    Objective (the paper's is min 0): the smoothest scaling, Σ (jump of θ_ττ at an
-    interior boundary / a_max)² + 1e-3 Σ (jump of dρ/dt · mean adjacent segment
-    length)². It vanishes for a single linear rate, so when that is feasible the
-    result has no acceleration jump at all; otherwise it bends only where the limits
-    force it, which keeps the jerk impulses at the boundaries (see module
-    docstring) as small as the limits allow.
+    A(θ) θ' s ≤ c if given; optionally |θ_τττ| ≤ j_max inside the segments; all on
+    the dense check grid. Objective: the smoothest such scaling (module docstring).
 
     Args:
         path: The path (:class:`PathEvaluator` or an object with t, q, qd, qdd).
@@ -933,8 +955,18 @@ def time_scale(
         max_scale=max_scale,
     )
     result = _solve(cfg, float(duration))
-    if _ok(result):
-        return result
+    if not _ok(result):
+        _explain_failure(cfg, duration, result)
+    return result
+
+
+def _explain_failure(cfg: _Settings, duration: float, result: TimeScaling) -> None:
+    """Raise why no scaling of ``duration`` [s] was found, from the minimum-time solve.
+
+    Raises:
+        InfeasibleDuration: The duration is below the minimum (which it carries).
+        TimeScalingFailed: Otherwise, with what to change.
+    """
     fastest = _solve(cfg, None)
     if _ok(fastest) and duration < fastest.T:
         raise InfeasibleDuration(duration, fastest.T, f"k = {cfg.boundaries.size}")
@@ -952,6 +984,7 @@ def time_scale(
 def retime_samples(
     path,
     scaling: TimeScaling,
+    *,
     dt: float = 0.01,
     project: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -191,7 +191,7 @@ def test_acceleration_within_limits_on_dense_grid(path, limits, scaling: TimeSca
     t = check_grid(path, scaling)
     for acc in both_sides_acceleration(path, scaling, t):
         excess = np.abs(acc) / limits.acceleration - 1.0
-        assert excess.max() <= 1e-6  # the relative excess
+        assert excess.max() <= 1e-6  # VIOLATION_TOL: the relative excess a scaling may have
     assert scaling.max_violation <= 1e-6
 
 
