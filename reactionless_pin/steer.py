@@ -678,15 +678,22 @@ def steer(
         solvers = SteeringSolvers(robot)
     elif solvers.robot is not robot:
         raise InputError("steer: the solvers belong to another robot; pass SteeringSolvers(robot)")
-    problem = _Steering(robot, limits, state, np.asarray(target, dtype=float), settings, solvers)
-    return problem.solve(collision, float("inf") if deadline is None else float(deadline))
+    stop = float("inf") if deadline is None else float(deadline)
+    target = np.asarray(target, dtype=float)
+    return _Steering(robot, limits, state, target, settings, solvers, collision, stop).solve()
 
 
 class _Steering:
-    """One steering problem: its boundary states, grids and bounds, and its attempts."""
+    """One steering problem: its boundary states, grids and bounds, and its attempts.
 
-    def __init__(self, robot, limits, state, target, settings: SteerSettings, solvers):
+    Raises:
+        SteeringFailed: The target or the state breaks the limits, or the state is
+            not reactionless.
+    """
+
+    def __init__(self, robot, limits, state, target, settings, solvers, collision, deadline):
         self.robot, self.limits, self.settings, self.solvers = robot, limits, settings, solvers
+        self.collision, self.deadline = collision, deadline
         self.target, self.radius = target, settings.target_radius
         n = robot.n
         self.end = KnotState(state.theta, -state.w if settings.reverse_time else state.w, state.a)
@@ -715,14 +722,13 @@ class _Steering:
         first = next((i for i, ok in enumerate(fits) if ok), len(HORIZONS) - 1)
         return list(HORIZONS[first : first + self.settings.attempts])
 
-    def solve(self, collision: Validity | None, deadline: float) -> SteerResult:
+    def solve(self) -> SteerResult:
         """The first verified motion over the ladder; raises the last attempt's failure."""
         ladder = self.ladder()
-        self.collision, self.deadline = collision, deadline
         self.t0, self.built0 = time.perf_counter(), self.solvers.build_time
         failure = SteeringFailed(np.inf, "no horizon tried")
         for N in ladder:
-            if time.perf_counter() > deadline:
+            if time.perf_counter() > self.deadline:
                 raise _OutOfTime(f"before the horizon of {N} segments")
             try:
                 return self.attempt(N)
