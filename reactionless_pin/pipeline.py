@@ -124,7 +124,7 @@ def plan_scenario(
         sc.start,
         capture,
         limits,
-        settings,
+        settings=settings,
         collision=collision,
         progress=progress,
         meta=meta,
