@@ -51,8 +51,8 @@ import trimesh
 import yourdfpy
 
 from .errors import CollisionError, InputError, RobotError
+from .obstacles import ObstacleSpec, check_obstacle, obstacle_rotation
 from .robot import SpaceRobot
-from .scenario import ObstacleSpec
 
 #: Depth [m] reported for an intersecting pair whose depth fcl cannot compute
 #: (meshes), and the least depth reported for any intersecting pair.
@@ -63,16 +63,6 @@ CONTACT_DEPTH = float(np.finfo(float).eps)
 #: penetrates, pairs with overlapping boxes (box distance 0) must still be
 #: visited to find the deepest, so the pruning distance never drops below this.
 _PRUNE_FLOOR = 1e-12
-
-#: Number of ``size`` values of each obstacle shape and their meaning [m].
-_OBSTACLE_SIZES = {
-    "box": (3, "[x, y, z] full extents"),
-    "sphere": (1, "[radius]"),
-    "cylinder": (2, "[radius, length]"),
-}
-
-#: A quaternion whose norm is this close to 1 is normalised; farther is an error.
-_UNIT_TOL = 1e-6
 
 
 @dataclass(frozen=True)
@@ -638,25 +628,12 @@ def _bvh(vertices: np.ndarray, faces: np.ndarray) -> fcl.BVHModel:
 
 def _obstacle(spec: ObstacleSpec, i: int) -> _Obstacle:
     """Validate one obstacle and build its fcl geometry and world pose."""
-    name = spec.name or f"obstacle{i}"
-    where = f"obstacle {name!r}"
-    if spec.shape not in _OBSTACLE_SIZES:
-        raise InputError(f"{where}: unknown shape {spec.shape!r}; use one of box, sphere, cylinder")
-    count, meaning = _OBSTACLE_SIZES[spec.shape]
-    size = np.atleast_1d(np.asarray(spec.size, dtype=float))
-    if size.shape != (count,) or not np.all(np.isfinite(size)) or np.any(size <= 0):
-        raise InputError(
-            f"{where}: a {spec.shape} needs size = {meaning}, {count} finite values > 0 [m], "
-            f"got {size.tolist()}"
-        )
-    position = np.asarray(spec.position, dtype=float)
-    if position.shape != (3,) or not np.all(np.isfinite(position)):
-        raise InputError(f"{where}: position must be 3 finite numbers [m], got {position.tolist()}")
-    quat = np.asarray(spec.orientation, dtype=float)
-    norm = float(np.linalg.norm(quat)) if quat.shape == (4,) else math.nan
-    if not abs(norm - 1.0) <= _UNIT_TOL:
-        raise InputError(
-            f"{where}: orientation must be a unit quaternion [qx, qy, qz, qw], got {quat.tolist()}"
-        )
-    rotation = pin.Quaternion(quat / norm).toRotationMatrix()  # 4-vector order: x, y, z, w
-    return _Obstacle(name, _primitive(spec.shape, size), np.array(rotation), position.copy())
+
+    def fail(key: str, why: str):
+        raise InputError(f"obstacle {spec.name or f'obstacle{i}'!r}: {key} {why}")
+
+    checked = check_obstacle(spec, i, fail)
+    rotation = obstacle_rotation(spec)  # the given quaternion, normalised once
+    return _Obstacle(
+        checked.name, _primitive(checked.shape, checked.size), rotation, checked.position.copy()
+    )

@@ -30,8 +30,6 @@ from __future__ import annotations
 
 import copy
 import math
-import os
-import tempfile
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
@@ -41,6 +39,7 @@ import pinocchio as pin
 
 from . import robot_data
 from .errors import InputError, RobotError
+from .files import atomic_write
 
 #: Mount axis → index of the face normal and of the arm's forward (base x) axis.
 MOUNTS = {"x": (0, 1), "y": (1, 0), "z": (2, 0)}
@@ -127,7 +126,9 @@ def compose_dual_arm(
         raise RobotError(out, f"the composition has duplicate link/joint names: {', '.join(clash)}")
     ET.indent(robot, space="  ")
     text = ET.tostring(robot, encoding="unicode")
-    _write_atomically(out, f'<?xml version="1.0"?>\n{text}\n')
+    page = f'<?xml version="1.0"?>\n{text}\n'.encode()
+    # A URDF is meant to be shared: readable by all whatever the umask.
+    atomic_write(out, lambda handle: handle.write(page), mode=0o644)
     return out
 
 
@@ -325,15 +326,3 @@ def _mesh_uri(filename: str, urdf: Path) -> str:
     except ValueError:
         raise RobotError(urdf, f"mesh {filename} lies outside {robots}") from None
     return f"package://{relative.as_posix()}"
-
-
-def _write_atomically(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as stream:
-            stream.write(text)
-        os.chmod(tmp, 0o644)  # mkstemp creates 0600; a URDF is meant to be shared
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise

@@ -1,0 +1,112 @@
+"""File helpers every writer and reader shares: atomic writes, JSON encoding, TOML reading.
+
+* :func:`atomic_write`: write through a temporary file in the same folder, then
+  rename, so that a failure (or Ctrl-C) leaves the old file or none, never half.
+* :func:`json_default` / :func:`json_default_or_text`: ``json.dumps(default=...)``
+  for numpy arrays and scalars and paths (the trajectory metadata, ``--json``).
+* :func:`load_toml`: parse a TOML file, its errors mapped to the caller's
+  exception (scenario and sweep files).
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, BinaryIO
+
+import numpy as np
+
+from .errors import InputError, ReactionlessError
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10: no standard TOML reader
+    tomllib = None
+
+
+def atomic_write(
+    path: str | Path, write: Callable[[BinaryIO], Any], *, mode: int | None = None
+) -> Path:
+    """Write a file through a temporary file in the same folder, then rename.
+
+    Args:
+        path: Destination.
+        write: Callable taking an open binary file object.
+        mode: Permission bits of the file; None for those of any new file (the
+            umask applies).
+
+    Returns:
+        The destination path.
+
+    Raises:
+        InputError: The destination folder does not exist.
+    """
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise InputError(f"output folder {folder} does not exist; create it or pick another --out")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            write(handle)
+        if mode is None:  # mkstemp creates the file 0600
+            umask = os.umask(0)
+            os.umask(umask)
+            mode = 0o666 & ~umask
+        os.chmod(tmp, mode)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def json_default(obj: Any) -> Any:
+    """JSON encoding of numpy arrays and scalars and of paths (``json.dumps(default=...)``).
+
+    Raises:
+        TypeError: Anything else (as ``json.dumps`` expects of a default).
+    """
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(f"cannot serialise {type(obj).__name__}")
+
+
+def json_default_or_text(obj: Any) -> Any:
+    """As :func:`json_default`, and anything else as its text (for printed reports)."""
+    try:
+        return json_default(obj)
+    except TypeError:
+        return str(obj)
+
+
+def load_toml(path: str | Path, error: Callable[[str], ReactionlessError]) -> dict:
+    """Parse a TOML file.
+
+    Args:
+        path: The file; it must exist (the caller says what to do otherwise).
+        error: Builds the caller's exception from a one-line reason, e.g.
+            ``lambda why: ScenarioError(path, "", why)``.
+
+    Returns:
+        The parsed tables, as ``tomllib`` returns them.
+
+    Raises:
+        ReactionlessError: ``error(why)`` when the file is not valid TOML (syntax,
+            encoding, nesting too deep, an integer too long) or Python lacks tomllib.
+    """
+    if tomllib is None:
+        raise error("reading TOML needs Python >= 3.11 (tomllib); upgrade")
+    try:
+        with Path(path).open("rb") as handle:
+            return tomllib.load(handle)
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise error(f"is not valid TOML: {exc}; fix the syntax there") from exc
+    except (RecursionError, ValueError) as exc:  # tomllib: too deep, or an int of > 4300 digits
+        raise error(f"cannot be read as TOML: {exc}") from exc

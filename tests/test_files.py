@@ -1,0 +1,81 @@
+"""File helpers: atomic writes, JSON encoding, TOML reading."""
+
+from __future__ import annotations
+
+import json
+import os
+import stat
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from reactionless_pin.errors import InputError, ScenarioError
+from reactionless_pin.files import atomic_write, json_default, json_default_or_text, load_toml
+
+
+def _mode(path: Path) -> int:
+    return stat.S_IMODE(path.stat().st_mode)
+
+
+def test_atomic_write_leaves_nothing_on_failure(tmp_path):
+    def explode(handle):
+        handle.write(b"partial")
+        raise RuntimeError("disk full")
+
+    with pytest.raises(RuntimeError):
+        atomic_write(tmp_path / "out.npz", explode)
+    assert list(tmp_path.iterdir()) == []
+    (tmp_path / "out.npz").write_bytes(b"old")
+    with pytest.raises(RuntimeError):
+        atomic_write(tmp_path / "out.npz", explode)
+    assert [p.name for p in tmp_path.iterdir()] == ["out.npz"]
+    assert (tmp_path / "out.npz").read_bytes() == b"old"
+    with pytest.raises(InputError, match="does not exist"):
+        atomic_write(tmp_path / "no" / "out.npz", explode)
+
+
+def test_atomic_write_permissions(tmp_path):
+    previous = os.umask(0o077)
+    try:
+        default = atomic_write(tmp_path / "a.bin", lambda h: h.write(b"a"))
+        shared = atomic_write(tmp_path / "b.bin", lambda h: h.write(b"b"), mode=0o644)
+    finally:
+        os.umask(previous)
+    assert _mode(default) == 0o600  # as any new file under this umask
+    assert _mode(shared) == 0o644  # whatever the umask
+    assert default.read_bytes() == b"a" and shared.read_bytes() == b"b"
+
+
+def test_json_default_encodes_numpy_and_paths():
+    data = {"a": np.array([[1.5, -0.0]]), "i": np.int64(3), "f": np.float32(0.5), "p": Path("x")}
+    assert json.loads(json.dumps(data, default=json_default)) == {
+        "a": [[1.5, -0.0]], "i": 3, "f": 0.5, "p": "x",
+    }  # fmt: skip
+    with pytest.raises(TypeError, match="set"):
+        json.dumps({"s": {1}}, default=json_default)
+    assert json.dumps({"s": {1}}, default=json_default_or_text) == '{"s": "{1}"}'
+
+
+@pytest.mark.parametrize(
+    "content, why",
+    [
+        (b"a = ", "is not valid TOML"),
+        (b"a = '\xff'", "is not valid TOML"),
+        (b"a = " + b"[" * 5000 + b"]" * 5000, "cannot be read as TOML"),
+        (b"a = " + b"9" * 5000, "cannot be read as TOML"),
+    ],
+    ids=["syntax", "encoding", "nesting", "long integer"],
+)
+def test_load_toml_maps_errors_to_the_callers(tmp_path, content, why):
+    path = tmp_path / "bad.toml"
+    path.write_bytes(content)
+    with pytest.raises(ScenarioError, match=why) as info:
+        load_toml(path, lambda reason: ScenarioError(path, "", reason))
+    assert info.value.path == str(path) and "\n" not in str(info.value)
+
+
+def test_load_toml_reads_tables(tmp_path):
+    path = tmp_path / "ok.toml"
+    path.write_text('[planner]\nseed = 3\n"a.b" = [1.5]\n')
+    assert load_toml(path, InputError) == {"planner": {"seed": 3, "a.b": [1.5]}}
