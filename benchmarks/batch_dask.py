@@ -23,6 +23,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -69,9 +70,10 @@ def differences(local, dask) -> list[str]:
                 for name in ARRAYS
                 if getattr(ta, name).tobytes() != getattr(tb, name).tobytes()
             ]
-            meta_a = {k: v for k, v in ta.meta.items() if k != "planning_time"}
-            meta_b = {k: v for k, v in tb.meta.items() if k != "planning_time"}
-            if ta.joint_names != tb.joint_names or meta_a != meta_b:
+            # The records but for the planner's clock.
+            record_a = replace(ta.record, planning_time=None)
+            record_b = replace(tb.record, planning_time=None)
+            if ta.joint_names != tb.joint_names or record_a != record_b:
                 out.append(f"{job}: trajectory metadata differs")
     return out
 

@@ -40,11 +40,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from machine import RESULTS, machine_line, median_iqr, revision, versions  # noqa: E402
 
-from reactionless_pin.capture import CaptureState, solve_capture  # noqa: E402
+from reactionless_pin.capture import CaptureState  # noqa: E402
 from reactionless_pin.collision import CollisionModel  # noqa: E402
 from reactionless_pin.errors import PlanningFailed, ReactionlessError  # noqa: E402
 from reactionless_pin.limits import Limits  # noqa: E402
-from reactionless_pin.pipeline import collision_model, plan_scenario  # noqa: E402
+from reactionless_pin.pipeline import capture_state, collision_model, plan_scenario  # noqa: E402
 from reactionless_pin.robot import SpaceRobot  # noqa: E402
 from reactionless_pin.scenario import (  # noqa: E402
     builtin_scenarios,
@@ -157,17 +157,7 @@ def load_problem(name: str) -> Problem:
     robot = SpaceRobot.from_urdf(sc.robot.urdf, planar=sc.robot.planar)
     validate_against(sc, robot)
     limits = limits_for(sc, robot)
-    cap = sc.capture
-    capture = solve_capture(
-        robot,
-        sc.start,
-        list(sc.robot.end_effectors),
-        joints=cap.joints,
-        ee_position=cap.ee_position,
-        ee_orientation=cap.ee_orientation,
-        ee_velocity=cap.ee_velocity,
-        joint_velocity=cap.joint_velocity,
-    )
+    capture = capture_state(sc, robot)
     collision = collision_model(sc, robot)
     collision.check_state(sc.start, capture.com, "start")
     collision.check_state(capture.theta, capture.com, "capture")

@@ -36,6 +36,7 @@ from hypothesis import seed as hypothesis_seed
 from hypothesis import strategies as st
 
 from reactionless_pin.errors import ReactionlessError
+from reactionless_pin.record import PlanRecord
 from reactionless_pin.scenario import (
     BUILTIN_SCENARIOS,
     Scenario,
@@ -140,7 +141,7 @@ def verify_trajectory(traj: Trajectory) -> None:
     assert traj.base.shape == (N, 7)
     assert all(isinstance(n, str) for n in traj.joint_names)
     assert len(set(traj.joint_names)) == len(traj.joint_names)
-    assert isinstance(traj.meta, dict)
+    assert isinstance(traj.record, PlanRecord)
 
 
 def check_scenario_text(data: bytes, folder: Path) -> str:
@@ -258,7 +259,8 @@ def seed_trajectory() -> Trajectory:
         "seed": 0,
     }
     names = [f"joint{i}" for i in range(1, 7)]
-    return Trajectory(t, q, np.cos(t[:, None] + phase), -q, base, names, meta)
+    record = PlanRecord.from_json(meta)
+    return Trajectory(t, q, np.cos(t[:, None] + phase), -q, base, names, record)
 
 
 def seed_trajectory_bytes(folder: Path) -> bytes:

@@ -3,8 +3,23 @@
 Pipeline (one direction): URDF → :class:`SpaceRobot` → capture state →
 reverse-time RRT (:func:`plan`) → exact connect (steering) → time scaling →
 :class:`Trajectory` file.
+
+The workflow in a few lines::
+
+    from reactionless_pin import plan_scenario, retime_trajectory
+
+    outcome = plan_scenario("planar_table1")
+    outcome.trajectory.save("traj.npz")
+    retimed = retime_trajectory(outcome.robot, outcome.trajectory, 12.0).trajectory
+    print(retimed.check(outcome.robot).format())
+
+:func:`plan_scenario`, :func:`load_scenario`, :func:`retime_trajectory`,
+:class:`Scenario` and :class:`CollisionModel` are imported on first use: their
+modules load the collision and NLP libraries, which a bare ``import
+reactionless_pin`` does not need.
 """
 
+from importlib import import_module
 from importlib.metadata import PackageNotFoundError, version
 
 try:
@@ -16,18 +31,48 @@ from .capture import CaptureState, solve_capture
 from .errors import ReactionlessError
 from .limits import Limits
 from .planner import PlannerSettings, PlanResult, plan
+from .record import PlanRecord
 from .robot import SpaceRobot
-from .trajectory import Trajectory
+from .trajectory import CheckReport, Trajectory
+
+#: Exports imported on first use, by the module that defines them.
+_LAZY = {
+    "CollisionModel": "collision",
+    "Scenario": "scenario",
+    "load_scenario": "scenario",
+    "plan_scenario": "pipeline",
+    "retime_trajectory": "retime",
+}
 
 __all__ = [
     "CaptureState",
+    "CheckReport",
+    "CollisionModel",
     "Limits",
+    "PlanRecord",
     "PlanResult",
     "PlannerSettings",
     "ReactionlessError",
+    "Scenario",
     "SpaceRobot",
     "Trajectory",
     "__version__",
+    "load_scenario",
     "plan",
+    "plan_scenario",
+    "retime_trajectory",
     "solve_capture",
 ]
+
+
+def __getattr__(name: str):
+    """Import a lazy export (PEP 562); AttributeError for any other name."""
+    if name not in _LAZY:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(import_module(f".{_LAZY[name]}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

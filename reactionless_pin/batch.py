@@ -41,11 +41,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import InputError, ScenarioError
-
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python 3.10: no standard TOML reader
-    tomllib = None
+from .files import atomic_write, load_toml
 
 #: Columns of every record, in table order; the sweep's keys follow ``seed``.
 COLUMNS = (
@@ -225,13 +221,7 @@ def load_sweep(path: str | Path) -> Sweep:
     path = Path(path)
     if not path.is_file():
         raise SweepError(path, "", "does not exist; give the path of a sweep .toml file")
-    if tomllib is None:
-        raise SweepError(path, "", "reading TOML needs Python >= 3.11 (tomllib); upgrade")
-    try:
-        with path.open("rb") as f:
-            data = tomllib.load(f)
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise SweepError(path, "", f"is not valid TOML: {exc}; fix the syntax there") from exc
+    data = load_toml(path, lambda why: SweepError(path, "", why))
     extra = [k for k in data if k != "sweep"]
     if extra or not isinstance(data.get("sweep"), dict) or not data["sweep"]:
         why = f"has top-level keys {extra}; " if extra else ""
@@ -355,7 +345,7 @@ def make_jobs(
         InputError: No scenarios or seeds, a scenario listed twice, or the
             trajectory folder cannot be created.
     """
-    from .scenario import load_scenario
+    from .scenario import load_scenario, scenario_toml
 
     labels = [str(s) for s in scenarios]
     if not labels or not seeds:
@@ -375,8 +365,7 @@ def make_jobs(
         base = load_scenario(label)
         data = None
         if sweep is not None:
-            with base.path.open("rb") as f:
-                data = tomllib.load(f)
+            data = scenario_toml(base.path)
         for index, params in enumerate(combos):
             spec = base if sweep is None else _swept(sweep, label, base.path, data, params)
             for seed in seeds:
@@ -647,7 +636,6 @@ def write_table(df, path: str | Path) -> Path:
     Raises:
         InputError: See :func:`check_out`.
     """
-    from .trajectory import atomic_write
 
     path = check_out(path)
     if path.suffix.lower() == ".csv":

@@ -18,7 +18,7 @@ import numpy as np
 
 from . import __version__
 from .errors import InputError, ReactionlessError, SolverError
-from .trajectory import json_default
+from .files import json_default_or_text
 
 
 def _progress_bar(enabled: bool, time_limit: float):
@@ -57,49 +57,31 @@ def cmd_plan(args) -> int:
     check_interrupt()
     outcome.trajectory.save(args.out)
     if args.json:
-        print(json.dumps(outcome.summary(str(args.out)), indent=2, default=_json_default))
+        print(json.dumps(outcome.summary(str(args.out)), indent=2, default=json_default_or_text))
     else:
         print(outcome.format(str(args.out)))
     return 0
 
 
 def cmd_check(args) -> int:
-    from .robot import SpaceRobot
     from .trajectory import Trajectory
 
     traj = Trajectory.load(args.trajectory)
-    robot = SpaceRobot.from_urdf(
-        args.robot or _urdf_of(traj, args.trajectory), planar=traj.meta.get("planar")
-    )
-    report = traj.check(robot, collision=_collision_of(traj, robot))
+    robot = traj.record.robot(args.robot, joints=traj.joint_names, where=args.trajectory)
+    report = traj.check(robot, collision=traj.record.collision_model(robot))
     if args.json:
-        print(json.dumps(report.to_dict(), indent=2, default=_json_default))
+        print(json.dumps(report.to_dict(), indent=2, default=json_default_or_text))
     else:
         print(report.format())
     return 0 if report.ok else 1
 
 
-def _collision_of(traj, robot):
-    """The collision model of the scenario a trajectory was planned for (None if unknown)."""
-    if "scenario" not in traj.meta:
-        return None
-    from .pipeline import collision_model
-    from .scenario import scenario_from_dict
-
-    return collision_model(
-        scenario_from_dict(traj.meta["scenario"], path="<trajectory meta>"), robot
-    )
-
-
 def cmd_retime(args) -> int:
     from .retime import retime_trajectory
-    from .robot import SpaceRobot
     from .trajectory import Trajectory
 
     traj = Trajectory.load(args.trajectory)
-    robot = SpaceRobot.from_urdf(
-        args.robot or _urdf_of(traj, args.trajectory), planar=traj.meta.get("planar")
-    )
+    robot = traj.record.robot(args.robot, joints=traj.joint_names, where=args.trajectory)
     duration = None if args.min_duration else args.duration
     result = retime_trajectory(
         robot,
@@ -124,7 +106,7 @@ def cmd_retime(args) -> int:
         "solve_time": scaling.solve_time,
     }
     if args.json:
-        print(json.dumps(summary, indent=2, default=_json_default))
+        print(json.dumps(summary, indent=2, default=json_default_or_text))
     else:
         print(
             f"retimed {args.trajectory} from {traj.duration:.4f} s to {scaling.T:.9f} s "
@@ -155,13 +137,6 @@ def cmd_compose(args) -> int:
         f"{robot.null_space_dimension(np.zeros(robot.n))}, total mass {robot.total_mass:.2f} kg"
     )
     return 0
-
-
-def _urdf_of(traj, path) -> str:
-    urdf = traj.meta.get("urdf")
-    if not urdf:
-        raise InputError(f"{path} names no URDF in its metadata; pass --robot URDF")
-    return urdf
 
 
 def _capture_singularity(args, robot) -> dict | None:
@@ -253,14 +228,6 @@ def cmd_info(args) -> int:
                 file=sys.stderr,
             )
     return 0
-
-
-def _json_default(obj):
-    """Numbers, arrays and paths as the trajectory metadata writes them; anything else as text."""
-    try:
-        return json_default(obj)
-    except TypeError:
-        return str(obj)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -26,8 +26,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from .files import atomic_write
 from .robot import SpaceRobot
-from .trajectory import Trajectory, atomic_write
+from .trajectory import Trajectory
 
 
 class EffortLimitWarning(UserWarning):

@@ -3,18 +3,27 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 from . import __version__
-from .capture import solve_capture
-from .collision import CollisionModel
+from .capture import CaptureState, solve_capture
 from .errors import UnsafeTrajectory
-from .planner import PlannerSettings, PlanResult, plan
+from .planner import PlanResult, plan
+from .record import PlanRecord
+from .retime import retime_trajectory
 from .robot import SpaceRobot
-from .robot_data import package_dirs
-from .scenario import Scenario, limits_for, load_scenario, scenario_to_dict, validate_against
+from .scenario import (
+    Scenario,
+    collision_model,
+    limits_for,
+    load_scenario,
+    scenario_to_dict,
+    validate_against,
+)
 from .trajectory import CheckReport, Trajectory
+
+__all__ = ["Outcome", "capture_state", "collision_model", "plan_scenario"]
 
 
 @dataclass
@@ -49,19 +58,9 @@ class Outcome:
         return "\n".join(lines + [self.report.format()])
 
 
-def collision_model(sc: Scenario, robot: SpaceRobot) -> CollisionModel:
-    """Self-collision and the scenario's obstacles, with its margin and ignored pairs."""
-    return CollisionModel.from_robot(
-        robot,
-        obstacles=sc.obstacles,
-        margin=sc.collision.margin,
-        ignore_pairs=sc.collision.ignore_pairs,
-        package_dirs=package_dirs(),
-    )
-
-
 def plan_scenario(
     scenario: str | Path | Scenario,
+    *,
     seed: int | None = None,
     progress: Callable[[int, float, float], None] | None = None,
 ) -> Outcome:
@@ -84,38 +83,11 @@ def plan_scenario(
         InfeasibleDuration: ``[timing] duration`` is below the minimum reachable.
     """
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    settings = sc.planner if seed is None else replace(sc.planner, seed=seed)
     robot = SpaceRobot.from_urdf(sc.robot.urdf, planar=sc.robot.planar)
     validate_against(sc, robot)
     limits = limits_for(sc, robot)
-    cap = sc.capture
-    frames = list(sc.robot.end_effectors)
-    capture = solve_capture(
-        robot,
-        sc.start,
-        frames,
-        joints=cap.joints,
-        ee_position=cap.ee_position,
-        ee_orientation=cap.ee_orientation,
-        ee_velocity=cap.ee_velocity,
-        joint_velocity=cap.joint_velocity,
-    )
-    spec = sc.planner
-    settings = PlannerSettings(
-        seed=spec.seed if seed is None else seed,
-        goal_bias=spec.goal_bias,
-        goal_tolerance=spec.goal_tolerance,
-        time_limit=spec.time_limit,
-        exact_start=spec.exact_start,
-    )
-    meta = {
-        "scenario": scenario_to_dict(replace(sc, planner=replace(spec, seed=settings.seed))),
-        "urdf": str(robot.urdf_path),
-        "planar": robot.planar,
-        "end_effectors": frames,
-        "seed": settings.seed,
-        "settings": {k: getattr(settings, k) for k in settings.__dataclass_fields__},
-        "version": __version__,
-    }
+    capture = capture_state(sc, robot)
     collision = collision_model(sc, robot)
     collision.check_state(sc.start, capture.com, "start")
     collision.check_state(capture.theta, capture.com, "capture")
@@ -124,20 +96,51 @@ def plan_scenario(
         sc.start,
         capture,
         limits,
-        settings,
+        settings=settings,
         collision=collision,
         progress=progress,
-        meta=meta,
+        meta=_origin(replace(sc, planner=settings), robot).to_dict(),
     )
     trajectory = result.trajectory
     if sc.timing.duration is not None:
-        from .retime import retime_trajectory
-
         trajectory = retime_trajectory(
             robot, trajectory, sc.timing.duration, limits=limits
         ).trajectory
-    report = trajectory.check(robot, limits, collision=collision)
+    report = trajectory.check(robot, limits=limits, collision=collision)
     if report.collision_free is False:
         # Never hand out a colliding trajectory (e.g. a retimed sample between knots).
         raise UnsafeTrajectory(report.min_clearance, report.clearance_pair, collision.margin)
     return Outcome(sc, robot, result, trajectory, report)
+
+
+def capture_state(sc: Scenario, robot: SpaceRobot) -> CaptureState:
+    """The capture state a scenario describes (:func:`~reactionless_pin.capture.solve_capture`).
+
+    Raises:
+        CaptureUnreachable: The capture state cannot be attained.
+        LimitViolation: It lies outside the joint limits.
+    """
+    cap = sc.capture
+    return solve_capture(
+        robot,
+        sc.start,
+        list(sc.robot.end_effectors),
+        joints=cap.joints,
+        ee_position=cap.ee_position,
+        ee_orientation=cap.ee_orientation,
+        ee_velocity=cap.ee_velocity,
+        joint_velocity=cap.joint_velocity,
+    )
+
+
+def _origin(sc: Scenario, robot: SpaceRobot) -> PlanRecord:
+    """What the pipeline records of a plan: scenario, robot, settings, seed, version."""
+    return PlanRecord(
+        scenario_table=scenario_to_dict(sc),
+        urdf=str(robot.urdf_path),
+        planar=robot.planar,
+        end_effectors=tuple(sc.robot.end_effectors),
+        seed=sc.planner.seed,
+        settings=asdict(sc.planner),
+        version=__version__,
+    )

@@ -1,28 +1,22 @@
 """Retime a :class:`~reactionless_pin.trajectory.Trajectory` to a prescribed capture time.
 
 The scaling itself is :mod:`reactionless_pin.timescale` (paper Section IV); this
-module applies it to trajectory files: the limits come from the file's metadata,
+module applies it to trajectory files: the limits come from the file's record,
 interpolated velocities are projected exactly onto the reactionless null space,
-and the result records the scaling in ``meta["time_scaling"]``:
-
-    {"a": [...], "b": [...], "boundaries": [...], "k": int, "T": float,
-     "original_duration": float, "status": str, "max_violation": float,
-     "acceleration_jump": float}
-
-plus ``meta["original"]`` (path of the original file) when known.
+and the result records the scaling (:class:`~reactionless_pin.record.TimeScalingRecord`,
+``meta["time_scaling"]``) and, when known, the path of the original file.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
-import numpy as np
-
 from .limits import Limits
+from .record import TimeScalingRecord
 from .robot import SpaceRobot
 from .timescale import TimeScaling, as_path, minimum_time_scaling, retime_samples, time_scale
-from .trajectory import MAX_SPACING, Trajectory, limits_from_meta
+from .trajectory import MAX_SPACING, Trajectory
 
 
 @dataclass
@@ -37,6 +31,7 @@ def retime_trajectory(
     robot: SpaceRobot,
     traj: Trajectory,
     duration: float | None,
+    *,
     k: int = 10,
     limits: Limits | None = None,
     enforce_jerk: bool = True,
@@ -54,19 +49,20 @@ def retime_trajectory(
         traj: The trajectory (rest at t = 0).
         duration: Requested capture time T [s]; None for the minimum duration.
         k: Segment boundaries of the piecewise scaling (k - 1 segments), ≥ 2.
-        limits: Limits; from the file's metadata if None.
+        limits: Limits; the file's recorded limits if None.
         enforce_jerk: Also bound the jerk inside the segments (default; False is
             the paper's acceleration-only program). The jumps of the acceleration
             at segment boundaries are kept small by the objective and show up in
             the check's finite-difference jerk.
-        original: Path of the original file, recorded in the metadata.
+        original: Path of the original file, recorded in the result's record
+            (else the original's own record of it is kept).
 
     Raises:
         InputError: duration ≤ 0, k < 2, or limits missing.
         InfeasibleDuration: ``duration`` is shorter than the minimum (stated).
         TimeScalingFailed: IPOPT failed.
     """
-    limits = limits or limits_from_meta(traj.meta, robot)
+    limits = limits or traj.record.limits(robot)
     # The scaling meets its limits to a relative 1e-8 on its check grid: solve
     # against tightened limits so that the true limits hold strictly.
     solve_limits = limits.tightened()
@@ -77,20 +73,10 @@ def retime_trajectory(
     else:
         scaling = time_scale(path, duration, solve_limits, **options)
     tau, q, qd, qdd = retime_samples(path, scaling, dt=MAX_SPACING, project=robot.project)
-    com = np.asarray(traj.meta.get("com", robot.com_offset(traj.q[0])), float)
-    meta = dict(traj.meta)
-    meta["time_scaling"] = {
-        "a": scaling.a.tolist(),
-        "b": scaling.b.tolist(),
-        "boundaries": scaling.boundaries.tolist(),
-        "k": int(scaling.k),
-        "T": float(scaling.T),
-        "original_duration": traj.duration,
-        "status": scaling.status,
-        "max_violation": float(scaling.max_violation),
-        "acceleration_jump": float(scaling.acceleration_jump),
-    }
-    if original is not None:
-        meta["original"] = str(original)
-    retimed = Trajectory.from_knots(robot, tau, q, qd, qdd, com, meta)
+    record = replace(
+        traj.record,
+        time_scaling=TimeScalingRecord.of(scaling, original_duration=traj.duration),
+        original=traj.record.original if original is None else str(original),
+    )
+    retimed = Trajectory.from_knots(robot, tau, q, qd, qdd, traj.com(robot), record)
     return Retimed(retimed, scaling)

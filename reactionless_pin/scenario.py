@@ -9,21 +9,21 @@ from __future__ import annotations
 
 import difflib
 import math
-from dataclasses import dataclass, field, fields, is_dataclass
+from dataclasses import dataclass, fields, is_dataclass, replace
 from pathlib import Path
 from typing import Any, NoReturn
 
 import numpy as np
 import pinocchio as pin
 
+from .collision import CollisionModel
 from .errors import FrameNotFound, InputError, LimitViolation, RobotError, ScenarioError
+from .files import load_toml
 from .limits import Limits
+from .obstacles import SHAPES, UNIT_TOLERANCE, ObstacleSpec, shape_names
+from .planner import PlannerSettings
 from .robot import SpaceRobot, resolve_urdf
-
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python 3.10: no standard TOML reader
-    tomllib = None
+from .robot_data import package_dirs
 
 #: Folder of the built-in scenarios, loadable by name (``planar_table1``).
 BUILTIN_SCENARIOS = Path(__file__).resolve().parent / "scenarios"
@@ -63,37 +63,11 @@ class LimitsSpec:
 
 
 @dataclass(frozen=True)
-class ObstacleSpec:
-    """One ``[[obstacles]]`` entry.
-
-    ``size`` is the box's full extents (3,), the sphere's radius (1,), or the
-    cylinder's radius and length (2,); the pose is in the world frame.
-    """
-
-    shape: str  # "box" | "sphere" | "cylinder"
-    size: np.ndarray
-    position: np.ndarray  # m
-    orientation: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 0.0, 1.0]))
-    name: str = ""
-
-
-@dataclass(frozen=True)
 class CollisionSpec:
     """``[collision]``: clearance margin [m] and link pairs never checked."""
 
     margin: float = 0.0
     ignore_pairs: tuple[tuple[str, str], ...] = ()
-
-
-@dataclass(frozen=True)
-class PlannerSpec:
-    """``[planner]`` settings of Algorithm 1."""
-
-    seed: int = 0
-    goal_bias: float = 1.0
-    goal_tolerance: float = 0.01  # rad
-    time_limit: float = 60.0  # s
-    exact_start: bool = True  # steer to the start exactly (issue 4); False: stop within tolerance
 
 
 @dataclass(frozen=True)
@@ -105,7 +79,12 @@ class TimingSpec:
 
 @dataclass(frozen=True)
 class Scenario:
-    """A whole scenario file."""
+    """A whole scenario file.
+
+    ``planner`` holds the ``[planner]`` table; the settings a scenario file
+    cannot set (all but seed, goal_bias, goal_tolerance, time_limit and
+    exact_start) keep the defaults of :class:`~reactionless_pin.planner.PlannerSettings`.
+    """
 
     name: str
     path: Path
@@ -115,7 +94,7 @@ class Scenario:
     limits: LimitsSpec
     obstacles: tuple[ObstacleSpec, ...] = ()
     collision: CollisionSpec = CollisionSpec()
-    planner: PlannerSpec = PlannerSpec()
+    planner: PlannerSettings = PlannerSettings()
     timing: TimingSpec = TimingSpec()
 
 
@@ -134,16 +113,6 @@ _KEYS: dict[str, tuple[str, ...]] = {
         "timing": "duration",
     }.items()
 }
-
-#: ``size`` of each obstacle shape [m]: number of values and their meaning.
-_SIZES = {
-    "box": (3, "[x, y, z] full extents"),
-    "sphere": (1, "radius (a number or [r])"),
-    "cylinder": (2, "[radius, length]"),
-}
-
-#: A quaternion whose norm is this close to 1 is normalised; farther is an error.
-_UNIT_TOL = 1e-6
 
 
 def _repr(value: Any) -> str:
@@ -235,7 +204,7 @@ class _Reader:
     def quaternion(self, value: Any, key: str) -> np.ndarray:
         q = self.vector(value, key, 4)
         norm = float(np.linalg.norm(q))
-        if abs(norm - 1.0) > _UNIT_TOL:
+        if abs(norm - 1.0) > UNIT_TOLERANCE:
             self.fail(
                 key,
                 f"must be a unit quaternion [qx, qy, qz, qw], its norm is {norm:.6g}; normalise it",
@@ -310,9 +279,9 @@ def _obstacles(r: _Reader, data: Any) -> tuple[ObstacleSpec, ...]:
         key = f"obstacles[{i}]"
         t = r.table(entry, key, "obstacles", ("shape", "size", "position"))
         shape = r.string(t["shape"], f"{key}.shape")
-        if shape not in _SIZES:
-            r.fail(f"{key}.shape", f"unknown shape {shape!r}; use one of box, sphere, cylinder")
-        n_size, what = _SIZES[shape]
+        if shape not in SHAPES:
+            r.fail(f"{key}.shape", f"unknown shape {shape!r}; use one of {shape_names()}")
+        n_size, what = SHAPES[shape]
         raw = [t["size"]] if shape == "sphere" and not isinstance(t["size"], list) else t["size"]
         if not isinstance(raw, list) or len(raw) != n_size:
             r.fail(f"{key}.size", f"a {shape} needs size = {what} [m], got {_show(t['size'])}")
@@ -349,16 +318,17 @@ def _collision(r: _Reader, data: Any) -> CollisionSpec:
     return CollisionSpec(margin, tuple((a, b) for a, b in pairs))
 
 
-def _planner(r: _Reader, data: Any) -> PlannerSpec:
+def _planner(r: _Reader, data: Any) -> PlannerSettings:
     t = r.table(data, "planner", "planner")
-    d = PlannerSpec()
+    d = PlannerSettings()
     seed = t.get("seed", d.seed)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         r.fail("planner.seed", f"must be a non-negative integer, got {_show(seed)}")
     bias = r.opt(t, "planner.goal_bias", r.number, default=d.goal_bias)
     if not 0.0 < bias <= 1.0:
         r.fail("planner.goal_bias", f"must be in (0, 1] (fraction of goal samples), got {bias:g}")
-    return PlannerSpec(
+    return replace(
+        d,
         seed=seed,
         goal_bias=bias,
         goal_tolerance=r.opt(t, "planner.goal_tolerance", r.positive, default=d.goal_tolerance),
@@ -444,16 +414,16 @@ def load_scenario(path_or_name: str | Path) -> Scenario:
             f"is neither a file nor a built-in scenario; give a path to a .toml file or a "
             f"built-in name: {', '.join(builtin_scenarios())}",
         )
-    if tomllib is None:
-        raise ScenarioError(text, "", "reading TOML needs Python >= 3.11 (tomllib); upgrade")
-    try:
-        with path.open("rb") as f:
-            data = tomllib.load(f)
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ScenarioError(path, "", f"is not valid TOML: {exc}; fix the syntax there") from exc
-    except (RecursionError, ValueError) as exc:  # tomllib: too deep, or an int of > 4300 digits
-        raise ScenarioError(path, "", f"cannot be read as TOML: {exc}") from exc
-    return scenario_from_dict(data, path=path, folder=path.resolve().parent)
+    return scenario_from_dict(scenario_toml(path), path=path, folder=path.resolve().parent)
+
+
+def scenario_toml(path: Path) -> dict:
+    """The parsed TOML of a scenario file, not yet validated.
+
+    Raises:
+        ScenarioError: The file is not valid TOML.
+    """
+    return load_toml(path, lambda why: ScenarioError(path, "", why))
 
 
 def _check_length(
@@ -533,6 +503,22 @@ def limits_for(scenario: Scenario, robot: SpaceRobot) -> Limits:
         r.fail("limits", str(exc))
 
 
+def collision_model(scenario: Scenario, robot: SpaceRobot) -> CollisionModel:
+    """Self-collision and the scenario's obstacles, with its margin and ignored pairs.
+
+    Raises:
+        InputError: An obstacle or an ``ignore_pairs`` entry is invalid for the robot.
+        RobotError: The robot's collision geometry cannot be read.
+    """
+    return CollisionModel.from_robot(
+        robot,
+        obstacles=scenario.obstacles,
+        margin=scenario.collision.margin,
+        ignore_pairs=scenario.collision.ignore_pairs,
+        package_dirs=package_dirs(),
+    )
+
+
 def _plain(value: Any) -> Any:
     if isinstance(value, np.ndarray):
         return value.tolist()
@@ -558,4 +544,5 @@ def scenario_to_dict(scenario: Scenario) -> dict:
     out = _plain(scenario)
     del out["path"]
     out["start"] = {"joints": out["start"]}
+    out["planner"] = {key: out["planner"][key] for key in _KEYS["planner"]}
     return out

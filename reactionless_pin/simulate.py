@@ -574,10 +574,7 @@ def register(subparsers) -> None:
 def cmd_simulate(args) -> int:
     """Run ``reactionless simulate``; returns the exit code (1: an effort limit is exceeded)."""
     traj = Trajectory.load(args.trajectory)
-    urdf = args.robot or traj.meta.get("urdf")
-    if not urdf:
-        raise InputError(f"{args.trajectory} names no URDF in its metadata; pass --robot URDF")
-    robot = SpaceRobot.from_urdf(urdf, planar=traj.meta.get("planar"))
+    robot = traj.record.robot(args.robot, joints=traj.joint_names, where=args.trajectory)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", EffortLimitWarning)  # reported below instead
         profile = joint_torques(robot, traj)

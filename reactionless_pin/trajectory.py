@@ -3,7 +3,8 @@
 The file contract (DESIGN.md): ``t`` (N,) strictly increasing from 0 with
 spacing ≤ 0.01 s; ``q``, ``qd``, ``qdd`` (N, n) in ``joint_names`` order;
 ``base`` (N, 7) position [m] and quaternion (qx, qy, qz, qw); ``joint_names``
-(n,); ``meta`` a JSON string. Time runs forward: rest at ``t[0]``, capture at
+(n,); ``meta`` a JSON string, the :class:`~reactionless_pin.record.PlanRecord`
+(``Trajectory.record``). Time runs forward: rest at ``t[0]``, capture at
 ``t[-1]``.
 
 :meth:`Trajectory.check` verifies a trajectory *independently of the code that
@@ -15,50 +16,21 @@ the saved samples.
 
 from __future__ import annotations
 
-import json
-import os
-import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
-from .errors import InputError, TrajectoryFileError
+from .errors import TrajectoryFileError
+from .files import atomic_write
 from .limits import Limits
+from .record import PlanRecord, check_joints
 
 #: Largest sample spacing the contract allows [s].
 MAX_SPACING = 0.01
 _KEYS = ("t", "q", "qd", "qdd", "base", "joint_names", "meta")
-
-
-def atomic_write(path: str | Path, write) -> Path:
-    """Write a file through a temporary file in the same folder, then rename.
-
-    Args:
-        path: Destination.
-        write: Callable taking an open binary file object.
-
-    Raises:
-        InputError: The destination folder does not exist.
-    """
-    path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise InputError(f"output folder {folder} does not exist; create it or pick another --out")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            write(handle)
-        # mkstemp creates the file 0600; give it the permissions of any new file.
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
 
 
 @dataclass
@@ -72,7 +44,8 @@ class Trajectory:
         qdd: Joint accelerations (N, n) [rad/s²].
         base: Base pose (N, 7): position [m, world] and quaternion (qx, qy, qz, qw).
         joint_names: Joint names, column order of q.
-        meta: Free-form metadata (scenario, settings, seed, timings, version).
+        record: Where the trajectory comes from (robot, limits, start, capture,
+            scenario, settings, ...); stored as ``meta``.
     """
 
     t: np.ndarray
@@ -81,7 +54,14 @@ class Trajectory:
     qdd: np.ndarray
     base: np.ndarray
     joint_names: list[str]
-    meta: dict = field(default_factory=dict)
+    record: PlanRecord = field(default_factory=PlanRecord)
+
+    def __post_init__(self):
+        if not isinstance(self.record, PlanRecord):
+            raise TypeError(
+                f"record must be a PlanRecord, got {type(self.record).__name__} "
+                f"(PlanRecord.from_json reads the dict layout)"
+            )
 
     @property
     def duration(self) -> float:
@@ -97,9 +77,25 @@ class Trajectory:
         theta_dot: np.ndarray,
         theta_ddot: np.ndarray,
         com: np.ndarray,
-        meta: dict | None = None,
+        record: PlanRecord | dict | None = None,
     ) -> Trajectory:
-        """Build a trajectory; the base position follows from the fixed COM (eq. 4)."""
+        """Build a trajectory; the base position follows from the fixed COM (eq. 4).
+
+        Args:
+            robot: The robot.
+            t: Times (N,) [s], from 0.
+            theta: Joint positions (N, n) [rad].
+            theta_dot: Joint velocities (N, n) [rad/s].
+            theta_ddot: Joint accelerations (N, n) [rad/s²].
+            com: System COM (3,) [m, world].
+            record: The plan record, or a dict in its JSON layout (read by
+                :meth:`PlanRecord.from_json`).
+
+        Raises:
+            TrajectoryFileError: ``record`` is a dict with a malformed known key.
+        """
+        if not isinstance(record, PlanRecord):
+            record = PlanRecord.from_json(record or {})
         base = np.zeros((len(t), 7))
         base[:, 6] = 1.0
         for j, th in enumerate(theta):
@@ -111,8 +107,23 @@ class Trajectory:
             np.asarray(theta_ddot, float),
             base,
             list(robot.joint_names),
-            dict(meta or {}),
+            record,
         )
+
+    @property
+    def meta(self) -> _DictLayoutWriter:
+        """Write access to the record in its dict layout: ``traj.meta.update({...})``.
+
+        For code that still builds the record as a dict (the planner); every
+        write goes through :meth:`PlanRecord.from_json`. Read :attr:`record`.
+        """
+        return _DictLayoutWriter(self)
+
+    def com(self, robot) -> np.ndarray:
+        """System COM (3,) [m, world] (fixed): the recorded one, else from the first sample."""
+        if self.record.com is not None:
+            return np.asarray(self.record.com, float)
+        return self.base[0, :3] + robot.com_offset(self.q[0])
 
     # -------------------------------------------------------------- file I/O
     def save(self, path: str | Path) -> Path:
@@ -125,7 +136,7 @@ class Trajectory:
             "qdd": self.qdd,
             "base": self.base,
             "joint_names": np.array(self.joint_names, dtype=str),
-            "meta": np.array(json.dumps(self.meta, sort_keys=True, default=json_default)),
+            "meta": np.array(self.record.to_json()),
         }
         return atomic_write(path, lambda handle: np.savez(handle, **arrays))
 
@@ -163,12 +174,7 @@ class Trajectory:
                 raise TrajectoryFileError(
                     path, key, f"must be a real numeric array, got dtype {value.dtype}"
                 )
-        try:
-            meta = json.loads(str(arrays["meta"][()]))
-        except (ValueError, TypeError, RecursionError) as exc:
-            raise TrajectoryFileError(path, "meta", f"is not a JSON string: {exc}") from exc
-        if not isinstance(meta, dict):
-            raise TrajectoryFileError(path, "meta", "must be a JSON object")
+        record = PlanRecord.from_json(str(arrays["meta"][()]), where=str(path))
         names = arrays["joint_names"]
         if names.dtype.kind not in "US" or names.ndim != 1:
             raise TrajectoryFileError(path, "joint_names", "must be a 1-D array of strings")
@@ -176,7 +182,7 @@ class Trajectory:
             traj = cls(
                 *(np.asarray(arrays[k], dtype=float) for k in ("t", "q", "qd", "qdd", "base")),
                 [str(s) for s in names],
-                meta,
+                record,
             )
         except (TypeError, ValueError) as exc:
             raise TrajectoryFileError(path, "", f"arrays must be numeric: {exc}") from exc
@@ -217,6 +223,7 @@ class Trajectory:
     def check(
         self,
         robot,
+        *,
         limits: Limits | None = None,
         start: np.ndarray | None = None,
         capture: tuple[np.ndarray, np.ndarray] | None = None,
@@ -231,9 +238,9 @@ class Trajectory:
 
         Args:
             robot: The robot; its joint names must match the file's.
-            limits: Limits to check; from ``meta["limits"]`` if None.
-            start: Start configuration [rad]; from ``meta["start"]`` if None.
-            capture: Capture (θ, θ̇); from ``meta["capture"]`` if None.
+            limits: Limits to check; the record's if None.
+            start: Start configuration [rad]; the record's if None.
+            capture: Capture (θ [rad], θ̇ [rad/s]); the record's if None.
             collision: Optional :class:`~reactionless_pin.collision.CollisionModel`;
                 the minimum clearance over the samples and the pair attaining it
                 are reported, and a clearance below its margin fails the check.
@@ -242,70 +249,88 @@ class Trajectory:
             The report.
 
         Raises:
-            InputError: The robot does not match the file's joints.
+            InputError: The robot does not match the file's joints, or no limits
+                are given or recorded.
         """
         self.match_robot(robot)
-        limits = limits or limits_from_meta(self.meta, robot)
-        if start is None and "start" in self.meta:
-            start = np.asarray(self.meta["start"], float)
-        if capture is None and "capture" in self.meta:
-            cap = self.meta["capture"]
-            capture = (np.asarray(cap["theta"], float), np.asarray(cap["theta_dot"], float))
+        limits = limits or self.record.limits(robot)
+        report = CheckReport(**self._motion_fields(robot), **self._limit_fields(limits))
+        report.start_error, report.capture_error = self._end_errors(start, capture)
+        if collision is not None:
+            worst = self._worst_clearance(robot, collision)
+            report.min_clearance = float(worst.distance)
+            report.clearance_pair = tuple(worst.pair)
+            report.collision_free = bool(worst.distance >= collision.margin)
+        return report
 
+    def _motion_fields(self, robot) -> dict[str, Any]:
+        """Sampling, base rates and attitude (CRBA momentum), consistency of q and qd, rest."""
         omega = self.base_angular_velocity(robot)
         rates = np.abs(omega).max(axis=0)
-        attitude = _integrated_attitude_change(self.t, omega)
         dt = np.diff(self.t)
         qd_fd = np.diff(self.q, axis=0) / dt[:, None]
         qd_mid = 0.5 * (self.qd[1:] + self.qd[:-1])
+        return {
+            "samples": int(self.t.size),
+            "duration": self.duration,
+            "max_spacing": float(dt.max()),
+            "max_base_rate": float(rates.max()),
+            "base_rate_xyz": [float(r) for r in rates],
+            "attitude_change": float(_integrated_attitude_change(self.t, omega)),
+            "max_position_fd_error": float(np.abs(qd_fd - qd_mid).max()),
+            "start_speed": float(np.abs(self.qd[0]).max()),
+            "start_acceleration": float(np.abs(self.qdd[0]).max()),
+        }
+
+    def _limit_fields(self, limits: Limits) -> dict[str, Any]:
+        """Ratios to the limits, on the samples and on their finite differences."""
+        dt = np.diff(self.t)
         acc_fd = np.diff(self.qd, axis=0) / dt[:, None]
         jerk_fd = np.diff(self.qdd, axis=0) / dt[:, None]
         # At rest before t = 0: the acceleration jumps from 0 to qdd[0] there.
         jerk_start = np.abs(self.qdd[0]) / dt[0]
-        report = CheckReport(
-            samples=int(self.t.size),
-            duration=self.duration,
-            max_spacing=float(dt.max()),
-            max_base_rate=float(rates.max()),
-            base_rate_xyz=[float(r) for r in rates],
-            attitude_change=float(attitude),
-            max_velocity_ratio=_ratio(self.qd, limits.velocity),
-            max_acceleration_ratio=max(_ratio(self.qdd, limits.acceleration), 0.0),
-            max_acceleration_ratio_fd=_ratio(acc_fd, limits.acceleration),
-            max_jerk_ratio_fd=max(
+        out = {
+            "max_velocity_ratio": _ratio(self.qd, limits.velocity),
+            "max_acceleration_ratio": max(_ratio(self.qdd, limits.acceleration), 0.0),
+            "max_acceleration_ratio_fd": _ratio(acc_fd, limits.acceleration),
+            "max_jerk_ratio_fd": max(
                 _ratio(jerk_fd, limits.jerk), float(np.max(jerk_start / limits.jerk))
             ),
-            max_position_fd_error=float(np.abs(qd_fd - qd_mid).max()),
-            limits_ok=True,
-            start_speed=float(np.abs(self.qd[0]).max()),
-            start_acceleration=float(np.abs(self.qdd[0]).max()),
-            within_joint_limits=bool(
+            "within_joint_limits": bool(
                 np.all(self.q >= limits.lower - 1e-12) and np.all(self.q <= limits.upper + 1e-12)
             ),
-        )
-        if start is not None:
-            report.start_error = float(np.abs(self.q[0] - start).max())
-        if capture is not None:
-            report.capture_error = float(
-                max(np.abs(self.q[-1] - capture[0]).max(), np.abs(self.qd[-1] - capture[1]).max())
-            )
+        }
         # Small relative slack: the checks compare floating-point sums of the
         # samples with the bounds, so they carry a few ulps of round-off.
         slack = 1.0 + 1e-9
-        if collision is not None:
-            com = _com_of(self, robot)
-            worst = min((collision.clearance(th, com) for th in self.q), key=lambda c: c.distance)
-            report.min_clearance = float(worst.distance)
-            report.clearance_pair = tuple(worst.pair)
-            report.collision_free = bool(worst.distance >= collision.margin)
-        report.limits_ok = (
-            report.max_velocity_ratio <= slack
-            and report.max_acceleration_ratio <= slack
-            and report.max_acceleration_ratio_fd <= slack
-            and report.max_jerk_ratio_fd <= slack
-            and report.within_joint_limits
-        )
-        return report
+        ratios = ("velocity_ratio", "acceleration_ratio", "acceleration_ratio_fd", "jerk_ratio_fd")
+        within = all(out[f"max_{name}"] <= slack for name in ratios)
+        out["limits_ok"] = within and out["within_joint_limits"]
+        return out
+
+    def _end_errors(
+        self, start: np.ndarray | None, capture: tuple[np.ndarray, np.ndarray] | None
+    ) -> tuple[float | None, float | None]:
+        """Distances [rad, rad/s; max-norm] of the first sample to the start and of the
+        last to the capture state (given, else recorded; None if neither)."""
+        record = self.record
+        if start is None and record.start is not None:
+            start = np.asarray(record.start, float)
+        if capture is None and record.capture is not None:
+            cap = record.capture
+            capture = (np.asarray(cap.theta, float), np.asarray(cap.theta_dot, float))
+        start_error = None if start is None else float(np.abs(self.q[0] - start).max())
+        capture_error = None
+        if capture is not None:
+            capture_error = float(
+                max(np.abs(self.q[-1] - capture[0]).max(), np.abs(self.qd[-1] - capture[1]).max())
+            )
+        return start_error, capture_error
+
+    def _worst_clearance(self, robot, collision):
+        """The smallest clearance over the samples (a ``Clearance``: distance [m], pair)."""
+        com = self.com(robot)
+        return min((collision.clearance(th, com) for th in self.q), key=lambda c: c.distance)
 
     def base_angular_velocity(self, robot) -> np.ndarray:
         """Base angular velocity (N, 3) [rad/s, base frame] from the CRBA momentum equations."""
@@ -324,15 +349,7 @@ class Trajectory:
 
     def match_robot(self, robot) -> None:
         """Raise :class:`InputError` unless the robot has exactly the file's joints, in order."""
-        if list(robot.joint_names) != list(self.joint_names):
-            missing = [n for n in self.joint_names if n not in robot.joint_names]
-            extra = [n for n in robot.joint_names if n not in self.joint_names]
-            raise InputError(
-                f"robot {robot.urdf_path.name} does not match the trajectory's joints "
-                f"(missing in robot: {missing or 'none'}; not in file: {extra or 'none'}"
-                f"{'; order differs' if not (missing or extra) else ''}); pass the URDF it was "
-                f"planned with"
-            )
+        check_joints(robot, self.joint_names)
 
 
 @dataclass
@@ -396,13 +413,6 @@ class CheckReport:
         return "\n".join(lines)
 
 
-def _com_of(traj: Trajectory, robot) -> np.ndarray:
-    """System COM of a trajectory (fixed): from the metadata, else from the first sample."""
-    if "com" in traj.meta:
-        return np.asarray(traj.meta["com"], float)
-    return traj.base[0, :3] + robot.com_offset(traj.q[0])
-
-
 def _ratio(values: np.ndarray, limit: np.ndarray) -> float:
     return float(np.max(np.abs(values) / limit)) if values.size else 0.0
 
@@ -415,24 +425,16 @@ def _integrated_attitude_change(t: np.ndarray, omega: np.ndarray) -> float:
     return float(np.linalg.norm(pin.log3(rot)))
 
 
-def limits_from_meta(meta: dict, robot) -> Limits:
-    """Limits recorded in a trajectory's metadata, with the robot's position limits."""
-    lim = meta.get("limits")
-    if not lim:
-        raise InputError(
-            "the trajectory file carries no limits in its metadata; pass limits to check()"
-        )
-    return Limits.build(
-        robot.n, lim["acceleration"], lim["jerk"], lim.get("velocity"), robot.lower, robot.upper
-    )
+class _DictLayoutWriter:
+    """``update``/``[key] = value`` on a trajectory's record in its dict layout (see ``meta``)."""
 
+    def __init__(self, trajectory: Trajectory):
+        self._trajectory = trajectory
 
-def json_default(obj):
-    """JSON encoding of numpy arrays and scalars and of paths (``json.dumps(default=...)``)."""
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, Path):
-        return str(obj)
-    raise TypeError(f"cannot serialise {type(obj).__name__}")
+    def update(self, changes: dict | None = None, /, **more: Any) -> None:
+        """Set these keys of the layout (read by :meth:`PlanRecord.from_json`)."""
+        traj = self._trajectory
+        traj.record = traj.record.merged(PlanRecord.from_json({**(changes or {}), **more}))
+
+    def __setitem__(self, key: str, value: Any) -> None:
+        self.update({key: value})

@@ -7,6 +7,7 @@ import functools
 import os
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -32,6 +33,7 @@ from reactionless_pin.batch import (
     write_table,
 )
 from reactionless_pin.errors import InputError, PlanningFailed, ScenarioError
+from reactionless_pin.record import PlanRecord
 from reactionless_pin.scenario import BUILTIN_SCENARIOS
 from reactionless_pin.trajectory import Trajectory
 
@@ -64,7 +66,8 @@ def fake_plan(scenario, seed):
     rng = np.random.default_rng([seed, int(1000 * scenario.planner.goal_bias)])
     q = rng.standard_normal((3, 2))
     base = np.tile([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], (3, 1))
-    traj = Trajectory(np.array([0.0, 0.01, 0.02]), q, q, q, base, ["j1", "j2"], {"seed": seed})
+    t = np.array([0.0, 0.01, 0.02])
+    traj = Trajectory(t, q, q, q, base, ["j1", "j2"], PlanRecord(seed=seed))
     report = SimpleNamespace(
         max_base_rate=float(abs(q[0, 0])) * 1e-9,
         attitude_change=scenario.planner.goal_bias,
@@ -276,7 +279,7 @@ def test_run_job_records(tmp_path):
     assert rec["min_clearance"] is None
     assert rec["duration"] == pytest.approx(0.02, abs=1e-15)
     assert rec["trajectory"] == job.trajectory
-    assert Trajectory.load(rec["trajectory"]).meta == {"seed": 2}
+    assert Trajectory.load(rec["trajectory"]).record == PlanRecord(seed=2)
 
 
 def test_run_job_catches_everything():
@@ -310,10 +313,8 @@ def _same_jobs(a: pd.DataFrame, b: pd.DataFrame) -> None:
             for key in ("t", "q", "qd", "qdd", "base"):
                 assert getattr(ta, key).tobytes() == getattr(tb, key).tobytes()
             assert ta.joint_names == tb.joint_names
-            drop = {"planning_time"}  # the planner's clock
-            assert {k: v for k, v in ta.meta.items() if k not in drop} == {
-                k: v for k, v in tb.meta.items() if k not in drop
-            }
+            # All but the planner's clock.
+            assert replace(ta.record, planning_time=None) == replace(tb.record, planning_time=None)
 
 
 def test_local_pool_and_dask_give_the_same_table(tmp_path, dask_address):
@@ -452,9 +453,9 @@ def test_real_planner_same_results_on_dask_and_local_pool(tmp_path, dask_address
     assert (planned["attitude_change"] <= 1e-5).all()
     # The swept value is the one the planner ran with (recorded in the trajectory's metadata).
     for bias, path in zip(planned["planner.goal_bias"], planned["trajectory"], strict=True):
-        meta = Trajectory.load(path).meta
-        assert meta["scenario"]["planner"]["goal_bias"] == bias
-        assert meta["seed"] == 1
+        record = Trajectory.load(path).record
+        assert record.scenario().planner.goal_bias == bias
+        assert record.settings["goal_bias"] == bias and record.seed == 1
     failed = local[local["scenario"] == str(bad)]
     assert (~failed["success"]).all()
     assert failed["error_type"].tolist() == ["CaptureUnreachable"] * 2

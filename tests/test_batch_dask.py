@@ -12,6 +12,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
 
 import batch_dask  # noqa: E402
 
+from reactionless_pin.record import PlanRecord  # noqa: E402
 from reactionless_pin.trajectory import Trajectory  # noqa: E402
 
 
@@ -19,8 +20,8 @@ def _trajectory(path: Path, q0: float, planning_time: float) -> str:
     t = np.array([0.0, 0.01, 0.02])
     q = np.full((3, 2), q0)
     base = np.tile([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], (3, 1))
-    meta = {"seed": 1, "planning_time": planning_time}
-    Trajectory(t, q, 0 * q, 0 * q, base, ["j1", "j2"], meta).save(path)
+    record = PlanRecord(seed=1, planning_time=planning_time)
+    Trajectory(t, q, 0 * q, 0 * q, base, ["j1", "j2"], record).save(path)
     return str(path)
 
 

@@ -49,8 +49,9 @@ def test_plan_builtin_writes_the_contract_and_reports(planned):
     traj = Trajectory.load(out)
     assert summary["check"]["limits_ok"] and summary["check"]["max_base_rate"] <= 1e-6
     assert summary["planner"]["start_error"] <= 1e-6 and summary["planner"]["nodes"] > 1
-    assert traj.meta["seed"] == 0 and traj.meta["scenario"]["name"] == "planar-table1"
-    assert {"version", "urdf", "planning_time", "settings"} <= traj.meta.keys()
+    record = traj.record
+    assert record.seed == 0 and record.scenario_table["name"] == "planar-table1"
+    assert None not in (record.version, record.urdf, record.planning_time, record.settings)
     assert [p.name for p in out.parent.iterdir()] == ["traj.npz"]
 
 
@@ -77,7 +78,8 @@ def test_seed_override(tmp_path, capsys):
     assert (
         main(["plan", str(path), "--out", str(tmp_path / "s5.npz"), "--seed", "5", "--json"]) == 0
     )
-    assert Trajectory.load(tmp_path / "s5.npz").meta["seed"] == 5
+    record = Trajectory.load(tmp_path / "s5.npz").record
+    assert record.seed == 5 and record.settings["seed"] == 5 and record.scenario().planner.seed == 5
 
 
 def test_info(capsys):
@@ -233,7 +235,7 @@ def test_retime_command(tmp_path, planned, capsys):
     summary = json.loads(capsys.readouterr().out)
     assert abs(summary["duration"] - 12.0) < 1e-9
     retimed = Trajectory.load(target)
-    assert abs(retimed.duration - 12.0) < 1e-9 and retimed.meta["time_scaling"]["k"] == 10
+    assert abs(retimed.duration - 12.0) < 1e-9 and retimed.record.time_scaling.k == 10
     assert main(["check", str(target)]) == 0
     capsys.readouterr()
     assert main(["retime", str(out), "--duration", "0.5", "--out", str(tmp_path / "x.npz")]) == 2

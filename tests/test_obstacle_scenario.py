@@ -72,7 +72,7 @@ def test_the_fully_biased_path_collides_with_the_obstacle(scenario):
     """The planar_table1 plan (100 % bias, no obstacle) runs into planar_obstacle's obstacle."""
     free = plan_scenario("planar_table1")
     collision = collision_model(scenario, free.robot)
-    com = np.asarray(free.trajectory.meta["com"])
+    com = np.asarray(free.trajectory.record.com)
     hits = [k for k, th in enumerate(free.trajectory.q) if not collision.is_free(th, com)]
     assert len(hits) > 10
     assert collision.is_free(free.trajectory.q[0], com) and collision.is_free(
@@ -92,7 +92,7 @@ def test_the_plan_goes_around_with_the_margin(outcome, scenario):
 def test_independent_clearance_at_ten_times_the_density(outcome, scenario):
     traj = outcome.trajectory
     dense = hermite(traj, 10)
-    com = np.asarray(traj.meta["com"])
+    com = np.asarray(traj.record.com)
     distance = coal_min_distance(outcome.robot, scenario, dense, com)
     # coal's sphere-box distance is exact to round-off; the margin must hold
     # between samples too (the planner checked the knots only).

@@ -31,7 +31,10 @@ def table1_plan(planar_robot, planar_limits, capture):
 def test_table1_meets_every_guarantee(table1_plan, planar_robot, planar_limits, capture):
     traj = table1_plan.trajectory
     report = traj.check(
-        planar_robot, planar_limits, TABLE1_START, (capture.theta, capture.theta_dot)
+        planar_robot,
+        limits=planar_limits,
+        start=TABLE1_START,
+        capture=(capture.theta, capture.theta_dot),
     )
     # Base rate re-derived from the CRBA base block (independent of R): round-off.
     assert report.max_base_rate <= 1e-6 and report.attitude_change <= 1e-5
@@ -45,7 +48,7 @@ def test_table1_meets_every_guarantee(table1_plan, planar_robot, planar_limits, 
     assert report.max_jerk_ratio_fd <= 1.0 + 1e-9
     # The file contract: forward time, spacing ≤ 0.01 s, base pose from the fixed COM.
     assert traj.t[0] == 0.0 and np.diff(traj.t).max() <= 0.01 + 1e-12
-    com = np.asarray(traj.meta["com"])
+    com = np.asarray(traj.record.com)
     for j in (0, len(traj.t) // 2, -1):
         np.testing.assert_allclose(planar_robot.base_position(traj.q[j], com), traj.base[j, :3])
 
@@ -69,7 +72,7 @@ def test_random_sampling_with_lower_goal_bias(planar_robot, planar_limits, captu
     result = plan(
         planar_robot, TABLE1_START, capture, planar_limits, PlannerSettings(seed=3, goal_bias=0.5)
     )
-    report = result.trajectory.check(planar_robot, planar_limits)
+    report = result.trajectory.check(planar_robot, limits=planar_limits)
     assert report.limits_ok and report.max_base_rate <= 1e-6 and report.start_error <= 1e-6
 
 
@@ -102,7 +105,7 @@ def test_collision_hook_is_honoured(planar_robot, planar_limits, capture, table1
     assert ball.seen >= len(result.trajectory.t)  # every knot of the result was checked
     clearance = np.linalg.norm(result.trajectory.q - ball.center, axis=1).min()
     assert clearance >= ball.radius
-    assert result.trajectory.check(planar_robot, planar_limits).limits_ok
+    assert result.trajectory.check(planar_robot, limits=planar_limits).limits_ok
 
 
 def test_budget_exhausted_raises_with_context(planar_robot, planar_limits, capture):

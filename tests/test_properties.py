@@ -19,7 +19,6 @@ is deterministic and leaves no ``.hypothesis`` folder).
 from __future__ import annotations
 
 import functools
-import json
 import math
 import tempfile
 from pathlib import Path
@@ -35,6 +34,7 @@ from reactionless_pin.capture import capture_velocity
 from reactionless_pin.errors import CaptureUnreachable, TrajectoryFileError
 from reactionless_pin.extend import Extender, KnotState
 from reactionless_pin.limits import Limits
+from reactionless_pin.record import PlanRecord
 from reactionless_pin.robot import SpaceRobot
 from reactionless_pin.timescale import PathEvaluator, retime_samples, time_scale
 from reactionless_pin.trajectory import MAX_SPACING, Trajectory
@@ -460,8 +460,11 @@ def trajectories(draw) -> Trajectory:
         return draw(hnp.arrays(np.float64, (N, width), elements=_finite))
 
     names = draw(st.lists(_names, min_size=n, max_size=n, unique=True))
-    meta = draw(st.dictionaries(st.text(max_size=10), _json, max_size=5))
-    return Trajectory(t, block(n), block(n), block(n), block(7), names, meta)
+    # Typed keys of the record, and keys it does not know (kept aside, written back).
+    meta = draw(st.dictionaries(st.text(max_size=10).map("x-".__add__), _json, max_size=5))
+    meta["start"] = draw(st.lists(st.floats(allow_nan=False) | st.integers(), max_size=n))
+    meta["seed"] = draw(st.integers(0, 2**64))
+    return Trajectory(t, block(n), block(n), block(n), block(7), names, PlanRecord.from_json(meta))
 
 
 def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
@@ -470,7 +473,7 @@ def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
 
 #: numpy's fixed-width strings drop trailing NULs: "j\x00" would load as "j".
 NUL_NAMED = Trajectory(
-    np.array([0.0, 0.01]), *[np.zeros((2, 1))] * 3, np.zeros((2, 7)), ["j\x00"], {}
+    np.array([0.0, 0.01]), *[np.zeros((2, 1))] * 3, np.zeros((2, 7)), ["j\x00"], PlanRecord()
 )
 
 
@@ -492,5 +495,5 @@ def test_save_load_round_trips_bit_for_bit(traj):
         assert _same_bits(getattr(back, key), getattr(traj, key)), key
     assert back.joint_names == traj.joint_names
     # JSON keeps every float (shortest repr, ±0, ±inf) and integer exactly.
-    assert json.dumps(back.meta, sort_keys=True) == json.dumps(traj.meta, sort_keys=True)
-    assert back.meta == traj.meta
+    assert back.record.to_json() == traj.record.to_json()
+    assert back.record == traj.record

@@ -6,6 +6,8 @@ start (``exact_start=False``), which gives a 4.6 s path like the paper's 4.62 s.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -46,14 +48,18 @@ def test_fig9_retiming(paper_path, planar_robot, planar_limits, target):
     assert np.abs(traj.q[-1] - paper_path.q[-1]).max() <= 1e-12
     # The solver's own check grid is 10x denser than its grid; relative excess ≤ 1e-6.
     assert scaling.max_violation <= 1e-6
-    report = traj.check(planar_robot, planar_limits)
+    report = traj.check(planar_robot, limits=planar_limits)
     assert report.max_acceleration_ratio <= 1.0 and report.max_velocity_ratio <= 1.0
     assert report.max_base_rate <= 1e-6 and report.start_speed == 0.0
     # The geometric path is unchanged: every retimed sample is the original path at t(τ).
     original = as_path(paper_path)
     theta, _, _ = original(scaling.t_of_tau(traj.t))
     assert np.abs(theta - traj.q).max() <= 1e-6
-    assert traj.meta["time_scaling"]["k"] == 20
+    # The record keeps what the planner recorded and adds the scaling.
+    recorded = traj.record.time_scaling
+    assert recorded.k == 20 and recorded.original_duration == paper_path.duration
+    assert recorded.boundaries == tuple(scaling.boundaries.tolist())
+    assert replace(traj.record, time_scaling=None) == paper_path.record
 
 
 def test_shorter_than_the_minimum_is_refused_with_the_minimum(paper_path, planar_robot):

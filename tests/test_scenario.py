@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from reactionless_pin.errors import ScenarioError
+from reactionless_pin.planner import PlannerSettings
 from reactionless_pin.robot import BUILTIN_ROBOTS, SpaceRobot
 from reactionless_pin.scenario import (
     BUILTIN_SCENARIOS,
-    PlannerSpec,
     builtin_scenarios,
     limits_for,
     load_scenario,
@@ -113,7 +113,9 @@ def test_builtin_loads_by_name_and_by_path(table1):
     assert table1.capture.ee_position is None and table1.capture.joint_velocity is None
     assert float(table1.limits.acceleration) == 1.0 and float(table1.limits.jerk) == 10.0
     assert table1.limits.velocity is None
-    assert table1.planner == PlannerSpec(seed=0, goal_bias=1.0, goal_tolerance=0.01, time_limit=60)
+    assert table1.planner == PlannerSettings(
+        seed=0, goal_bias=1.0, goal_tolerance=0.01, time_limit=60
+    )
 
 
 def test_builtin_is_consistent_with_its_robot(table1, robot):
@@ -144,7 +146,7 @@ def test_defaults_and_accepted_forms(tmp_path):
     )
     s = load_scenario(write(tmp_path, text, "my_case.toml"))
     assert s.name == "my_case"  # the file stem
-    assert s.planner == PlannerSpec()
+    assert s.planner == PlannerSettings()
     # within 1e-6 of unit norm: normalised, to round-off
     np.testing.assert_allclose(np.linalg.norm(s.capture.ee_orientation, axis=1), 1.0, atol=1e-15)
     assert [o.name for o in s.obstacles] == ["obstacle0", "pole"]

@@ -23,10 +23,11 @@ import pytest
 from reactionless_pin import cli
 from reactionless_pin.capture import start_com
 from reactionless_pin.extend import Extender, KnotState
+from reactionless_pin.files import atomic_write
 from reactionless_pin.limits import Limits
 from reactionless_pin.robot import SpaceRobot
 from reactionless_pin.scenario import BUILTIN_SCENARIOS
-from reactionless_pin.trajectory import Trajectory, atomic_write
+from reactionless_pin.trajectory import Trajectory
 
 from .conftest import TABLE1_CAPTURE, TABLE1_START
 from .urdf_factory import SMALL_SPATIAL, dual_arm_urdf

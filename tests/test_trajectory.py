@@ -10,7 +10,8 @@ import pytest
 from reactionless_pin.capture import start_com
 from reactionless_pin.errors import InputError, TrajectoryFileError
 from reactionless_pin.extend import Extender, KnotState
-from reactionless_pin.trajectory import Trajectory, atomic_write
+from reactionless_pin.record import PlanRecord
+from reactionless_pin.trajectory import Trajectory
 
 from .conftest import TABLE1_CAPTURE, TABLE1_START
 
@@ -39,7 +40,7 @@ def test_save_load_round_trip_is_bit_identical(descent, tmp_path):
     back = Trajectory.load(path)
     for key in ("t", "q", "qd", "qdd", "base"):
         assert np.array_equal(getattr(back, key), getattr(descent, key))
-    assert back.joint_names == descent.joint_names and back.meta == descent.meta
+    assert back.joint_names == descent.joint_names and back.record == descent.record
     assert [p.name for p in tmp_path.iterdir()] == ["traj.npz"]  # no temporary left
 
 
@@ -60,7 +61,7 @@ def test_check_detects_base_rotation_and_limit_violations(descent, planar_robot)
         descent.qdd,
         descent.base,
         descent.joint_names,
-        descent.meta,
+        descent.record,
     )
     assert spinning.check(planar_robot).max_base_rate > 1e-5
     fast = Trajectory(
@@ -70,7 +71,7 @@ def test_check_detects_base_rotation_and_limit_violations(descent, planar_robot)
         2.0 * descent.qdd,
         descent.base,
         descent.joint_names,
-        descent.meta,
+        descent.record,
     )
     report = fast.check(planar_robot)
     assert not report.limits_ok and report.max_acceleration_ratio > 1.0
@@ -128,13 +129,23 @@ def test_not_an_npz(tmp_path):
         Trajectory.load(tmp_path / "missing.npz")
 
 
-def test_atomic_write_leaves_nothing_on_failure(tmp_path):
-    def explode(handle):
-        handle.write(b"partial")
-        raise RuntimeError("disk full")
+def test_check_without_a_recorded_com_or_limits(descent, planar_robot, planar_limits):
+    bare = Trajectory(*(getattr(descent, k) for k in ("t", "q", "qd", "qdd", "base")),
+                      descent.joint_names, PlanRecord())  # fmt: skip
+    # No recorded COM: the first sample's base position and the robot's COM offset.
+    assert np.allclose(bare.com(planar_robot), start_com(planar_robot, TABLE1_START), atol=1e-12)
+    with pytest.raises(InputError, match="carries no limits"):
+        bare.check(planar_robot)
+    report = bare.check(planar_robot, limits=planar_limits)
+    assert report.limits_ok and report.start_error is None and report.capture_error is None
 
-    with pytest.raises(RuntimeError):
-        atomic_write(tmp_path / "out.npz", explode)
-    assert list(tmp_path.iterdir()) == []
-    with pytest.raises(InputError, match="does not exist"):
-        atomic_write(tmp_path / "no" / "out.npz", explode)
+
+def test_check_report_format_is_unchanged(descent, planar_robot):
+    """Users parse the report's lines: their labels and order are a contract."""
+    lines = descent.check(planar_robot).format().splitlines()
+    labels = [line[:18].rstrip() for line in lines]
+    assert labels == [
+        "samples", "base rate", "attitude change", "velocity", "acceleration",
+        "jerk (fin. diff.)", "start at rest", "start error", "limits",
+    ]  # fmt: skip
+    assert lines[-1] == "limits            ok"

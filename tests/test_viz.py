@@ -10,6 +10,7 @@ import subprocess
 import sys
 import textwrap
 import urllib.request
+from dataclasses import replace
 from pathlib import Path
 
 import matplotlib.image
@@ -22,6 +23,7 @@ import umsgpack
 from reactionless_pin.errors import FrameNotFound, InputError, TrajectoryFileError
 from reactionless_pin.extend import Extender, KnotState
 from reactionless_pin.limits import Limits
+from reactionless_pin.record import PlanRecord
 from reactionless_pin.retime import retime_trajectory
 from reactionless_pin.robot import SpaceRobot
 from reactionless_pin.trajectory import Trajectory
@@ -140,11 +142,9 @@ def geometry_placements(robot, traj, j: int, geometry) -> dict[str, np.ndarray]:
 # ------------------------------------------------------------------ helpers
 def test_end_effectors_default_to_the_tips_of_the_leaf_joints(planar):
     robot, traj = planar
-    bare = Trajectory(traj.t, traj.q, traj.qd, traj.qdd, traj.base, traj.joint_names, {})
+    bare = replace(traj, record=PlanRecord())
     assert end_effectors(robot, bare) == ["arm1_ee", "arm2_ee"]
-    wrong = Trajectory(
-        traj.t, traj.q, traj.qd, traj.qdd, traj.base, traj.joint_names, {"end_effectors": ["x"]}
-    )
+    wrong = replace(traj, record=PlanRecord(end_effectors=("x",)))
     with pytest.raises(FrameNotFound, match="'x'"):
         end_effectors(robot, wrong)
 
@@ -171,18 +171,12 @@ def test_obstacles_from_metadata_and_their_errors(planar):
     specs = obstacles(traj)
     assert [o.name for o in specs] == ["crate", "ball", "post"]
     np.testing.assert_allclose(np.linalg.norm(specs[2].orientation), 1.0, rtol=0, atol=1e-15)
-    bad = Trajectory(
-        traj.t,
-        traj.q,
-        traj.qd,
-        traj.qdd,
-        traj.base,
-        traj.joint_names,
-        {"scenario": {"obstacles": [{"shape": "cone", "size": [1], "position": [0, 0, 0]}]}},
-    )
+    cone = {"shape": "cone", "size": [1], "position": [0, 0, 0]}
+    bad = replace(traj, record=PlanRecord(scenario_table={"obstacles": [cone]}))
     with pytest.raises(TrajectoryFileError, match=r"obstacles\[0\]\.shape"):
         obstacles(bad, "f.npz")
-    bad.meta["scenario"]["obstacles"][0].update(shape="box")
+    box = {**cone, "shape": "box"}
+    bad = replace(traj, record=PlanRecord(scenario_table={"obstacles": [box]}))
     with pytest.raises(TrajectoryFileError, match=r"obstacles\[0\]\.size' must be 3") as info:
         obstacles(bad, "f.npz")
     assert (info.value.path, info.value.key) == ("f.npz", "meta.scenario.obstacles[0].size")
@@ -470,7 +464,7 @@ def test_spatial_figure_set(spatial, tmp_path):
 def test_retimed_figure_set(planar, retimed, tmp_path):
     robot, original = planar
     traj, scaling = retimed
-    assert traj.meta["time_scaling"]["boundaries"] == scaling.boundaries.tolist()
+    assert traj.record.time_scaling.boundaries == tuple(scaling.boundaries.tolist())
     fig = figures.figure_set(robot, traj, original=original)
     _check_labels(fig)
     scale_ax, vel_ax, acc_ax = fig.axes[-3:]
@@ -515,13 +509,13 @@ def _run(argv: list[str]) -> int:
 
 
 def test_plot_command(planar_path, retimed, tmp_path, capsys):
-    retimed_path = planar_path.parent / "planar_retimed.npz"  # meta["original"] = planar_path
+    retimed_path = planar_path.parent / "planar_retimed.npz"  # its original: planar_path
     assert _run(["plot", str(retimed_path), "--out", str(tmp_path / "b.png")]) == 0
     assert "wrote" in capsys.readouterr().out
     _check_png(tmp_path / "b.png")
 
-    moved = Trajectory.load(retimed_path)  # meta["original"] names a file that is gone
-    moved.meta["original"] = str(tmp_path / "gone.npz")
+    moved = Trajectory.load(retimed_path)  # its recorded original is a file that is gone
+    moved = replace(moved, record=replace(moved.record, original=str(tmp_path / "gone.npz")))
     moved.save(tmp_path / "moved.npz")
     assert _run(["plot", str(tmp_path / "moved.npz"), "--out", str(tmp_path / "c.png")]) == 0
     assert "gone.npz" in capsys.readouterr().err
@@ -605,7 +599,7 @@ def test_file_that_violates_the_contract_or_names_no_urdf(planar, tmp_path):
     np.savez(broken, t=traj.t, q=traj.q)
     with pytest.raises(TrajectoryFileError, match="missing keys"):
         _run(["plot", str(broken), "--out", str(tmp_path / "f.png")])
-    anonymous = Trajectory(traj.t, traj.q, traj.qd, traj.qdd, traj.base, traj.joint_names, {})
+    anonymous = replace(traj, record=PlanRecord())
     anonymous.save(tmp_path / "anonymous.npz")
     with pytest.raises(InputError, match="--robot"):
         _run(["replay", str(tmp_path / "anonymous.npz"), "--html", str(tmp_path / "r.html")])

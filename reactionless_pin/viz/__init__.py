@@ -8,27 +8,9 @@
 
 This module holds what both views need, without importing meshcat or matplotlib:
 the robot a file names, its end effectors and obstacles, and poses at any time.
-
-Metadata contract: the keys of :attr:`Trajectory.meta` read here, all optional.
-
-==================  =========================================================
-``urdf``            URDF the trajectory was planned with (else ``--robot``)
-``planar``          planar override for :meth:`SpaceRobot.from_urdf`
-``end_effectors``   frame names whose paths and capture targets are drawn
-                    (default: the last body frame on each leaf joint)
-``scenario``        the scenario in the TOML layout; only its ``obstacles``
-                    (list of {shape, size, position, orientation, name}) are read
-``limits``          {acceleration, jerk, velocity}: per-joint lists (or scalars)
-                    drawn as dashed lines
-``time_scaling``    {a, b, boundaries, original_duration} of a retimed file:
-                    dt/dτ = 1/(a_r (t - t_r) + b_r) on [t_r, t_{r+1}] in the
-                    original path time t (local segment time, the convention of
-                    :mod:`reactionless_pin.timescale`); a, b have k-1 entries,
-                    boundaries k
-``original``        path of the trajectory file before retiming: absolute, or
-                    relative to the current folder or to the retimed file's
-                    folder (the first that exists)
-==================  =========================================================
+What a trajectory file records of its origin (URDF, planar flag, end effectors,
+scenario, limits, time scaling, original file) is the contract of
+:mod:`reactionless_pin.record`.
 """
 
 from __future__ import annotations
@@ -39,40 +21,29 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..errors import InputError, TrajectoryFileError
+from ..errors import InputError
+from ..obstacles import ObstacleSpec
 from ..robot import SpaceRobot
-from ..scenario import ObstacleSpec
 from ..trajectory import Trajectory
-
-#: Number of size values per obstacle shape (DESIGN.md scenario contract).
-_SIZES = {"box": 3, "sphere": 1, "cylinder": 2}
 
 
 def robot_for(traj: Trajectory, urdf: str | Path | None = None) -> SpaceRobot:
-    """The robot of a trajectory: ``urdf`` if given, else the file's ``meta["urdf"]``.
+    """The robot of a trajectory: ``urdf`` if given, else the recorded one.
 
     Args:
         traj: The trajectory.
-        urdf: URDF path or built-in robot name overriding the metadata.
+        urdf: URDF path or built-in robot name overriding the record.
 
     Returns:
-        The robot, checked against the file's joint names, with the file's
-        ``meta["planar"]`` override if it has one.
+        The robot, checked against the file's joint names, with the recorded
+        planar flag if there is one (:meth:`PlanRecord.robot`).
 
     Raises:
-        InputError: No URDF is given or named in the metadata, or the robot's
-            joints are not the file's (the message names the missing joints).
-        RobotError: The URDF does not load, or the override does not apply to it.
+        InputError: No URDF is given or recorded, or the robot's joints are not
+            the file's (the message names the missing joints).
+        RobotError: The URDF does not load, or the planar flag does not apply to it.
     """
-    urdf = urdf or traj.meta.get("urdf")
-    if not urdf:
-        raise InputError("the trajectory names no URDF in its metadata; pass --robot URDF")
-    robot = SpaceRobot.from_urdf(urdf)  # the joint check comes before any planar override
-    check_robot(robot, traj)
-    planar = traj.meta.get("planar")
-    if planar is not None and bool(planar) != robot.planar:
-        robot = SpaceRobot.from_urdf(urdf, planar=bool(planar))
-    return robot
+    return traj.record.robot(urdf, joints=traj.joint_names)
 
 
 def require_output_folder(path: str | Path) -> Path:
@@ -94,15 +65,15 @@ def check_robot(robot: SpaceRobot, traj: Trajectory) -> None:
 
 
 def end_effectors(robot: SpaceRobot, traj: Trajectory) -> list[str]:
-    """End-effector frames: ``meta["end_effectors"]``, else the tip of every leaf joint.
+    """End-effector frames: the recorded ones, else the tip of every leaf joint.
 
     The tip of a leaf joint (one without child joints) is the last body frame
     attached to it, e.g. ``arm1_ee`` on ``joint3`` of the planar robot.
 
     Raises:
-        FrameNotFound: A frame named in the metadata is not in the robot.
+        FrameNotFound: A recorded frame is not in the robot.
     """
-    names = traj.meta.get("end_effectors")
+    names = traj.record.end_effectors
     if names:
         for name in names:
             robot.frame_id(name)
@@ -117,50 +88,16 @@ def end_effectors(robot: SpaceRobot, traj: Trajectory) -> list[str]:
 
 
 def obstacles(traj: Trajectory, where: str = "trajectory") -> list[ObstacleSpec]:
-    """Obstacles of ``meta["scenario"]["obstacles"]`` (none if the file has no scenario).
+    """Obstacles of the recorded scenario (none if the file has no scenario).
 
     Args:
         traj: The trajectory.
         where: Name of the file, for messages.
 
-    Returns:
-        One :class:`~reactionless_pin.scenario.ObstacleSpec` per entry; orientations
-        are normalised (qx, qy, qz, qw); unnamed obstacles are ``obstacle<i>``.
-
     Raises:
-        TrajectoryFileError: An entry has an unknown shape or a badly sized vector.
+        TrajectoryFileError: An entry is malformed (see :meth:`PlanRecord.obstacles`).
     """
-    entries = (traj.meta.get("scenario") or {}).get("obstacles") or []
-    out = []
-    for i, entry in enumerate(entries):
-        key = f"meta.scenario.obstacles[{i}]"
-        shape = entry.get("shape") if isinstance(entry, dict) else None
-        if shape not in _SIZES:
-            raise TrajectoryFileError(
-                where, f"{key}.shape", f"is {shape!r}; use one of box, sphere, cylinder"
-            )
-        size = _vector(entry.get("size"), _SIZES[shape], where, f"{key}.size")
-        position = _vector(entry.get("position"), 3, where, f"{key}.position")
-        quat = _vector(
-            entry.get("orientation", [0.0, 0.0, 0.0, 1.0]), 4, where, f"{key}.orientation"
-        )
-        if np.any(size <= 0) or np.linalg.norm(quat) == 0:
-            raise TrajectoryFileError(where, key, "sizes must be > 0 and the quaternion non-zero")
-        name = entry.get("name") or f"obstacle{i}"
-        out.append(ObstacleSpec(shape, size, position, quat / np.linalg.norm(quat), str(name)))
-    return out
-
-
-def _vector(value, n: int, where: str, key: str) -> np.ndarray:
-    arr = np.atleast_1d(np.asarray(value if value is not None else [], dtype=float))
-    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
-        raise TrajectoryFileError(where, key, f"must be {n} finite numbers, got {value!r}")
-    return arr
-
-
-def obstacle_rotation(obstacle: ObstacleSpec) -> np.ndarray:
-    """World rotation (3, 3) of an obstacle (its quaternion is x, y, z, w)."""
-    return pin.Quaternion(np.asarray(obstacle.orientation, float)).normalized().toRotationMatrix()
+    return traj.record.obstacles(where)
 
 
 def poses_at(traj: Trajectory, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

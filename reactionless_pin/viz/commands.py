@@ -10,8 +10,9 @@ missing output folder); the command line turns them into one line and exit 2.
   ``--html``, serve the replay on 127.0.0.1, print its URL and serve until Ctrl-C
   (exit 0); with ``--html``, write the self-contained page and exit.
 * ``plot TRAJ.npz --out FIG.png [--robot URDF] [--original ORIG.npz]``: the
-  figure set; for a retimed file (``meta["time_scaling"]``) also the time
-  scaling, compared with ``--original`` or ``meta["original"]`` when it is found.
+  figure set; for a retimed file (one that records a time scaling) also the
+  time scaling, compared with ``--original`` or the recorded original when it
+  is found.
 """
 
 from __future__ import annotations
@@ -96,9 +97,9 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 
 def _original(traj: Trajectory, path: Path, given: Path | None) -> Trajectory | None:
-    """The trajectory before retiming: ``given``, else ``meta["original"]``; None if neither.
+    """The trajectory before retiming: ``given``, else the recorded original; None if neither.
 
-    A relative ``meta["original"]`` is looked up from the current folder, then
+    A relative recorded original is looked up from the current folder, then
     from the retimed file's folder. If it exists in neither, a note goes to
     stderr and the figure shows the scaling function without the comparison.
 
@@ -107,8 +108,8 @@ def _original(traj: Trajectory, path: Path, given: Path | None) -> Trajectory | 
     """
     if given is not None:
         return Trajectory.load(given)
-    named = traj.meta.get("original")
-    if "time_scaling" not in traj.meta or not named:
+    named = traj.record.original
+    if traj.record.time_scaling is None or not named:
         return None
     candidates = [Path(named)] if Path(named).is_absolute() else [Path(named), path.parent / named]
     for candidate in candidates:

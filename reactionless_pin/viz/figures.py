@@ -34,17 +34,17 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 from scipy.spatial import ConvexHull, QhullError
 
 from ..errors import InputError
+from ..files import atomic_write
 from ..limits import Limits
+from ..obstacles import ObstacleSpec, obstacle_rotation
 from ..robot import SpaceRobot
-from ..scenario import ObstacleSpec
-from ..trajectory import Trajectory, atomic_write, limits_from_meta
+from ..trajectory import Trajectory
 from . import (
     arm_groups,
     check_robot,
     configuration,
     end_effectors,
     frame_paths,
-    obstacle_rotation,
     obstacles,
     plane_axes,
     require_output_folder,
@@ -171,7 +171,7 @@ def plot_configurations(
     Args:
         robot: The robot; its joints must be the file's.
         traj: The trajectory (world poses from its joint and base samples).
-        obstacle_specs: Obstacles; default those of ``traj.meta``.
+        obstacle_specs: Obstacles; default the recorded ones.
         ax: Axes to draw into; a new figure if None.
         frames: End-effector frames; default :func:`reactionless_pin.viz.end_effectors`.
 
@@ -413,7 +413,7 @@ def plot_joint_motion(
 
 # --------------------------------------------------------------- time scaling
 def scaling_constants(scaling) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(a, b, boundaries) from a mapping (``meta["time_scaling"]``) or a ``TimeScaling``.
+    """(a, b, boundaries) from a mapping, a ``TimeScalingRecord`` or a ``TimeScaling``.
 
     Raises:
         InputError: Wrong lengths (a, b: k-1; boundaries: k ≥ 2), boundaries not
@@ -582,12 +582,12 @@ def figure_set(
     Args:
         robot: The robot; its joints must be the file's.
         traj: The trajectory.
-        obstacle_specs: Obstacles; default those of ``traj.meta``.
-        limits: Limits to draw; default ``traj.meta["limits"]`` (none if absent).
+        obstacle_specs: Obstacles; default the recorded ones.
+        limits: Limits to draw; default the recorded ones (none if absent).
         frames: End-effector frames; default :func:`reactionless_pin.viz.end_effectors`.
         original: The trajectory before retiming, if ``traj`` was retimed.
         scaling: (a, b, boundaries) as a mapping or ``TimeScaling``; default
-            ``traj.meta["time_scaling"]`` (see :mod:`reactionless_pin.viz`).
+            the recorded one (see :mod:`reactionless_pin.record`).
 
     Returns:
         The figure (Agg canvas attached).
@@ -596,9 +596,9 @@ def figure_set(
         InputError: As the plotting functions.
     """
     check_robot(robot, traj)
-    scaling = scaling if scaling is not None else traj.meta.get("time_scaling")
-    if limits is None and traj.meta.get("limits"):
-        limits = limits_from_meta(traj.meta, robot)
+    scaling = scaling if scaling is not None else traj.record.time_scaling
+    if limits is None and traj.record.bounds is not None:
+        limits = traj.record.limits(robot)
     arms = arm_groups(robot)
     rows = 1 + len(arms) + (scaling is not None)
     fig = Figure(figsize=(14, 4.4 * rows), layout="constrained")

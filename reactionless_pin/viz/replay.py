@@ -60,15 +60,15 @@ with warnings.catch_warnings():  # meshcat 0.3 imports pyzmq's deprecated zmq.ev
     from pinocchio.visualize import MeshcatVisualizer
 
 from ..errors import InputError, RobotError
+from ..files import atomic_write
+from ..obstacles import ObstacleSpec, obstacle_rotation
 from ..robot import SpaceRobot
-from ..scenario import ObstacleSpec
-from ..trajectory import Trajectory, atomic_write
+from ..trajectory import Trajectory
 from . import (
     check_robot,
     configuration,
     end_effectors,
     frame_paths,
-    obstacle_rotation,
     obstacles,
     plane_axes,
     poses_at,
@@ -248,7 +248,7 @@ def build_scene(
         vis: A meshcat visualizer (live or recording).
         robot: The robot; its joints must be the file's.
         traj: The trajectory.
-        obstacle_specs: Obstacles; default those of ``traj.meta`` (see :mod:`reactionless_pin.viz`).
+        obstacle_specs: Obstacles; default the recorded ones (see :mod:`reactionless_pin.record`).
         frames: End-effector frames; default :func:`reactionless_pin.viz.end_effectors`.
         package_dirs: Where meshes resolve; default :func:`default_package_dirs`.
         fps: Key frames per second of trajectory time (> 0).
