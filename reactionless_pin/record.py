@@ -287,7 +287,7 @@ class PlanRecord(_Table):
 
     @property
     def unknown_keys(self) -> list[str]:
-        """Dotted names of the keys kept aside, e.g. ``["generator", "capture.note"]``."""
+        """Dotted names of the keys kept aside, e.g. ``["capture.note", "generator"]``."""
         names = list(self.extra)
         for f in fields(self):
             value = getattr(self, f.name)

@@ -108,13 +108,21 @@ def _running(pid: int) -> bool:
 @pytest.fixture(scope="module")
 def dask_address():
     distributed = pytest.importorskip("distributed")
-    cluster = distributed.LocalCluster(
-        n_workers=2,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=None,
-    )
+    environment = dict(os.environ)
+    try:
+        cluster = distributed.LocalCluster(
+            n_workers=2,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+        )
+    finally:
+        # LocalCluster exports OMP_NUM_THREADS=1 (and OpenBLAS', MKL's) for its workers into
+        # this process too: a BLAS loaded later in the test run would then sum in another
+        # order and plan other bits (tests/test_digests.py). Put the environment back.
+        os.environ.clear()
+        os.environ.update(environment)
     yield cluster.scheduler_address
     cluster.close()
 
