@@ -345,7 +345,7 @@ def make_jobs(
         InputError: No scenarios or seeds, a scenario listed twice, or the
             trajectory folder cannot be created.
     """
-    from .scenario import load_scenario, scenario_toml
+    from .scenario import load_scenario, read_scenario_toml
 
     labels = [str(s) for s in scenarios]
     if not labels or not seeds:
@@ -365,7 +365,7 @@ def make_jobs(
         base = load_scenario(label)
         data = None
         if sweep is not None:
-            data = scenario_toml(base.path)
+            data = read_scenario_toml(base.path)
         for index, params in enumerate(combos):
             spec = base if sweep is None else _swept(sweep, label, base.path, data, params)
             for seed in seeds:

@@ -414,10 +414,10 @@ def load_scenario(path_or_name: str | Path) -> Scenario:
             f"is neither a file nor a built-in scenario; give a path to a .toml file or a "
             f"built-in name: {', '.join(builtin_scenarios())}",
         )
-    return scenario_from_dict(scenario_toml(path), path=path, folder=path.resolve().parent)
+    return scenario_from_dict(read_scenario_toml(path), path=path, folder=path.resolve().parent)
 
 
-def scenario_toml(path: Path) -> dict:
+def read_scenario_toml(path: Path) -> dict:
     """The parsed TOML of a scenario file, not yet validated.
 
     Raises:
