@@ -56,11 +56,12 @@ from .capture import solve_capture
 from .collision import CollisionModel
 from .dynamics import joint_torques
 from .errors import InputError, ReactionlessError, SolverError
+from .files import atomic_write
 from .limits import Limits
-from .pipeline import collision_model
+from .obstacles import ObstacleSpec
 from .robot import SpaceRobot
-from .scenario import ObstacleSpec, limits_for, load_scenario, validate_against
-from .trajectory import CheckReport, Trajectory, atomic_write
+from .scenario import collision_model, limits_for, load_scenario, validate_against
+from .trajectory import CheckReport, Trajectory
 
 #: Sample spacing of a witness [s] (the trajectory contract's largest spacing).
 SPACING = 0.01
@@ -955,7 +956,11 @@ def verify_problem(folder: str | Path) -> Verification:
     collision.check_state(capture.theta, capture.com, "capture")
     witness = Trajectory.load(folder / WITNESS_FILE)
     report = witness.check(
-        robot, limits, sc.start, (cap.joints, cap.joint_velocity), collision=collision
+        robot,
+        limits=limits,
+        start=sc.start,
+        capture=(cap.joints, cap.joint_velocity),
+        collision=collision,
     )
     torque = joint_torques(robot, witness, warn=False)
     blocked = _blocked_at(sc, robot, collision, capture.com) if sc.obstacles else None

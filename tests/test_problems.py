@@ -147,7 +147,9 @@ def test_witness_is_reactionless_within_limits_and_free(folders):
         limits = limits_for(sc, robot)
         collision = CollisionModel.from_robot(robot, sc.obstacles, margin=sc.collision.margin)
         capture = (sc.capture.joints, sc.capture.joint_velocity)
-        report = witness.check(robot, limits, sc.start, capture, collision=collision)
+        report = witness.check(
+            robot, limits=limits, start=sc.start, capture=capture, collision=collision
+        )
         # The base twist recomputed from the CRBA base block at every sample.
         assert report.max_base_rate <= BASE_RATE_TOL
         assert report.limits_ok and report.collision_free
@@ -232,7 +234,7 @@ def test_planar_design_loads_as_planar(tmp_path):
 def test_sphere_blocks_the_straight_path_but_not_the_witness(folders):
     sc, robot, witness = _load(folders[0])
     assert [o.shape for o in sc.obstacles] == ["sphere"]
-    com = np.asarray(witness.meta["com"])
+    com = np.asarray(witness.record.com)
     model = _obstacle_only(robot, sc)
     along_witness = min(model.clearance(theta, com).distance for theta in witness.q)
     assert along_witness > sc.collision.margin
