@@ -38,6 +38,7 @@ scenario's (x, y, z, w); this module hands fcl rotation *matrices* only.
 
 from __future__ import annotations
 
+import heapq
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -63,6 +64,26 @@ CONTACT_DEPTH = float(np.finfo(float).eps)
 #: penetrates, pairs with overlapping boxes (box distance 0) must still be
 #: visited to find the deepest, so the pruning distance never drops below this.
 _PRUNE_FLOOR = 1e-12
+
+#: Slack [m] subtracted from every lower bound on a pair's distance (see
+#: :class:`_PairBounds`): it covers the round-off of the poses, of the bounds and
+#: of fcl's distances of boxes, spheres and meshes (~1e-15 m at robot scale)
+#: many times over, so that a pair is skipped only if fcl's distance could not
+#: be below the bound.
+_BOUND_SLACK = 1e-9
+
+#: States per block of :meth:`CollisionModel.min_clearance` (its poses take
+#: 96 bytes per state and element).
+_BLOCK = 4096
+
+#: Initial half-width [states] of the window a motion bound is computed on.
+_WINDOW = 16
+
+#: Allowance [m] for fcl's GJK distance of a pair with a cylinder, which stops
+#: short of convergence: it is an over-estimate (the distance of a simplex inside
+#: the Minkowski difference), by up to ~1e-4 m (see :class:`CollisionModel`).
+#: A bound built on such a measured distance is lowered by this much more.
+_GJK_ALLOWANCE = 1e-3
 
 #: Number of ``size`` values of each obstacle shape and their meaning [m].
 _OBSTACLE_SIZES = {
@@ -93,6 +114,18 @@ class Clearance:
 
 
 @dataclass(frozen=True)
+class SequenceClearance(Clearance):
+    """Smallest signed distance over the checked pairs of every state of a sequence.
+
+    Attributes:
+        sample: Index of the first state attaining ``distance`` (0 when no pair
+            is checked).
+    """
+
+    sample: int
+
+
+@dataclass(frozen=True)
 class _Shape:
     """The fcl geometries of one element, in its own frame.
 
@@ -107,6 +140,7 @@ class _Shape:
     kind: str  # "box" | "sphere" | "cylinder" | "mesh"
     size: np.ndarray  # box / mesh bounding box: extents; sphere: [r]; cylinder: [r, length]
     centre: np.ndarray  # centre of the mesh's bounding box; zeros for primitives
+    radius: float  # radius [m] of a ball about ``centre`` containing the shape
     collide: fcl.CollisionGeometry
     distance: fcl.CollisionGeometry
 
@@ -186,6 +220,88 @@ class _Objects:
             self.grown_manager.update()
 
 
+class _PairBounds:
+    """Lower bounds [m] on the distances of the checked pairs at a block of states.
+
+    ``lower[p, c]`` bounds pair p's distance at state c. Both bounds below hold
+    for the true distance of the shapes:
+
+    - *Balls*: element k lies in a ball of radius ``r_k`` about its ``centre``,
+      so elements i and j are at least ``|w_i - w_j| - r_i - r_j`` apart
+      (``w``: the ball centres in the world).
+    - *Motion* (after :meth:`record`): the distance of i and j depends only on
+      j's pose in i's frame, ``(Q, t) = (R_i^T R_j, R_i^T (p_j - p_i))``.
+      Moving a set so that none of its points moves more than δ changes its
+      distance to another set by at most δ. A point ``c_j + u`` (``|u| <= r_j``)
+      of j sits at ``a + Q u`` in i's frame (``a``: j's ball centre there), so
+      between states k and c it moved at most ``δ = |a_c - a_k| + ||Q_c - Q_k||_2
+      r_j``, and a pair measured at ``d_k`` at state k is at least ``d_k - δ``
+      apart at c. For rotations ``||Q_c - Q_k||_2 = ||Q_c - Q_k||_F / √2`` (the
+      singular values of ``I - Q_k^T Q_c`` are ``2 sin(φ/2)`` twice and 0). The
+      same with i moving in j's frame; the smaller δ is kept.
+
+    Each bound is lowered by :data:`_BOUND_SLACK`. fcl's distances of boxes,
+    spheres and meshes are exact to round-off; with a cylinder they are GJK's
+    over-estimates, so ``d_k`` may exceed the true distance and the motion bound
+    of such a pair is lowered by its ``allowance`` (:data:`_GJK_ALLOWANCE`),
+    while the ball bound, below the true distance, is below fcl's too. A
+    measured state's bound is ``inf``: it is never measured again.
+    """
+
+    def __init__(
+        self,
+        pairs: np.ndarray,
+        centre: np.ndarray,
+        radius: np.ndarray,
+        allowance: np.ndarray,
+        rotations: np.ndarray,
+        positions: np.ndarray,
+    ):
+        """Bounds at C states; element k at state c: ``rotations[k, c]``, ``positions[k, c]``."""
+        self._i, self._j = pairs[:, 0], pairs[:, 1]
+        self._radius, self._allowance = radius, allowance
+        self._rotations, self._positions = rotations, positions
+        self._w = positions + np.matmul(rotations, centre[:, None, :, None])[..., 0]
+        gap = np.linalg.norm(self._w[self._i] - self._w[self._j], axis=2)
+        self.lower = gap - radius[self._i, None] - radius[self._j, None] - _BOUND_SLACK
+
+    def record(self, p: int, c: int, distance: float) -> None:
+        """Pair p was measured at ``distance`` [m] at state c: raise its bounds around c.
+
+        The motion bound is computed on a window about c that grows (×4) while
+        it still raises the bounds at its edges.
+        """
+        row = self.lower[p]
+        row[c] = np.inf
+        width = _WINDOW
+        while True:
+            lo, hi = max(0, c - width), min(len(row), c + width + 1)
+            bound = self._motion_bound(p, c, distance, lo, hi)
+            grow = (lo > 0 and bound[0] > row[lo]) or (hi < len(row) and bound[-1] > row[hi - 1])
+            np.maximum(row[lo:hi], bound, out=row[lo:hi])
+            if not grow:
+                return
+            width *= 4
+
+    def _motion_bound(self, p: int, c: int, distance: float, lo: int, hi: int) -> np.ndarray:
+        """Pair p's motion bound [m] at states lo..hi-1 from its distance at state c."""
+        i, j = self._i[p], self._j[p]
+        Ri, Rj = self._rotations[i, lo:hi], self._rotations[j, lo:hi]
+        Q = np.matmul(Ri.transpose(0, 2, 1), Rj)
+        # j's ball centre in i's frame, and i's in j's frame.
+        a = np.matmul((self._w[j, lo:hi] - self._positions[i, lo:hi])[:, None, :], Ri)[:, 0]
+        b = np.matmul((self._w[i, lo:hi] - self._positions[j, lo:hi])[:, None, :], Rj)[:, 0]
+        k = c - lo
+        turn = np.sqrt(((Q - Q[k]) ** 2).sum(axis=(1, 2)) / 2.0)
+        moved = np.minimum(
+            np.sqrt(((a - a[k]) ** 2).sum(axis=1)) + turn * self._radius[j],
+            np.sqrt(((b - b[k]) ** 2).sum(axis=1)) + turn * self._radius[i],
+        )
+        bound = distance - moved - self._allowance[p] - _BOUND_SLACK
+        bound[k] = np.inf
+        return bound
+
+
 class CollisionModel:
     """Collision geometry of a robot and static obstacles, with fast state queries.
 
@@ -254,6 +370,18 @@ class CollisionModel:
             for j in range(m):
                 a, b = sorted((self._geoms[i].body, self._geoms[j].body))
                 self._checked[i][j] = (a, b) in checked_bodies
+        pairs = [(i, j) for i in range(total) for j in range(i + 1, total) if self._checked[i][j]]
+        self._pairs = np.array(pairs, dtype=int).reshape(-1, 2)
+        self._allowance = np.array(
+            [_GJK_ALLOWANCE if "cylinder" in (kinds[i], kinds[j]) else 0.0 for i, j in pairs]
+        )
+        self._centres = np.array([s.centre for s in shapes], dtype=float).reshape(-1, 3)
+        self._radii = np.array([s.radius for s in shapes], dtype=float)
+        # World poses of every element at the last placed state (obstacles fixed).
+        self._rotations = np.zeros((total, 3, 3))
+        self._positions = np.zeros((total, 3))
+        for k, o in enumerate(obstacles):
+            self._rotations[m + k], self._positions[m + k] = o.rotation, o.position
         self.checked_pairs = sorted(
             {
                 tuple(sorted((self.links[i], self.links[j])))
@@ -388,6 +516,46 @@ class CollisionModel:
         i, j = sorted(self._best_pair)
         return Clearance(float(self._best), (self._names[i], self._names[j]))
 
+    def min_clearance(self, thetas: np.ndarray, com: np.ndarray) -> SequenceClearance:
+        """Minimum signed distance over all checked pairs and states of a sequence.
+
+        The same value and pair as the smallest :meth:`clearance` of the states
+        (the first state attaining it; of pairs at exactly the same distance
+        either may be named), measuring only what is needed: a best-first
+        search over (pair, state) that always measures the one with the least
+        lower bound (:class:`_PairBounds`: bounding balls, and the motion since
+        the pair was measured at another state), until no bound is below the
+        smallest distance found. Every distance is fcl's, measured as
+        :meth:`clearance` measures it; the bounds only skip pairs and states
+        that cannot be closer. States are searched in blocks of
+        :data:`_BLOCK`, in order, each starting from the minimum so far.
+
+        Args:
+            thetas: Finite joint coordinates (N, n), N ≥ 1, e.g. every sample of
+                a trajectory.
+            com: System COM (3,) [m, world], the same for every state.
+
+        Returns:
+            The clearance and the index of the state attaining it.
+
+        Raises:
+            InputError: thetas is not (N, n) with N ≥ 1 and finite, or com not (3,).
+        """
+        thetas = self._states(thetas)
+        if len(thetas) == 0 or not np.all(np.isfinite(thetas)):
+            raise InputError(
+                f"min_clearance needs at least one state and finite joint coordinates, "
+                f"got thetas of shape {thetas.shape}"
+            )
+        best: tuple[float, tuple[int, int] | None, int] = (math.inf, None, 0)
+        for start in range(0, len(thetas), _BLOCK):
+            best = self._block_min(thetas[start : start + _BLOCK], com, start, best)
+        distance, pair, sample = best
+        if pair is None:
+            return SequenceClearance(math.inf, ("", ""), 0)
+        i, j = pair
+        return SequenceClearance(float(distance), (self._names[i], self._names[j]), sample)
+
     def is_free(self, theta: np.ndarray, com: np.ndarray) -> bool:
         """Whether every checked distance is ≥ :attr:`margin` (the fast path).
 
@@ -417,10 +585,7 @@ class CollisionModel:
         Raises:
             InputError: thetas is not (N, n) or com not (3,).
         """
-        thetas = np.asarray(thetas, dtype=float)
-        if thetas.ndim != 2 or thetas.shape[1] != self.robot.n:
-            raise InputError(f"thetas must have shape (N, {self.robot.n}), got {thetas.shape}")
-        for k, theta in enumerate(thetas):
+        for k, theta in enumerate(self._states(thetas)):
             self._place(theta, com)
             if not self._free():
                 return k
@@ -445,8 +610,23 @@ class CollisionModel:
         raise CollisionError(what, worst.pair, self.margin - worst.distance)
 
     # ---------------------------------------------------------------- internals
+    def _states(self, thetas: np.ndarray) -> np.ndarray:
+        thetas = np.asarray(thetas, dtype=float)
+        if thetas.ndim != 2 or thetas.shape[1] != self.robot.n:
+            raise InputError(f"thetas must have shape (N, {self.robot.n}), got {thetas.shape}")
+        return thetas
+
     def _place(self, theta: np.ndarray, com: np.ndarray) -> None:
-        """Move the robot geometry to state (θ, com): world pose = oMf[link] · offset."""
+        """Move the robot geometry to state (θ, com) and update the managers."""
+        self._poses(theta, com, self._rotations, self._positions)
+        for k in range(len(self._geoms)):
+            self._robot.move(k, self._rotations[k], self._positions[k])
+        self._robot.refit()
+
+    def _poses(
+        self, theta: np.ndarray, com: np.ndarray, rotations: np.ndarray, positions: np.ndarray
+    ) -> None:
+        """Write the world pose of each robot element at (θ, com): oMf[link] · offset."""
         theta = np.asarray(theta, dtype=float)
         com = np.asarray(com, dtype=float)
         if theta.shape != (self.robot.n,) or com.shape != (3,):
@@ -459,8 +639,48 @@ class CollisionModel:
         oMf = self._data.oMf
         for k, g in enumerate(self._geoms):
             M = oMf[g.frame] * g.offset
-            self._robot.move(k, M.rotation, M.translation)
-        self._robot.refit()
+            rotations[k], positions[k] = M.rotation, M.translation
+
+    def _block_min(
+        self,
+        thetas: np.ndarray,
+        com: np.ndarray,
+        start: int,
+        best: tuple[float, tuple[int, int] | None, int],
+    ) -> tuple[float, tuple[int, int] | None, int]:
+        """Fold the states ``start, start + 1, ...`` into ``best`` = (distance, pair, state).
+
+        Leaves the robot's fcl objects at mixed states: every other query
+        places them first.
+        """
+        count, m = len(thetas), len(self._geoms)
+        rotations = np.broadcast_to(self._rotations, (count, *self._rotations.shape)).copy()
+        positions = np.broadcast_to(self._positions, (count, *self._positions.shape)).copy()
+        for c, theta in enumerate(thetas):
+            self._poses(theta, com, rotations[c], positions[c])
+        rotations = np.ascontiguousarray(rotations.transpose(1, 0, 2, 3))  # element-major
+        positions = np.ascontiguousarray(positions.transpose(1, 0, 2))
+        bounds = _PairBounds(
+            self._pairs, self._centres, self._radii, self._allowance, rotations, positions
+        )
+        heap = [(float(row.min()), p) for p, row in enumerate(bounds.lower)]
+        heapq.heapify(heap)
+        distance, pair, sample = best
+        while heap:
+            bound, p = heapq.heappop(heap)
+            if bound > 0.0 and bound >= distance:
+                break  # the least bound: nothing left can be closer
+            c = int(np.argmin(bounds.lower[p]))
+            i, j = (int(k) for k in self._pairs[p])
+            for k in (i, j):
+                if k < m:
+                    self._robot.move(k, rotations[k, c], positions[k, c])
+            d = self._measure(i, j)
+            bounds.record(p, c, d)
+            if d < distance or (d == distance and start + c < sample):
+                distance, pair, sample = d, (i, j), start + c
+            heapq.heappush(heap, (float(bounds.lower[p].min()), p))
+        return distance, pair, sample
 
     def _free(self) -> bool:
         self._hit = False
@@ -489,6 +709,13 @@ class CollisionModel:
         if d is None or self._refine[i][j]:
             d = fcl.distance(self._distance[i], self._distance[j], self._distance_request)
         return max(d, 0.0)
+
+    def _measure(self, i: int, j: int) -> float:
+        """Signed distance [m] of elements i and j as :meth:`clearance`'s callback measures it."""
+        d = None
+        if not self._refine[i][j]:
+            d = fcl.distance(self._collide[i], self._collide[j], self._distance_request)
+        return self._signed_distance(i, j, d)
 
     def _distance_callback(self, o1, o2, _data) -> tuple[bool, float]:
         # The distance query identifies the objects (python-fcl hands over wrappers).
@@ -563,7 +790,9 @@ def _urdf_shape(
         vertices = np.asarray(mesh.vertices, dtype=float) * np.asarray(scale, dtype=float)
         bvh = _bvh(vertices, np.asarray(mesh.faces))
         low, high = vertices.min(axis=0), vertices.max(axis=0)
-        return _Shape("mesh", high - low, (low + high) / 2, bvh, bvh)
+        centre = (low + high) / 2
+        radius = float(np.linalg.norm(vertices - centre, axis=1).max())
+        return _Shape("mesh", high - low, centre, radius, bvh, bvh)
     raise RobotError(
         f"link {link!r} of {urdf_path.name} has a <collision> without box, cylinder, sphere or "
         f"mesh; add a geometry or remove the element"
@@ -575,9 +804,13 @@ def _primitive(kind: str, size: np.ndarray) -> _Shape:
     if kind == "box":  # primitive for collisions, triangles for distances
         triangles = trimesh.creation.box(extents=size)
         distance = _bvh(triangles.vertices, triangles.faces)
-        return _Shape(kind, size, np.zeros(3), fcl.Box(*size), distance)
-    primitive = fcl.Sphere(size[0]) if kind == "sphere" else fcl.Cylinder(*size)
-    return _Shape(kind, size, np.zeros(3), primitive, primitive)
+        radius = float(np.linalg.norm(size)) / 2
+        return _Shape(kind, size, np.zeros(3), radius, fcl.Box(*size), distance)
+    if kind == "sphere":
+        primitive, radius = fcl.Sphere(size[0]), float(size[0])
+    else:
+        primitive, radius = fcl.Cylinder(*size), math.hypot(size[0], size[1] / 2)
+    return _Shape(kind, size, np.zeros(3), radius, primitive, primitive)
 
 
 def _resolve_mesh(filename: str, link: str, urdf_path: Path, roots: Sequence[Path]) -> Path:

@@ -292,7 +292,7 @@ class Trajectory:
         slack = 1.0 + 1e-9
         if collision is not None:
             com = _com_of(self, robot)
-            worst = min((collision.clearance(th, com) for th in self.q), key=lambda c: c.distance)
+            worst = collision.min_clearance(self.q, com)
             report.min_clearance = float(worst.distance)
             report.clearance_pair = tuple(worst.pair)
             report.collision_free = bool(worst.distance >= collision.margin)
