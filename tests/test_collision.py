@@ -22,9 +22,10 @@ import numpy as np
 import pytest
 import trimesh
 
-from reactionless_pin.collision import CONTACT_DEPTH, Clearance, CollisionModel
+from reactionless_pin.collision import CONTACT_DEPTH, Clearance, CollisionModel, _PairBounds
 from reactionless_pin.errors import CollisionError, InputError, RobotError
 from reactionless_pin.robot import SpaceRobot
+from reactionless_pin.robot_data import package_dirs
 from reactionless_pin.scenario import ObstacleSpec
 
 TOL = 1e-6  # m, fcl's GJK distance tolerance; see the module docstring
@@ -340,6 +341,139 @@ def test_first_collision_on_a_sequence(robot):
     assert model.first_collision(thetas, com) == expected
     assert model.first_collision(thetas[:expected], com) is None
     assert model.first_collision(thetas[expected:], com) == 0
+
+
+def _brute_min(model: CollisionModel, thetas: np.ndarray, com: np.ndarray):
+    """The smallest per-state clearance and the first state attaining it."""
+    per_state = [model.clearance(theta, com) for theta in thetas]
+    k = int(np.argmin([c.distance for c in per_state]))  # argmin: the first minimum
+    return per_state[k], k
+
+
+def _assert_same_minimum(model: CollisionModel, thetas: np.ndarray, com: np.ndarray):
+    """min_clearance equals the brute-force minimum; returns it.
+
+    Both measure the same fcl distance of the same pair at the same poses, only
+    possibly with the two objects in the other order: that changes a triangle
+    distance by round-off (1e-15 m here) and fcl's GJK distance of a pair with
+    a cylinder by up to its tolerance (TOL).
+    """
+    fast = model.min_clearance(thetas, com)
+    brute, k = _brute_min(model, thetas, com)
+    names = set(brute.pair)
+    gjk = any(
+        allowance > 0
+        for (i, j), allowance in zip(model._pairs, model._allowance, strict=True)
+        if {model._names[i], model._names[j]} == names
+    )
+    assert abs(fast.distance - brute.distance) <= (TOL if gjk else 1e-15), (fast, brute)
+    assert (fast.pair, fast.sample) == (brute.pair, k), (fast, brute, k)
+    return fast
+
+
+def _path(start: np.ndarray, end: np.ndarray, count: int, seed: int) -> np.ndarray:
+    """States from start to end with a random wiggle (no two equal, no symmetry)."""
+    s = np.linspace(0.0, 1.0, count)[:, None]
+    wiggle = np.random.default_rng(seed).normal(0.0, 0.05, (count, start.size))
+    return (1 - s) * start + s * end + wiggle * np.sin(math.pi * s)
+
+
+@pytest.mark.parametrize(
+    ("post", "target", "expected"),
+    [
+        ((0.8, -2.6), START - 0.4, "free"),
+        ((0.8, -2.6), FOLDED_INTO_BASE, "base"),  # box into box: exact depth
+        ((0.5, -2.2), START - 0.4, "post"),  # box into cylinder: fcl's estimated depth
+    ],
+)
+def test_min_clearance_is_the_brute_force_minimum_on_primitives(robot, post, target, expected):
+    """Boxes, a sphere and a cylinder, on a path that stays free or ends penetrating."""
+    obstacles = [
+        sphere([1.5, 1.5, 0.0], 0.3, "ball"),
+        ObstacleSpec("box", np.array([0.5, 0.3, 0.4]), np.array([-1.6, -1.2, 0.0]), quat_z(0.7)),
+        ObstacleSpec("cylinder", np.array([0.2, 1.0]), np.array([*post, 0.0]), name="post"),
+    ]
+    model = CollisionModel.from_robot(robot, obstacles, margin=0.01)
+    thetas = _path(START + 0.1, target, 60, seed=3)
+    com = at_origin(robot, thetas[0])
+    fast = _assert_same_minimum(model, thetas, com)
+    if expected == "free":
+        assert fast.distance > 0 and 0 < fast.sample < len(thetas) - 1
+    else:
+        assert fast.distance < 0 and expected in fast.pair
+    # Every state a jump from the last: the motion bounds are weak, the balls prune.
+    _assert_same_minimum(model, np.random.default_rng(4).permutation(thetas), com)
+
+
+def test_min_clearance_first_state_of_a_tie_and_bad_input(robot):
+    model = CollisionModel.from_robot(robot)
+    com = at_origin(robot, START)
+    a, b = START, START + np.array([0.3, -0.2, 0.1, 0.0, 0.2, -0.1])
+    for thetas in (np.array([a, b, b, a, b, a]), np.array([b, a, a, b, a, b])):
+        distances = [model.clearance(theta, com).distance for theta in thetas]
+        assert distances.count(min(distances)) >= 3  # a tie between states
+        assert model.min_clearance(thetas, com).sample == int(np.argmin(distances))
+    with pytest.raises(InputError, match="at least one state"):
+        model.min_clearance(np.empty((0, 6)), com)
+    with pytest.raises(InputError, match="finite"):
+        model.min_clearance(np.full((2, 6), np.nan), com)
+    with pytest.raises(InputError, match="shape"):
+        model.min_clearance(np.zeros((3, 5)), com)
+
+
+@pytest.fixture(scope="module")
+def z1_model() -> tuple[CollisionModel, np.ndarray]:
+    """The built-in dual Z1 (meshes, cylinders, a box) with a probe sphere on arm 1's path."""
+    robot = SpaceRobot.from_urdf("dual_z1")
+    com = robot.com_offset(_Z1_START + 0.5 * (_Z1_CAPTURE - _Z1_START))
+    probe = sphere([0.26, 0.518, 0.079], 0.02, "probe")  # met by the gripper (a mesh)
+    model = CollisionModel.from_robot(robot, [probe], margin=0.005, package_dirs=package_dirs())
+    return model, com
+
+
+_Z1_START = np.array([-0.1, 0.8, -0.6, 0.8, -0.4, -1.5, -0.1, 0.8, -0.6, 0.8, -0.4, -1.5])
+_Z1_CAPTURE = np.array(
+    [-0.1156, 1.1185, -0.9504, 0.5523, -0.2677, -1.0213]
+    + [-0.1573, 1.198, -0.9981, 1.0695, 0.0195, -1.9803]
+)
+
+
+def test_min_clearance_is_the_brute_force_minimum_on_meshes(z1_model):
+    """Dual Z1 from its start to its capture: the gripper meets the probe on the way."""
+    model, com = z1_model
+    thetas = _path(_Z1_START, _Z1_CAPTURE, 21, seed=5)
+    fast = _assert_same_minimum(model, thetas, com)
+    assert fast.distance == -CONTACT_DEPTH and "probe" in fast.pair  # mesh contact
+    free = CollisionModel.from_robot(model.robot, margin=0.005, package_dirs=package_dirs())
+    assert _assert_same_minimum(free, thetas, com).distance > 0
+
+
+def test_pair_bounds_never_exceed_fcl_distances(z1_model):
+    """Every lower bound after one measurement is below fcl's distance at every state."""
+    model, com = z1_model
+    thetas = _path(_Z1_START, _Z1_CAPTURE, 9, seed=6)
+    count, m = len(thetas), len(model.links)
+    rotations = np.empty((count, *model._rotations.shape))
+    positions = np.empty((count, *model._positions.shape))
+    rotations[:], positions[:] = model._rotations, model._positions  # obstacles
+    distances = np.empty((len(model._pairs), count))
+    for c, theta in enumerate(thetas):
+        model._place(theta, com)
+        rotations[c, :m], positions[c, :m] = model._rotations[:m], model._positions[:m]
+        distances[:, c] = [model._measure(int(i), int(j)) for i, j in model._pairs]
+    rotations = np.ascontiguousarray(rotations.transpose(1, 0, 2, 3))
+    positions = np.ascontiguousarray(positions.transpose(1, 0, 2))
+    for k in (0, count // 2):
+        bounds = _PairBounds(
+            model._pairs, model._centres, model._radii, model._allowance, rotations, positions
+        )
+        assert np.all(bounds.lower <= distances)
+        for p in range(len(model._pairs)):
+            bounds.record(p, k, distances[p, k])
+        assert np.all(bounds.lower[:, k] == np.inf)
+        others = np.arange(count) != k
+        assert np.all(bounds.lower[:, others] <= distances[:, others])
+        assert np.any(bounds.lower[:, others] > 0.0)  # the motion bounds are not vacuous
 
 
 def test_is_free_agrees_with_clearance_and_exact_planar_geometry(robot):
