@@ -32,6 +32,18 @@ margin a collision query on every shape grown by margin/2 (a superset of the
 shape's margin/2 neighbourhood), where only the pairs that touch are measured,
 stopping at the first one closer than the margin.
 
+Sequences of states (an edge's sub-steps, a trajectory's samples) reuse what was
+measured at other states of the sequence through conservative lower bounds on
+each pair's distance (:class:`_PairBounds`: a bounding ball per element, and
+how far either element can have moved relative to the other since the pair
+was measured). Bounds only decide which pairs need not be measured; every
+reported distance is fcl's. :meth:`CollisionModel.first_collision` skips a
+pair without a cylinder whose bound proves it beyond the margin (the same
+answers as :meth:`CollisionModel.is_free` at every state);
+:meth:`CollisionModel.min_clearance` searches (pair, state) best-first by
+bound for the trajectory's minimum (the same as the smallest
+:meth:`CollisionModel.clearance`). No convex hull is used anywhere.
+
 Conventions: python-fcl quaternions are (w, x, y, z), Pinocchio's and the
 scenario's (x, y, z, w); this module hands fcl rotation *matrices* only.
 """
@@ -286,20 +298,43 @@ class _PairBounds:
     def _motion_bound(self, p: int, c: int, distance: float, lo: int, hi: int) -> np.ndarray:
         """Pair p's motion bound [m] at states lo..hi-1 from its distance at state c."""
         i, j = self._i[p], self._j[p]
-        Ri, Rj = self._rotations[i, lo:hi], self._rotations[j, lo:hi]
-        Q = np.matmul(Ri.transpose(0, 2, 1), Rj)
-        # j's ball centre in i's frame, and i's in j's frame.
-        a = np.matmul((self._w[j, lo:hi] - self._positions[i, lo:hi])[:, None, :], Ri)[:, 0]
-        b = np.matmul((self._w[i, lo:hi] - self._positions[j, lo:hi])[:, None, :], Rj)[:, 0]
-        k = c - lo
-        turn = np.sqrt(((Q - Q[k]) ** 2).sum(axis=(1, 2)) / 2.0)
-        moved = np.minimum(
-            np.sqrt(((a - a[k]) ** 2).sum(axis=1)) + turn * self._radius[j],
-            np.sqrt(((b - b[k]) ** 2).sum(axis=1)) + turn * self._radius[i],
+        R, x, w = self._rotations, self._positions, self._w
+        Q, a, b = _pair_frames(
+            R[i, lo:hi], x[i, lo:hi], w[i, lo:hi], R[j, lo:hi], x[j, lo:hi], w[j, lo:hi]
         )
+        k = c - lo
+        moved = _moved((Q, a, b), (Q[k], a[k], b[k]), self._radius[i], self._radius[j])
         bound = distance - moved - self._allowance[p] - _BOUND_SLACK
         bound[k] = np.inf
         return bound
+
+
+def _pair_frames(
+    Ri: np.ndarray, xi: np.ndarray, wi: np.ndarray, Rj: np.ndarray, xj: np.ndarray, wj: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Relative pose of elements i and j from their world poses (R, x) and ball centres w.
+
+    Batched over leading axes. Returns ``Q = R_i^T R_j``, ``a`` (j's ball centre
+    in i's frame) and ``b`` (i's ball centre in j's frame).
+    """
+    Q = np.matmul(np.swapaxes(Ri, -1, -2), Rj)
+    a = np.matmul((wj - xi)[..., None, :], Ri)[..., 0, :]
+    b = np.matmul((wi - xj)[..., None, :], Rj)[..., 0, :]
+    return Q, a, b
+
+
+def _moved(now: tuple, then: tuple, ri: float, rj: float) -> np.ndarray:
+    """Bound [m] on how far any point of one element moved relative to the other.
+
+    ``now`` and ``then`` are :func:`_pair_frames` of the pair at two states;
+    ``ri``, ``rj`` the radii of the elements' balls (see :class:`_PairBounds`).
+    """
+    (Q, a, b), (Q0, a0, b0) = now, then
+    turn = np.sqrt(((Q - Q0) ** 2).sum(axis=(-2, -1)) / 2.0)  # ||Q - Q0||_2
+    return np.minimum(
+        np.sqrt(((a - a0) ** 2).sum(axis=-1)) + turn * rj,
+        np.sqrt(((b - b0) ** 2).sum(axis=-1)) + turn * ri,
+    )
 
 
 class CollisionModel:
@@ -372,6 +407,7 @@ class CollisionModel:
                 self._checked[i][j] = (a, b) in checked_bodies
         pairs = [(i, j) for i in range(total) for j in range(i + 1, total) if self._checked[i][j]]
         self._pairs = np.array(pairs, dtype=int).reshape(-1, 2)
+        self._pair_index = {pair: p for p, pair in enumerate(pairs)}
         self._allowance = np.array(
             [_GJK_ALLOWANCE if "cylinder" in (kinds[i], kinds[j]) else 0.0 for i, j in pairs]
         )
@@ -397,6 +433,8 @@ class CollisionModel:
         self._hit = False
         self._best = math.inf
         self._best_pair: tuple[int, int] | None = None
+        # Within first_collision: pair -> (distance, _pair_frames) at its last measurement.
+        self._recent: dict[int, tuple[float, tuple]] | None = None
 
     # ------------------------------------------------------------------ loading
     @classmethod
@@ -577,6 +615,11 @@ class CollisionModel:
     def first_collision(self, thetas: np.ndarray, com: np.ndarray) -> int | None:
         """Index of the first state of a sequence that is not free, or None if all are.
 
+        The answer of :meth:`is_free` at every state; a pair measured at an
+        earlier state of the sequence is not measured again while its motion
+        bound proves it beyond the margin (pairs with a cylinder are always
+        measured: fcl's GJK distances are not exact).
+
         Args:
             thetas: Joint coordinates (N, n), e.g. every integration sub-step of
                 an edge.
@@ -585,11 +628,15 @@ class CollisionModel:
         Raises:
             InputError: thetas is not (N, n) or com not (3,).
         """
-        for k, theta in enumerate(self._states(thetas)):
-            self._place(theta, com)
-            if not self._free():
-                return k
-        return None
+        self._recent = {}
+        try:
+            for k, theta in enumerate(self._states(thetas)):
+                self._place(theta, com)
+                if not self._free():
+                    return k
+            return None
+        finally:
+            self._recent = None
 
     def check_state(self, theta: np.ndarray, com: np.ndarray, what: str) -> None:
         """Raise if a given state (e.g. the start or the capture) is not free.
@@ -733,9 +780,34 @@ class CollisionModel:
         if fcl.collide(o1, o2, self._collision_request, result):  # grown shapes touch
             contact = result.contacts[0]
             i, j = self._index[id(contact.o1)], self._index[id(contact.o2)]
-            if self._checked[i][j] and self._signed_distance(i, j) < self.margin:
+            if self._checked[i][j] and self._closer_than_margin(i, j):
                 self._hit = True
         return self._hit
+
+    def _closer_than_margin(self, i: int, j: int) -> bool:
+        """Whether elements i and j are closer than the margin at the placed state.
+
+        Within :meth:`first_collision` (``_recent`` not None) a pair without a
+        cylinder that was measured at an earlier state of the sequence is not
+        measured again while its motion bound (:class:`_PairBounds`) still
+        proves it at least the margin apart: fcl's distances of such pairs are
+        exact to round-off, so the answer is the one measuring would give.
+        """
+        if self._recent is None:
+            return self._signed_distance(i, j) < self.margin
+        p = self._pair_index[min(i, j), max(i, j)]
+        lo, hi = self._pairs[p]
+        R, x = self._rotations, self._positions
+        w = x[[lo, hi]] + np.matmul(R[[lo, hi]], self._centres[[lo, hi], :, None])[..., 0]
+        frames = _pair_frames(R[lo], x[lo], w[0], R[hi], x[hi], w[1])
+        last = self._recent.get(p)
+        if last is not None and self._allowance[p] == 0.0:
+            gap = last[0] - _moved(frames, last[1], self._radii[lo], self._radii[hi])
+            if gap - _BOUND_SLACK >= self.margin:
+                return False
+        d = self._signed_distance(i, j)
+        self._recent[p] = (d, frames)
+        return d < self.margin
 
     def _collide_callback(self, o1, o2, _data) -> bool:
         result = fcl.CollisionResult()

@@ -476,6 +476,64 @@ def test_pair_bounds_never_exceed_fcl_distances(z1_model):
         assert np.any(bounds.lower[:, others] > 0.0)  # the motion bounds are not vacuous
 
 
+@pytest.fixture(scope="module")
+def ur5_model(tmp_path_factory) -> CollisionModel:
+    """A composed dual UR5: meshes and a box only (no cylinder), margin 13.5 mm.
+
+    Its start pose below has several pairs 13.9-15 mm apart: they are measured at
+    every state and decide where a sequence first comes closer than the margin.
+    """
+    from reactionless_pin.compose import compose_dual_arm
+
+    path = compose_dual_arm("ur5", out=tmp_path_factory.mktemp("ur5") / "dual_ur5.urdf")
+    robot = SpaceRobot.from_urdf(path)
+    return CollisionModel.from_robot(robot, margin=0.0135, package_dirs=package_dirs())
+
+
+def test_first_collision_is_the_first_state_that_is_not_free_on_meshes(ur5_model, monkeypatch):
+    """Skipping pairs whose motion bound keeps them beyond the margin changes no answer.
+
+    Coarse paths to random poses, and a fine path (0.1 mm steps) across each
+    first collision, where a bound too high by 0.1 mm skips the pair
+    that comes closer than the margin.
+    """
+    model = ur5_model
+    arm = np.array([0.0, -1.0, 1.4, -0.4, 1.2, 0.0])
+    start = np.concatenate([arm, arm])
+    com = model.robot.com_offset(start)
+    measured = {"sequence": 0, "states": 0}
+    signed_distance = CollisionModel._signed_distance
+    counting = None
+
+    def count(self, i, j, d=None):
+        measured[counting] += 1
+        return signed_distance(self, i, j, d)
+
+    def first_not_free(thetas: np.ndarray) -> int | None:
+        nonlocal counting
+        counting = "states"
+        return next((k for k, theta in enumerate(thetas) if not model.is_free(theta, com)), None)
+
+    def first_collision(thetas: np.ndarray) -> int | None:
+        nonlocal counting
+        counting = "sequence"
+        return model.first_collision(thetas, com)
+
+    monkeypatch.setattr(CollisionModel, "_signed_distance", count)
+    rng = np.random.default_rng(8)
+    crossings = 0
+    for _ in range(7):
+        thetas = start + np.linspace(0.0, 1.0, 60)[:, None] * rng.normal(0.0, 0.6, 12)
+        k = first_not_free(thetas)
+        assert first_collision(thetas) == k
+        if k:
+            fine = np.linspace(thetas[k - 1], thetas[k], 40)
+            assert first_collision(fine) == first_not_free(fine)
+            crossings += 1
+    assert crossings == 2  # both outcomes occur
+    assert measured["sequence"] < measured["states"], measured  # and pairs were skipped
+
+
 def test_is_free_agrees_with_clearance_and_exact_planar_geometry(robot):
     """300 random states: the fast path, the distance query and exact geometry agree.
 
