@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import importlib.util
+import json
+import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
+sys.path.insert(0, str(BENCHMARKS))
 
 import compare_ompl as bench  # noqa: E402
 
@@ -74,30 +78,67 @@ def test_acceleration_step_keeps_reactionless(planar_robot, planar_limits):
     assert np.linalg.norm(R @ w1) <= ROUND_OFF * np.linalg.norm(R) * np.linalg.norm(w1)
 
 
+#: The OMPL runs of the smoke tests, in a child interpreter: OMPL's nanobind
+#: bindings report leaked instances on stderr at exit (the Python callbacks of a
+#: SimpleSetup and its SpaceInformation refer to each other through C++), which
+#: would end every test run. The child writes the rows as JSON to a file (OMPL
+#: logs to stdout); its stderr is checked to hold nothing but that report.
+_OMPL_RUNS = """
+import json, pathlib, sys
+sys.path.insert(0, sys.argv[1])
+import numpy as np
+import compare_ompl as bench
+
+table1 = bench.load_problem("planar_table1")
+setup = bench.build_setup(table1, "RRT")
+out = {
+    "root_goal_distance": setup.goal.distanceGoal(setup.root),
+    "start_distance": float(np.abs(table1.capture.theta - table1.start).max()),
+    "rrt": bench.run_ompl(table1, "RRT", seed=0, budget=0.3, control="jerk"),
+    "sst": bench.run_ompl(table1, "SST", seed=0, budget=0.3, control="jerk"),
+}
+# A goal region that reaches to within 0.03 rad of the root: RRT solves it in a
+# few hundred nodes, and the re-check walks the interpolated path knot by knot.
+bench.GOAL_TOLERANCE = 2.07
+out["exact"] = bench.run_ompl(table1, "RRT", seed=1, budget=5.0, control="jerk")
+pathlib.Path(sys.argv[2]).write_text(json.dumps(out, default=lambda value: value.item()))
+"""
+
+#: What nanobind writes to stderr when a module's objects outlive the interpreter.
+_LEAK_REPORT = ("nanobind: ", " - ", "See https://nanobind.readthedocs.io")
+
+
 @pytest.fixture(scope="module")
-def table1():
-    pytest.importorskip("ompl")
-    return bench.load_problem("planar_table1")
+def ompl_runs(tmp_path_factory) -> dict:
+    if importlib.util.find_spec("ompl") is None:
+        pytest.skip("ompl is not installed (a benchmark-only dependency)")
+    out = tmp_path_factory.mktemp("ompl") / "runs.json"
+    proc = subprocess.run(
+        [sys.executable, "-c", _OMPL_RUNS, str(BENCHMARKS), str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+    other = [line for line in proc.stderr.splitlines() if not line.startswith(_LEAK_REPORT)]
+    assert other == [], proc.stderr
+    return json.loads(out.read_text())
 
 
-def test_short_ompl_runs_are_recorded(table1):
-    setup = bench.build_setup(table1, "RRT")
+def test_short_ompl_runs_are_recorded(ompl_runs):
     # The root is the capture state: its goal distance is its joint distance to the
     # start (the capture velocity, |θ̇| < 0.02 rad/s, is smaller).
-    expected = np.abs(table1.capture.theta - table1.start).max()
-    assert setup.goal.distanceGoal(setup.root) == pytest.approx(expected, rel=1e-12)
-    row = bench.run_ompl(table1, "RRT", seed=0, budget=0.3, control="jerk")
+    expected = ompl_runs["start_distance"]
+    assert ompl_runs["root_goal_distance"] == pytest.approx(expected, rel=1e-12)
+    row = ompl_runs["rrt"]
     assert row["constructible"] and row["nodes"] >= 1
     assert row["ok"] == (row["status"] == "Exact solution")
-    sst = bench.run_ompl(table1, "SST", seed=0, budget=0.3, control="jerk")
+    sst = ompl_runs["sst"]
     assert sst["constructible"] or sst["why"]
 
 
-def test_exact_ompl_solutions_pass_the_recheck(table1, monkeypatch):
-    # A goal region that reaches to within 0.03 rad of the root: RRT solves it in a
-    # few hundred nodes, and the re-check walks the interpolated path knot by knot.
-    monkeypatch.setattr(bench, "GOAL_TOLERANCE", 2.07)
-    row = bench.run_ompl(table1, "RRT", seed=1, budget=5.0, control="jerk")
+def test_exact_ompl_solutions_pass_the_recheck(ompl_runs):
+    row = ompl_runs["exact"]
     assert row["ok"], row
     check = row["verify"]
     assert check["knots"] > 2
