@@ -8,7 +8,7 @@ from __future__ import annotations
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-ORDER = ["plan.md", "toppra.md", "ompl.md", "batch.md"]
+ORDER = ["plan.md", "clearance.md", "toppra.md", "ompl.md", "batch.md"]
 
 
 def main() -> None:

@@ -568,6 +568,13 @@ class CollisionModel:
         that cannot be closer. States are searched in blocks of
         :data:`_BLOCK`, in order, each starting from the minimum so far.
 
+        Precision: :meth:`clearance` may hand fcl the two objects of a pair in
+        the other order, which changes a distance by round-off, or, for a pair
+        with a cylinder (GJK), by up to GJK's tolerance. A pair with a cylinder
+        is skipped on a motion bound only if fcl's GJK distance where it was
+        measured over-estimated the true one by less than
+        :data:`_GJK_ALLOWANCE`.
+
         Args:
             thetas: Finite joint coordinates (N, n), N ≥ 1, e.g. every sample of
                 a trajectory.
