@@ -32,12 +32,25 @@ margin a collision query on every shape grown by margin/2 (a superset of the
 shape's margin/2 neighbourhood), where only the pairs that touch are measured,
 stopping at the first one closer than the margin.
 
+Sequences of states (an edge's sub-steps, a trajectory's samples) reuse what was
+measured at other states of the sequence through conservative lower bounds on
+each pair's distance (:class:`_PairBounds`: a bounding ball per element, and
+how far either element can have moved relative to the other since the pair
+was measured). Bounds only decide which pairs need not be measured; every
+reported distance is fcl's. :meth:`CollisionModel.first_collision` skips a
+pair without a cylinder whose bound proves it beyond the margin (the same
+answers as :meth:`CollisionModel.is_free` at every state);
+:meth:`CollisionModel.min_clearance` searches (pair, state) best-first by
+bound for the trajectory's minimum (the same as the smallest
+:meth:`CollisionModel.clearance`). No convex hull is used anywhere.
+
 Conventions: python-fcl quaternions are (w, x, y, z), Pinocchio's and the
 scenario's (x, y, z, w); this module hands fcl rotation *matrices* only.
 """
 
 from __future__ import annotations
 
+import heapq
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -64,6 +77,26 @@ CONTACT_DEPTH = float(np.finfo(float).eps)
 #: visited to find the deepest, so the pruning distance never drops below this.
 _PRUNE_FLOOR = 1e-12
 
+#: Slack [m] subtracted from every lower bound on a pair's distance (see
+#: :class:`_PairBounds`): it covers the round-off of the poses, of the bounds and
+#: of fcl's distances of boxes, spheres and meshes (~1e-15 m at robot scale)
+#: many times over, so that a pair is skipped only if fcl's distance could not
+#: be below the bound.
+_BOUND_SLACK = 1e-9
+
+#: States per block of :meth:`CollisionModel.min_clearance` (its poses take
+#: 96 bytes per state and element).
+_BLOCK = 4096
+
+#: Initial half-width [states] of the window a motion bound is computed on.
+_WINDOW = 16
+
+#: Allowance [m] for fcl's GJK distance of a pair with a cylinder, which stops
+#: short of convergence: it is an over-estimate (the distance of a simplex inside
+#: the Minkowski difference), by up to ~1e-4 m (see :class:`CollisionModel`).
+#: A bound built on such a measured distance is lowered by this much more.
+_GJK_ALLOWANCE = 1e-3
+
 
 @dataclass(frozen=True)
 class Clearance:
@@ -83,6 +116,18 @@ class Clearance:
 
 
 @dataclass(frozen=True)
+class SequenceClearance(Clearance):
+    """Smallest signed distance over the checked pairs of every state of a sequence.
+
+    Attributes:
+        sample: Index of the first state attaining ``distance`` (0 when no pair
+            is checked).
+    """
+
+    sample: int
+
+
+@dataclass(frozen=True)
 class _Shape:
     """The fcl geometries of one element, in its own frame.
 
@@ -97,6 +142,7 @@ class _Shape:
     kind: str  # "box" | "sphere" | "cylinder" | "mesh"
     size: np.ndarray  # box / mesh bounding box: extents; sphere: [r]; cylinder: [r, length]
     centre: np.ndarray  # centre of the mesh's bounding box; zeros for primitives
+    radius: float  # radius [m] of a ball about ``centre`` containing the shape
     collide: fcl.CollisionGeometry
     distance: fcl.CollisionGeometry
 
@@ -176,6 +222,111 @@ class _Objects:
             self.grown_manager.update()
 
 
+class _PairBounds:
+    """Lower bounds [m] on the distances of the checked pairs at a block of states.
+
+    ``lower[p, c]`` bounds pair p's distance at state c. Both bounds below hold
+    for the true distance of the shapes:
+
+    - *Balls*: element k lies in a ball of radius ``r_k`` about its ``centre``,
+      so elements i and j are at least ``|w_i - w_j| - r_i - r_j`` apart
+      (``w``: the ball centres in the world).
+    - *Motion* (after :meth:`record`): the distance of i and j depends only on
+      j's pose in i's frame, ``(Q, t) = (R_i^T R_j, R_i^T (p_j - p_i))``.
+      Moving a set so that none of its points moves more than δ changes its
+      distance to another set by at most δ. A point ``c_j + u`` (``|u| <= r_j``)
+      of j sits at ``a + Q u`` in i's frame (``a``: j's ball centre there), so
+      between states k and c it moved at most ``δ = |a_c - a_k| + ||Q_c - Q_k||_2
+      r_j``, and a pair measured at ``d_k`` at state k is at least ``d_k - δ``
+      apart at c. For rotations ``||Q_c - Q_k||_2 = ||Q_c - Q_k||_F / √2`` (the
+      singular values of ``I - Q_k^T Q_c`` are ``2 sin(φ/2)`` twice and 0). The
+      same with i moving in j's frame; the smaller δ is kept.
+
+    Each bound is lowered by :data:`_BOUND_SLACK`. fcl's distances of boxes,
+    spheres and meshes are exact to round-off; with a cylinder they are GJK's
+    over-estimates, so ``d_k`` may exceed the true distance and the motion bound
+    of such a pair is lowered by its ``allowance`` (:data:`_GJK_ALLOWANCE`),
+    while the ball bound, below the true distance, is below fcl's too. A
+    measured state's bound is ``inf``: it is never measured again.
+    """
+
+    def __init__(
+        self,
+        pairs: np.ndarray,
+        centre: np.ndarray,
+        radius: np.ndarray,
+        allowance: np.ndarray,
+        rotations: np.ndarray,
+        positions: np.ndarray,
+    ):
+        """Bounds at C states; element k at state c: ``rotations[k, c]``, ``positions[k, c]``."""
+        self._i, self._j = pairs[:, 0], pairs[:, 1]
+        self._radius, self._allowance = radius, allowance
+        self._rotations, self._positions = rotations, positions
+        self._w = positions + np.matmul(rotations, centre[:, None, :, None])[..., 0]
+        gap = np.linalg.norm(self._w[self._i] - self._w[self._j], axis=2)
+        self.lower = gap - radius[self._i, None] - radius[self._j, None] - _BOUND_SLACK
+
+    def record(self, p: int, c: int, distance: float) -> None:
+        """Pair p was measured at ``distance`` [m] at state c: raise its bounds around c.
+
+        The motion bound is computed on a window about c that grows (×4) while
+        it still raises the bounds at its edges.
+        """
+        row = self.lower[p]
+        row[c] = np.inf
+        width = _WINDOW
+        while True:
+            lo, hi = max(0, c - width), min(len(row), c + width + 1)
+            bound = self._motion_bound(p, c, distance, lo, hi)
+            grow = (lo > 0 and bound[0] > row[lo]) or (hi < len(row) and bound[-1] > row[hi - 1])
+            np.maximum(row[lo:hi], bound, out=row[lo:hi])
+            if not grow:
+                return
+            width *= 4
+
+    def _motion_bound(self, p: int, c: int, distance: float, lo: int, hi: int) -> np.ndarray:
+        """Pair p's motion bound [m] at states lo..hi-1 from its distance at state c."""
+        i, j = self._i[p], self._j[p]
+        R, x, w = self._rotations, self._positions, self._w
+        Q, a, b = _pair_frames(
+            R[i, lo:hi], x[i, lo:hi], w[i, lo:hi], R[j, lo:hi], x[j, lo:hi], w[j, lo:hi]
+        )
+        k = c - lo
+        moved = _moved((Q, a, b), (Q[k], a[k], b[k]), self._radius[i], self._radius[j])
+        bound = distance - moved - self._allowance[p] - _BOUND_SLACK
+        bound[k] = np.inf
+        return bound
+
+
+def _pair_frames(
+    Ri: np.ndarray, xi: np.ndarray, wi: np.ndarray, Rj: np.ndarray, xj: np.ndarray, wj: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Relative pose of elements i and j from their world poses (R, x) and ball centres w.
+
+    Batched over leading axes. Returns ``Q = R_i^T R_j``, ``a`` (j's ball centre
+    in i's frame) and ``b`` (i's ball centre in j's frame).
+    """
+    Q = np.matmul(np.swapaxes(Ri, -1, -2), Rj)
+    a = np.matmul((wj - xi)[..., None, :], Ri)[..., 0, :]
+    b = np.matmul((wi - xj)[..., None, :], Rj)[..., 0, :]
+    return Q, a, b
+
+
+def _moved(now: tuple, then: tuple, ri: float, rj: float) -> np.ndarray:
+    """Bound [m] on how far any point of one element moved relative to the other.
+
+    ``now`` and ``then`` are :func:`_pair_frames` of the pair at two states;
+    ``ri``, ``rj`` the radii of the elements' balls (see :class:`_PairBounds`).
+    """
+    (Q, a, b), (Q0, a0, b0) = now, then
+    turn = np.sqrt(((Q - Q0) ** 2).sum(axis=(-2, -1)) / 2.0)  # ||Q - Q0||_2
+    return np.minimum(
+        np.sqrt(((a - a0) ** 2).sum(axis=-1)) + turn * rj,
+        np.sqrt(((b - b0) ** 2).sum(axis=-1)) + turn * ri,
+    )
+
+
 class CollisionModel:
     """Collision geometry of a robot and static obstacles, with fast state queries.
 
@@ -244,6 +395,19 @@ class CollisionModel:
             for j in range(m):
                 a, b = sorted((self._geoms[i].body, self._geoms[j].body))
                 self._checked[i][j] = (a, b) in checked_bodies
+        pairs = [(i, j) for i in range(total) for j in range(i + 1, total) if self._checked[i][j]]
+        self._pairs = np.array(pairs, dtype=int).reshape(-1, 2)
+        self._pair_index = {pair: p for p, pair in enumerate(pairs)}
+        self._allowance = np.array(
+            [_GJK_ALLOWANCE if "cylinder" in (kinds[i], kinds[j]) else 0.0 for i, j in pairs]
+        )
+        self._centres = np.array([s.centre for s in shapes], dtype=float).reshape(-1, 3)
+        self._radii = np.array([s.radius for s in shapes], dtype=float)
+        # World poses of every element at the last placed state (obstacles fixed).
+        self._rotations = np.zeros((total, 3, 3))
+        self._positions = np.zeros((total, 3))
+        for k, o in enumerate(obstacles):
+            self._rotations[m + k], self._positions[m + k] = o.rotation, o.position
         self.checked_pairs = sorted(
             {
                 tuple(sorted((self.links[i], self.links[j])))
@@ -259,6 +423,8 @@ class CollisionModel:
         self._hit = False
         self._best = math.inf
         self._best_pair: tuple[int, int] | None = None
+        # Within first_collision: pair -> (distance, _pair_frames) at its last measurement.
+        self._recent: dict[int, tuple[float, tuple]] | None = None
 
     # ------------------------------------------------------------------ loading
     @classmethod
@@ -378,6 +544,53 @@ class CollisionModel:
         i, j = sorted(self._best_pair)
         return Clearance(float(self._best), (self._names[i], self._names[j]))
 
+    def min_clearance(self, thetas: np.ndarray, com: np.ndarray) -> SequenceClearance:
+        """Minimum signed distance over all checked pairs and states of a sequence.
+
+        The same value and pair as the smallest :meth:`clearance` of the states
+        (the first state attaining it; of pairs at exactly the same distance
+        either may be named), measuring only what is needed: a best-first
+        search over (pair, state) that always measures the one with the least
+        lower bound (:class:`_PairBounds`: bounding balls, and the motion since
+        the pair was measured at another state), until no bound is below the
+        smallest distance found. Every distance is fcl's, measured as
+        :meth:`clearance` measures it; the bounds only skip pairs and states
+        that cannot be closer. States are searched in blocks of
+        :data:`_BLOCK`, in order, each starting from the minimum so far.
+
+        Precision: :meth:`clearance` may hand fcl the two objects of a pair in
+        the other order, which changes a distance by round-off, or, for a pair
+        with a cylinder (GJK), by up to GJK's tolerance. A pair with a cylinder
+        is skipped on a motion bound only if fcl's GJK distance where it was
+        measured over-estimated the true one by less than
+        :data:`_GJK_ALLOWANCE`.
+
+        Args:
+            thetas: Finite joint coordinates (N, n), N ≥ 1, e.g. every sample of
+                a trajectory.
+            com: System COM (3,) [m, world], the same for every state.
+
+        Returns:
+            The clearance and the index of the state attaining it.
+
+        Raises:
+            InputError: thetas is not (N, n) with N ≥ 1 and finite, or com not (3,).
+        """
+        thetas = self._states(thetas)
+        if len(thetas) == 0 or not np.all(np.isfinite(thetas)):
+            raise InputError(
+                f"min_clearance needs at least one state and finite joint coordinates, "
+                f"got thetas of shape {thetas.shape}"
+            )
+        best: tuple[float, tuple[int, int] | None, int] = (math.inf, None, 0)
+        for start in range(0, len(thetas), _BLOCK):
+            best = self._block_min(thetas[start : start + _BLOCK], com, start, best)
+        distance, pair, sample = best
+        if pair is None:
+            return SequenceClearance(math.inf, ("", ""), 0)
+        i, j = pair
+        return SequenceClearance(float(distance), (self._names[i], self._names[j]), sample)
+
     def is_free(self, theta: np.ndarray, com: np.ndarray) -> bool:
         """Whether every checked distance is ≥ :attr:`margin` (the fast path).
 
@@ -399,6 +612,11 @@ class CollisionModel:
     def first_collision(self, thetas: np.ndarray, com: np.ndarray) -> int | None:
         """Index of the first state of a sequence that is not free, or None if all are.
 
+        The answer of :meth:`is_free` at every state; a pair measured at an
+        earlier state of the sequence is not measured again while its motion
+        bound proves it beyond the margin (pairs with a cylinder are always
+        measured: fcl's GJK distances are not exact).
+
         Args:
             thetas: Joint coordinates (N, n), e.g. every integration sub-step of
                 an edge.
@@ -407,14 +625,15 @@ class CollisionModel:
         Raises:
             InputError: thetas is not (N, n) or com not (3,).
         """
-        thetas = np.asarray(thetas, dtype=float)
-        if thetas.ndim != 2 or thetas.shape[1] != self.robot.n:
-            raise InputError(f"thetas must have shape (N, {self.robot.n}), got {thetas.shape}")
-        for k, theta in enumerate(thetas):
-            self._place(theta, com)
-            if not self._free():
-                return k
-        return None
+        self._recent = {}
+        try:
+            for k, theta in enumerate(self._states(thetas)):
+                self._place(theta, com)
+                if not self._free():
+                    return k
+            return None
+        finally:
+            self._recent = None
 
     def check_state(self, theta: np.ndarray, com: np.ndarray, what: str) -> None:
         """Raise if a given state (e.g. the start or the capture) is not free.
@@ -435,8 +654,23 @@ class CollisionModel:
         raise CollisionError(what, worst.pair, self.margin - worst.distance)
 
     # ---------------------------------------------------------------- internals
+    def _states(self, thetas: np.ndarray) -> np.ndarray:
+        thetas = np.asarray(thetas, dtype=float)
+        if thetas.ndim != 2 or thetas.shape[1] != self.robot.n:
+            raise InputError(f"thetas must have shape (N, {self.robot.n}), got {thetas.shape}")
+        return thetas
+
     def _place(self, theta: np.ndarray, com: np.ndarray) -> None:
-        """Move the robot geometry to state (θ, com): world pose = oMf[link] · offset."""
+        """Move the robot geometry to state (θ, com) and update the managers."""
+        self._poses(theta, com, self._rotations, self._positions)
+        for k in range(len(self._geoms)):
+            self._robot.move(k, self._rotations[k], self._positions[k])
+        self._robot.refit()
+
+    def _poses(
+        self, theta: np.ndarray, com: np.ndarray, rotations: np.ndarray, positions: np.ndarray
+    ) -> None:
+        """Write the world pose of each robot element at (θ, com): oMf[link] · offset."""
         theta = np.asarray(theta, dtype=float)
         com = np.asarray(com, dtype=float)
         if theta.shape != (self.robot.n,) or com.shape != (3,):
@@ -449,8 +683,48 @@ class CollisionModel:
         oMf = self._data.oMf
         for k, g in enumerate(self._geoms):
             M = oMf[g.frame] * g.offset
-            self._robot.move(k, M.rotation, M.translation)
-        self._robot.refit()
+            rotations[k], positions[k] = M.rotation, M.translation
+
+    def _block_min(
+        self,
+        thetas: np.ndarray,
+        com: np.ndarray,
+        start: int,
+        best: tuple[float, tuple[int, int] | None, int],
+    ) -> tuple[float, tuple[int, int] | None, int]:
+        """Fold the states ``start, start + 1, ...`` into ``best`` = (distance, pair, state).
+
+        Leaves the robot's fcl objects at mixed states: every other query
+        places them first.
+        """
+        count, m = len(thetas), len(self._geoms)
+        rotations = np.broadcast_to(self._rotations, (count, *self._rotations.shape)).copy()
+        positions = np.broadcast_to(self._positions, (count, *self._positions.shape)).copy()
+        for c, theta in enumerate(thetas):
+            self._poses(theta, com, rotations[c], positions[c])
+        rotations = np.ascontiguousarray(rotations.transpose(1, 0, 2, 3))  # element-major
+        positions = np.ascontiguousarray(positions.transpose(1, 0, 2))
+        bounds = _PairBounds(
+            self._pairs, self._centres, self._radii, self._allowance, rotations, positions
+        )
+        heap = [(float(row.min()), p) for p, row in enumerate(bounds.lower)]
+        heapq.heapify(heap)
+        distance, pair, sample = best
+        while heap:
+            bound, p = heapq.heappop(heap)
+            if bound > 0.0 and bound >= distance:
+                break  # the least bound: nothing left can be closer
+            c = int(np.argmin(bounds.lower[p]))
+            i, j = (int(k) for k in self._pairs[p])
+            for k in (i, j):
+                if k < m:
+                    self._robot.move(k, rotations[k, c], positions[k, c])
+            d = self._measure(i, j)
+            bounds.record(p, c, d)
+            if d < distance or (d == distance and start + c < sample):
+                distance, pair, sample = d, (i, j), start + c
+            heapq.heappush(heap, (float(bounds.lower[p].min()), p))
+        return distance, pair, sample
 
     def _free(self) -> bool:
         self._hit = False
@@ -480,6 +754,13 @@ class CollisionModel:
             d = fcl.distance(self._distance[i], self._distance[j], self._distance_request)
         return max(d, 0.0)
 
+    def _measure(self, i: int, j: int) -> float:
+        """Signed distance [m] of elements i and j as :meth:`clearance`'s callback measures it."""
+        d = None
+        if not self._refine[i][j]:
+            d = fcl.distance(self._collide[i], self._collide[j], self._distance_request)
+        return self._signed_distance(i, j, d)
+
     def _distance_callback(self, o1, o2, _data) -> tuple[bool, float]:
         # The distance query identifies the objects (python-fcl hands over wrappers).
         result = fcl.DistanceResult()
@@ -496,9 +777,34 @@ class CollisionModel:
         if fcl.collide(o1, o2, self._collision_request, result):  # grown shapes touch
             contact = result.contacts[0]
             i, j = self._index[id(contact.o1)], self._index[id(contact.o2)]
-            if self._checked[i][j] and self._signed_distance(i, j) < self.margin:
+            if self._checked[i][j] and self._closer_than_margin(i, j):
                 self._hit = True
         return self._hit
+
+    def _closer_than_margin(self, i: int, j: int) -> bool:
+        """Whether elements i and j are closer than the margin at the placed state.
+
+        Within :meth:`first_collision` (``_recent`` not None) a pair without a
+        cylinder that was measured at an earlier state of the sequence is not
+        measured again while its motion bound (:class:`_PairBounds`) still
+        proves it at least the margin apart: fcl's distances of such pairs are
+        exact to round-off, so the answer is the one measuring would give.
+        """
+        if self._recent is None:
+            return self._signed_distance(i, j) < self.margin
+        p = self._pair_index[min(i, j), max(i, j)]
+        lo, hi = self._pairs[p]
+        R, x = self._rotations, self._positions
+        w = x[[lo, hi]] + np.matmul(R[[lo, hi]], self._centres[[lo, hi], :, None])[..., 0]
+        frames = _pair_frames(R[lo], x[lo], w[0], R[hi], x[hi], w[1])
+        last = self._recent.get(p)
+        if last is not None and self._allowance[p] == 0.0:
+            gap = last[0] - _moved(frames, last[1], self._radii[lo], self._radii[hi])
+            if gap - _BOUND_SLACK >= self.margin:
+                return False
+        d = self._signed_distance(i, j)
+        self._recent[p] = (d, frames)
+        return d < self.margin
 
     def _collide_callback(self, o1, o2, _data) -> bool:
         result = fcl.CollisionResult()
@@ -553,7 +859,9 @@ def _urdf_shape(
         vertices = np.asarray(mesh.vertices, dtype=float) * np.asarray(scale, dtype=float)
         bvh = _bvh(vertices, np.asarray(mesh.faces))
         low, high = vertices.min(axis=0), vertices.max(axis=0)
-        return _Shape("mesh", high - low, (low + high) / 2, bvh, bvh)
+        centre = (low + high) / 2
+        radius = float(np.linalg.norm(vertices - centre, axis=1).max())
+        return _Shape("mesh", high - low, centre, radius, bvh, bvh)
     raise RobotError(
         urdf_path.name,
         f"link {link!r} has a <collision> without box, cylinder, sphere or mesh; add a geometry "
@@ -566,9 +874,13 @@ def _primitive(kind: str, size: np.ndarray) -> _Shape:
     if kind == "box":  # primitive for collisions, triangles for distances
         triangles = trimesh.creation.box(extents=size)
         distance = _bvh(triangles.vertices, triangles.faces)
-        return _Shape(kind, size, np.zeros(3), fcl.Box(*size), distance)
-    primitive = fcl.Sphere(size[0]) if kind == "sphere" else fcl.Cylinder(*size)
-    return _Shape(kind, size, np.zeros(3), primitive, primitive)
+        radius = float(np.linalg.norm(size)) / 2
+        return _Shape(kind, size, np.zeros(3), radius, fcl.Box(*size), distance)
+    if kind == "sphere":
+        primitive, radius = fcl.Sphere(size[0]), float(size[0])
+    else:
+        primitive, radius = fcl.Cylinder(*size), math.hypot(size[0], size[1] / 2)
+    return _Shape(kind, size, np.zeros(3), radius, primitive, primitive)
 
 
 def _resolve_mesh(filename: str, link: str, urdf_path: Path, roots: Sequence[Path]) -> Path:

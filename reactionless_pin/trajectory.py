@@ -330,7 +330,7 @@ class Trajectory:
     def _worst_clearance(self, robot, collision):
         """The smallest clearance over the samples (a ``Clearance``: distance [m], pair)."""
         com = self.com(robot)
-        return min((collision.clearance(th, com) for th in self.q), key=lambda c: c.distance)
+        return collision.min_clearance(self.q, com)
 
     def base_angular_velocity(self, robot) -> np.ndarray:
         """Base angular velocity (N, 3) [rad/s, base frame] from the CRBA momentum equations."""
