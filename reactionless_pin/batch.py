@@ -7,6 +7,7 @@ runs them locally on a :class:`concurrent.futures.ProcessPoolExecutor` or on a
 Dask distributed cluster and yields one flat record per job as it finishes,
 :func:`results_table` orders the records into a pandas table, :func:`write_table`
 writes it atomically (parquet or CSV). ``reactionless batch`` (:func:`register`)
+(:mod:`reactionless_pin.cli.batch`)
 is all of it on the command line.
 
 A job never aborts the batch: any exception inside it is recorded with its
@@ -31,7 +32,6 @@ import itertools
 import multiprocessing
 import os
 import re
-import sys
 import time
 from collections import Counter
 from collections.abc import Callable, Iterator, Sequence
@@ -677,104 +677,3 @@ def summary(df) -> str:
             f"{first['reason']}"
         )
     return "\n".join(lines)
-
-
-# ------------------------------------------------------------------ command line
-def _positive_int(text: str) -> int:
-    import argparse
-
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
-
-
-def cmd_batch(args) -> int:
-    """``reactionless batch``: exit code 0 when the batch ran, whatever its jobs did.
-
-    Raises:
-        InputError: Bad seeds, sweep, scenario, output path or scheduler (exit code 2).
-    """
-    seeds = parse_seeds(args.seeds)
-    out = check_out(args.out)
-    sweep = load_sweep(args.sweep) if args.sweep else None
-    jobs = make_jobs(args.scenarios, seeds, sweep=sweep, traj_dir=args.traj_dir)
-    bar = None
-    if not args.quiet and sys.stderr.isatty():
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(jobs), unit="job", file=sys.stderr, dynamic_ncols=True)
-    failed = 0
-
-    def update(record: dict[str, Any]) -> None:
-        nonlocal failed
-        failed += not record["success"]
-        bar.set_postfix_str(f"{failed} failed", refresh=False)
-        bar.update(1)
-
-    try:
-        df = run_batch(
-            jobs,
-            workers=args.workers,
-            scheduler=args.scheduler,
-            on_result=update if bar is not None else None,
-        )
-    finally:
-        if bar is not None:
-            bar.close()
-    write_table(df, out)
-    print(summary(df))
-    print(f"wrote {out}")
-    return 0
-
-
-def register(subparsers) -> None:
-    """Add the ``batch`` command to the ``reactionless`` argument parser.
-
-    Args:
-        subparsers: The object returned by ``ArgumentParser.add_subparsers``.
-    """
-    p = subparsers.add_parser(
-        "batch",
-        help="plan many jobs (scenarios x seeds x sweep) on a process pool or a Dask cluster",
-        description=(
-            "Plan every scenario with every seed (and every combination of a parameter sweep) "
-            "on a local process pool, or on a Dask distributed cluster with --scheduler. One "
-            "row per job goes to the table (parquet, or CSV for a .csv --out), sorted by "
-            "scenario, sweep index and seed; a failed job is recorded with its reason and "
-            "never stops the others. Exit code 0 when the batch ran, 2 for bad input."
-        ),
-    )
-    p.add_argument("scenarios", nargs="+", metavar="SCENARIO", help="files or built-in names")
-    p.add_argument("--seeds", required=True, help="seeds: 7, 0-19, 0,3,5 or mixes (0-4,10)")
-    where = p.add_mutually_exclusive_group()
-    where.add_argument(
-        "--workers",
-        type=_positive_int,
-        default=None,
-        metavar="N",
-        help="local worker processes (default: the cores available)",
-    )
-    where.add_argument(
-        "--scheduler",
-        metavar="ADDRESS",
-        help="run on the Dask cluster of this scheduler (tcp://host:8786)",
-    )
-    p.add_argument(
-        "--sweep",
-        type=Path,
-        metavar="TOML",
-        help='parameter sweep: [sweep] "planner.goal_bias" = [0.3, 1.0] (cartesian product)',
-    )
-    p.add_argument("--out", required=True, type=Path, help="results table (.parquet or .csv)")
-    p.add_argument(
-        "--traj-dir",
-        type=Path,
-        metavar="DIR",
-        help="save every trajectory here (created; shared with the cluster's workers)",
-    )
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=cmd_batch)

@@ -8,7 +8,7 @@ allowed. The command line maps :class:`InputError` subclasses to exit code 2 and
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 
 
 class ReactionlessError(Exception):
@@ -180,6 +180,20 @@ class TrajectoryFileError(InputError):
         super().__init__(f"{where} {why}")
 
 
+class OutputNotEmpty(InputError):
+    """An output folder already holds something, which a new result would mix with.
+
+    Attributes:
+        path: The output path.
+        what: What is there, e.g. ``"a folder with files"``.
+    """
+
+    def __init__(self, path: str | object, what: str):
+        self.path = str(path)
+        self.what = what
+        super().__init__(f"{self.path} is {what}; give a new or empty folder, or remove it first")
+
+
 class PlanningFailed(SolverError):
     """The planner stopped before connecting the capture state to the start.
 
@@ -220,6 +234,27 @@ class UnsafeTrajectory(SolverError):
             f"({' / '.join(self.pair)}), below the margin {self.margin:g} m; nothing was written "
             f"(retimed samples lie between the planned knots: retime to another duration, or "
             f"move the obstacle)"
+        )
+
+
+class LimitsExceeded(SolverError):
+    """A computed trajectory fails the independent check of its limits.
+
+    Attributes:
+        ratios: Each limit exceeded, by name (e.g. ``"jerk (finite differences)"``),
+            with the largest ratio |value| / limit over the samples [-].
+        outside_joint_limits: Whether a sample lies outside the joint position limits.
+    """
+
+    def __init__(self, ratios: Mapping[str, float], outside_joint_limits: bool):
+        self.ratios = {name: float(ratio) for name, ratio in ratios.items()}
+        self.outside_joint_limits = bool(outside_joint_limits)
+        parts = [f"{name} {ratio:.6g} of its limit" for name, ratio in self.ratios.items()]
+        if self.outside_joint_limits:
+            parts.append("positions outside the joint limits")
+        super().__init__(
+            f"the result fails its own check: {', '.join(parts) or 'limits violated'}; nothing "
+            f"was written (retime it to a longer duration, or plan with another seed)"
         )
 
 

@@ -2,6 +2,7 @@
 
 * :func:`atomic_write`: write through a temporary file in the same folder, then
   rename, so that a failure (or Ctrl-C) leaves the old file or none, never half.
+* :func:`atomic_folder`: the same for a folder of files (a generated suite).
 * :func:`json_default` / :func:`json_default_or_text`: ``json.dumps(default=...)``
   for numpy arrays and scalars and paths (the trajectory metadata, ``--json``).
 * :func:`load_toml`: parse a TOML file, its errors mapped to the caller's
@@ -11,14 +12,16 @@
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, BinaryIO
 
 import numpy as np
 
-from .errors import InputError, ReactionlessError
+from .errors import InputError, OutputNotEmpty, ReactionlessError
 
 try:
     import tomllib
@@ -52,15 +55,53 @@ def atomic_write(
         with os.fdopen(fd, "wb") as handle:
             write(handle)
         if mode is None:  # mkstemp creates the file 0600
-            umask = os.umask(0)
-            os.umask(umask)
-            mode = 0o666 & ~umask
+            mode = 0o666 & ~_umask()
         os.chmod(tmp, mode)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+@contextmanager
+def atomic_folder(path: str | Path) -> Iterator[Path]:
+    """Fill a folder through a temporary sibling, renamed to ``path`` when the block succeeds.
+
+    The ``with`` block writes into the yielded temporary folder (``.NAME.*.tmp``
+    beside ``path``); if it raises (or is interrupted), the temporary folder is
+    removed and ``path`` is left as it was.
+
+    Args:
+        path: Destination: a folder that does not exist yet, or an empty one.
+
+    Yields:
+        The temporary folder to fill.
+
+    Raises:
+        InputError: The parent folder does not exist.
+        OutputNotEmpty: ``path`` is a file, or a folder that is not empty.
+    """
+    path = Path(path)
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError(f"output folder {parent} does not exist; create it or pick another --out")
+    if path.exists() and not (path.is_dir() and not any(path.iterdir())):
+        raise OutputNotEmpty(path, "a file" if not path.is_dir() else "a folder with files")
+    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=parent))
+    try:
+        yield tmp
+        os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp creates the folder 0700
+        os.replace(tmp, path)  # an empty folder at path is replaced
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def _umask() -> int:
+    umask = os.umask(0)
+    os.umask(umask)
+    return umask
 
 
 def json_default(obj: Any) -> Any:

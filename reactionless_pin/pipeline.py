@@ -8,7 +8,9 @@ from pathlib import Path
 
 from . import __version__
 from .capture import CaptureState, solve_capture
-from .errors import UnsafeTrajectory
+from .collision import CollisionModel
+from .errors import LimitsExceeded, UnsafeTrajectory
+from .limits import Limits
 from .planner import PlanResult, plan
 from .record import PlanRecord
 from .retime import retime_trajectory
@@ -23,7 +25,15 @@ from .scenario import (
 )
 from .trajectory import CheckReport, Trajectory
 
-__all__ = ["Outcome", "capture_state", "collision_model", "plan_scenario"]
+__all__ = [
+    "Outcome",
+    "Prepared",
+    "capture_state",
+    "collision_model",
+    "plan_scenario",
+    "prepare",
+    "verify_trajectory",
+]
 
 
 @dataclass
@@ -72,7 +82,8 @@ def plan_scenario(
         progress: Progress callback of :func:`reactionless_pin.planner.plan`.
 
     With ``[timing] duration`` the planned trajectory is retimed to arrive at
-    the capture state at exactly that time (paper Section IV).
+    the capture state at exactly that time (paper Section IV). The result must
+    pass the independent check (:func:`verify_trajectory`).
 
     Raises:
         ScenarioError: The scenario is invalid.
@@ -80,10 +91,58 @@ def plan_scenario(
         CollisionError: The start or capture configuration is in collision.
         PlanningFailed: The planner ran out of budget.
         UnsafeTrajectory: The (retimed) result comes closer to a collision than the margin.
+        LimitsExceeded: The (retimed) result exceeds a limit on its samples.
         InfeasibleDuration: ``[timing] duration`` is below the minimum reachable.
     """
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     settings = sc.planner if seed is None else replace(sc.planner, seed=seed)
+    p = prepare(sc)
+    result = plan(
+        p.robot,
+        sc.start,
+        p.capture,
+        p.limits,
+        settings=settings,
+        collision=p.collision,
+        progress=progress,
+        meta=_origin(replace(sc, planner=settings), p.robot).to_dict(),
+    )
+    trajectory = result.trajectory
+    if sc.timing.duration is not None:
+        trajectory = retime_trajectory(
+            p.robot, trajectory, sc.timing.duration, limits=p.limits
+        ).trajectory
+    report = verify_trajectory(trajectory, p.robot, limits=p.limits, collision=p.collision)
+    return Outcome(sc, p.robot, result, trajectory, report)
+
+
+@dataclass(frozen=True)
+class Prepared:
+    """What planning needs of a scenario, validated (:func:`prepare`).
+
+    Attributes:
+        robot: The robot, with the scenario's planar flag.
+        limits: Per-joint limits.
+        capture: The capture state.
+        collision: The collision model (obstacles, margin, ignored pairs).
+    """
+
+    robot: SpaceRobot
+    limits: Limits
+    capture: CaptureState
+    collision: CollisionModel
+
+
+def prepare(sc: Scenario) -> Prepared:
+    """Robot, limits, capture state and collision model of a scenario, start and capture free.
+
+    Raises:
+        ScenarioError: The scenario does not fit its robot (joints, frames).
+        RobotError: The URDF does not load.
+        CaptureUnreachable: The capture state cannot be attained.
+        LimitViolation: The start or capture state lies outside the joint limits.
+        CollisionError: The start or capture configuration is in collision.
+    """
     robot = SpaceRobot.from_urdf(sc.robot.urdf, planar=sc.robot.planar)
     validate_against(sc, robot)
     limits = limits_for(sc, robot)
@@ -91,26 +150,7 @@ def plan_scenario(
     collision = collision_model(sc, robot)
     collision.check_state(sc.start, capture.com, "start")
     collision.check_state(capture.theta, capture.com, "capture")
-    result = plan(
-        robot,
-        sc.start,
-        capture,
-        limits,
-        settings=settings,
-        collision=collision,
-        progress=progress,
-        meta=_origin(replace(sc, planner=settings), robot).to_dict(),
-    )
-    trajectory = result.trajectory
-    if sc.timing.duration is not None:
-        trajectory = retime_trajectory(
-            robot, trajectory, sc.timing.duration, limits=limits
-        ).trajectory
-    report = trajectory.check(robot, limits=limits, collision=collision)
-    if report.collision_free is False:
-        # Never hand out a colliding trajectory (e.g. a retimed sample between knots).
-        raise UnsafeTrajectory(report.min_clearance, report.clearance_pair, collision.margin)
-    return Outcome(sc, robot, result, trajectory, report)
+    return Prepared(robot, limits, capture, collision)
 
 
 def capture_state(sc: Scenario, robot: SpaceRobot) -> CaptureState:
@@ -131,6 +171,49 @@ def capture_state(sc: Scenario, robot: SpaceRobot) -> CaptureState:
         ee_velocity=cap.ee_velocity,
         joint_velocity=cap.joint_velocity,
     )
+
+
+def verify_trajectory(
+    trajectory: Trajectory,
+    robot: SpaceRobot,
+    *,
+    limits: Limits | None = None,
+    collision: CollisionModel | None = None,
+) -> CheckReport:
+    """The independent check (:meth:`Trajectory.check`), which a result must pass.
+
+    A trajectory the toolkit computed is handed out only if it passes: within
+    every limit on its samples and their finite differences, and (with a
+    collision model) no sample closer than the margin, e.g. a retimed sample
+    between the planned knots.
+
+    Args:
+        trajectory: The computed trajectory.
+        robot: Its robot.
+        limits: The limits; the trajectory's recorded ones if None.
+        collision: The collision model; clearance is not checked if None.
+
+    Returns:
+        The report (it passed).
+
+    Raises:
+        UnsafeTrajectory: A sample comes closer to a collision than the margin.
+        LimitsExceeded: A limit is exceeded (each one named with its ratio).
+        InputError: No limits given or recorded; the robot does not match.
+    """
+    report = trajectory.check(robot, limits=limits, collision=collision)
+    if report.collision_free is False:
+        raise UnsafeTrajectory(report.min_clearance, report.clearance_pair, collision.margin)
+    if not report.limits_ok:
+        ratios = {
+            "velocity": report.max_velocity_ratio,
+            "acceleration": report.max_acceleration_ratio,
+            "acceleration (finite differences)": report.max_acceleration_ratio_fd,
+            "jerk (finite differences)": report.max_jerk_ratio_fd,
+        }
+        exceeded = {name: ratio for name, ratio in ratios.items() if ratio > 1.0}
+        raise LimitsExceeded(exceeded, not report.within_joint_limits)
+    return report
 
 
 def _origin(sc: Scenario, robot: SpaceRobot) -> PlanRecord:

@@ -52,15 +52,15 @@ import numpy as np
 import pinocchio as pin
 
 from . import __version__
-from .capture import solve_capture
 from .collision import CollisionModel
 from .dynamics import joint_torques
 from .errors import InputError, ReactionlessError, SolverError
 from .files import atomic_write
 from .limits import Limits
 from .obstacles import ObstacleSpec
+from .pipeline import prepare
 from .robot import SpaceRobot
-from .scenario import collision_model, limits_for, load_scenario, validate_against
+from .scenario import collision_model, load_scenario
 from .trajectory import CheckReport, Trajectory
 
 #: Sample spacing of a witness [s] (the trajectory contract's largest spacing).
@@ -920,7 +920,8 @@ class Verification:
 def verify_problem(folder: str | Path) -> Verification:
     """Verify a problem folder from its files: the scenario is valid, the witness feasible.
 
-    Loads ``scenario.toml`` (and the URDF it names) as the planner would, and
+    Loads ``scenario.toml`` (and the URDF it names) as the planner would
+    (:func:`~reactionless_pin.pipeline.prepare`), and
     ``witness.npz``; requires: base rate ≤ ``BASE_RATE_TOL`` at every sample
     (base twist from the CRBA base block, not from the reaction matrix), every
     limit respected (finite differences, at rest before t = 0), clearance ≥ the
@@ -938,32 +939,23 @@ def verify_problem(folder: str | Path) -> Verification:
     Raises:
         ScenarioError: The scenario is invalid.
         CaptureUnreachable: The capture velocity rotates the base.
+        LimitViolation: The start or capture state lies outside the joint limits.
         CollisionError: The start or capture state is in collision.
         TrajectoryFileError: The witness file violates the contract.
     """
     folder = Path(folder)
     sc = load_scenario(folder / SCENARIO_FILE)
-    robot = SpaceRobot.from_urdf(sc.robot.urdf, planar=sc.robot.planar)
-    validate_against(sc, robot)
-    limits = limits_for(sc, robot)
-    cap = sc.capture
-    frames = list(sc.robot.end_effectors)
-    capture = solve_capture(
-        robot, sc.start, frames, joints=cap.joints, joint_velocity=cap.joint_velocity
-    )
-    collision = collision_model(sc, robot)
-    collision.check_state(sc.start, capture.com, "start")
-    collision.check_state(capture.theta, capture.com, "capture")
+    p = prepare(sc)
     witness = Trajectory.load(folder / WITNESS_FILE)
     report = witness.check(
-        robot,
-        limits=limits,
+        p.robot,
+        limits=p.limits,
         start=sc.start,
-        capture=(cap.joints, cap.joint_velocity),
-        collision=collision,
+        capture=(p.capture.theta, p.capture.theta_dot),
+        collision=p.collision,
     )
-    torque = joint_torques(robot, witness, warn=False)
-    blocked = _blocked_at(sc, robot, collision, capture.com) if sc.obstacles else None
+    torque = joint_torques(p.robot, witness, warn=False)
+    blocked = _blocked_at(sc, p.robot, p.collision, p.capture.com) if sc.obstacles else None
     checks = {
         f"base rate {report.max_base_rate:.3g} rad/s > {BASE_RATE_TOL:g}": (
             report.max_base_rate <= BASE_RATE_TOL

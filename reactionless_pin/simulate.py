@@ -36,19 +36,15 @@ by the true dynamics, and its drift measures the integration error alone.
 
 from __future__ import annotations
 
-import json
 import math
 import time
-import warnings
 from collections import deque
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-from .dynamics import EffortLimitWarning, FreeFloatingModel, joint_torques, save_torques
-from .dynamics import torques_path as default_torques_path
+from .dynamics import FreeFloatingModel
 from .errors import InputError
 from .robot import SpaceRobot
 from .trajectory import Trajectory
@@ -523,104 +519,3 @@ def simulate(
         theta_ref=refs_a,
         momentum=moms_a,
     )
-
-
-# ---------------------------------------------------------------- command line
-def register(subparsers) -> None:
-    """Add the ``simulate`` command to the ``reactionless`` argument parser.
-
-    Args:
-        subparsers: The object returned by ``ArgumentParser.add_subparsers``.
-    """
-    p = subparsers.add_parser(
-        "simulate",
-        help="fly a trajectory on the free-floating dynamics: base attitude, tracking, torques",
-        description=(
-            "Integrate the full free-floating dynamics (Pinocchio ABA, zero gravity, RK4 on the "
-            "manifold) while joint controllers track the trajectory; compute the planned joint "
-            "torques (saved beside the trajectory) and compare peaks with the URDF effort limits. "
-            "Exit code 1 if a torque exceeds an effort limit."
-        ),
-    )
-    p.add_argument("trajectory", type=Path)
-    p.add_argument("--robot", help="URDF (default: the one named in the file)")
-    p.add_argument("--controller", choices=CONTROLLERS, default="computed-torque")
-    p.add_argument(
-        "--noise",
-        type=float,
-        default=0.0,
-        metavar="STD",
-        help="std of Gaussian noise on measured joint positions [rad] and velocities [rad/s]",
-    )
-    p.add_argument("--delay", type=float, default=0.0, metavar="S", help="torque delay [s]")
-    p.add_argument("--dt", type=float, default=DEFAULT_DT, metavar="S", help="integration step [s]")
-    p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
-    p.add_argument("--kp", type=float, default=None, help="proportional gain (see Gains)")
-    p.add_argument("--kd", type=float, default=None, help="derivative gain (see Gains)")
-    p.add_argument(
-        "--feedforward", action="store_true", help="pd: add the planned inverse-dynamics torque"
-    )
-    p.add_argument(
-        "--torques-out",
-        type=Path,
-        default=None,
-        metavar="PATH",
-        help="planned torques (.npz); default: beside the trajectory, NAME_torques.npz",
-    )
-    p.add_argument("--json", action="store_true", help="print the report as JSON")
-    p.set_defaults(func=cmd_simulate)
-
-
-def cmd_simulate(args) -> int:
-    """Run ``reactionless simulate``; returns the exit code (1: an effort limit is exceeded)."""
-    traj = Trajectory.load(args.trajectory)
-    robot = traj.record.robot(args.robot, joints=traj.joint_names, where=args.trajectory)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", EffortLimitWarning)  # reported below instead
-        profile = joint_torques(robot, traj)
-    torques_file = save_torques(args.torques_out or default_torques_path(args.trajectory), profile)
-    gains = None
-    if args.kp is not None or args.kd is not None:
-        default = DEFAULT_GAINS[args.controller]
-        gains = Gains(
-            default.kp if args.kp is None else args.kp, default.kd if args.kd is None else args.kd
-        )
-    report = simulate(
-        robot,
-        traj,
-        controller=args.controller,
-        dt=args.dt,
-        noise_std=args.noise,
-        torque_delay=args.delay,
-        seed=args.seed,
-        gains=gains,
-        feedforward=args.feedforward,
-    )
-    exceeded = sorted(set(profile.exceeded) | set(report.exceeded))
-    if args.json:
-        out = {
-            "trajectory": str(args.trajectory),
-            "torques_file": str(torques_file),
-            "planned_torques": profile.to_dict(),
-            "simulation": report.to_dict(),
-            "effort_limits_exceeded": exceeded,
-        }
-        print(json.dumps(out, indent=2))
-    else:
-        print(report.format())
-        print(f"torques [N m]     planned (inverse dynamics) -> {torques_file}")
-        print(f"  {'joint':<16} {'planned':>9} {'simulated':>10} {'limit':>8} {'ratio':>6}")
-        for i, name in enumerate(profile.joint_names):
-            lim = profile.effort_limit[i]
-            peak = max(profile.peak[i], report.peak_torque[i])
-            flag = "  EXCEEDED" if peak > lim else ""
-            print(
-                f"  {name:<16} {profile.peak[i]:>9.3f} {report.peak_torque[i]:>10.3f} "
-                f"{lim:>8.3g} {peak / lim:>6.3f}{flag}"
-            )
-        if exceeded:
-            print(
-                f"WARNING: effort limits exceeded by {', '.join(exceeded)}; retime the "
-                f"trajectory to a longer duration or lower the acceleration limits"
-            )
-    return 1 if exceeded else 0

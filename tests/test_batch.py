@@ -26,12 +26,12 @@ from reactionless_pin.batch import (
     load_sweep,
     make_jobs,
     parse_seeds,
-    register,
     results_table,
     run_batch,
     run_job,
     write_table,
 )
+from reactionless_pin.cli.batch import register
 from reactionless_pin.errors import InputError, PlanningFailed, ScenarioError
 from reactionless_pin.record import PlanRecord
 from reactionless_pin.scenario import BUILTIN_SCENARIOS

@@ -7,6 +7,7 @@ import pytest
 from reactionless_pin import errors
 from reactionless_pin.errors import (
     InputError,
+    LimitsExceeded,
     LimitViolation,
     ReactionlessError,
     RobotError,
@@ -42,6 +43,16 @@ def test_unsafe_trajectory_is_a_solver_error_with_its_clearance():
     assert isinstance(exc, SolverError) and not isinstance(exc, InputError)
     assert (exc.min_clearance, exc.pair, exc.margin) == (0.004, ("link1", "ball"), 0.02)
     assert "link1 / ball" in str(exc) and "time_limit" not in str(exc)
+
+
+def test_limits_exceeded_names_each_limit_and_its_ratio():
+    exc = LimitsExceeded({"velocity": 1.25, "jerk (finite differences)": 1.5}, True)
+    assert isinstance(exc, SolverError) and not isinstance(exc, InputError)
+    assert exc.ratios == {"velocity": 1.25, "jerk (finite differences)": 1.5}
+    assert exc.outside_joint_limits is True
+    text = str(exc)
+    assert "velocity 1.25 of its limit" in text and "jerk (finite differences) 1.5" in text
+    assert "outside the joint limits" in text and "\n" not in text
 
 
 @pytest.mark.parametrize(

@@ -9,10 +9,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from reactionless_pin.cli.simulate import register
 from reactionless_pin.dynamics import FreeFloatingModel, joint_torques
 from reactionless_pin.errors import InputError
 from reactionless_pin.robot import SpaceRobot
-from reactionless_pin.simulate import DEFAULT_GAINS, Gains, Reference, register, simulate
+from reactionless_pin.simulate import DEFAULT_GAINS, Gains, Reference, simulate
 
 from .conftest import TABLE1_CAPTURE, TABLE1_START
 from .test_dynamics import H, reactionless_trajectory, smooth_trajectory

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import base64
 import re
 import signal
@@ -20,6 +19,7 @@ import pytest
 import trimesh
 import umsgpack
 
+from reactionless_pin.cli import build_parser
 from reactionless_pin.errors import FrameNotFound, InputError, TrajectoryFileError
 from reactionless_pin.extend import Extender, KnotState
 from reactionless_pin.limits import Limits
@@ -29,7 +29,6 @@ from reactionless_pin.robot import SpaceRobot
 from reactionless_pin.trajectory import Trajectory
 from reactionless_pin.viz import (
     arm_groups,
-    commands,
     configuration,
     end_effectors,
     figures,
@@ -502,9 +501,7 @@ def test_time_scaling_rejects_constants_of_another_file(planar, retimed, spatial
 
 # ----------------------------------------------------------------- commands
 def _run(argv: list[str]) -> int:
-    parser = argparse.ArgumentParser(prog="reactionless")
-    commands.register(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
+    args = build_parser().parse_args(argv)
     return args.func(args)
 
 
@@ -534,11 +531,9 @@ def test_replay_html_command(planar_path, tmp_path, capsys):
 def test_replay_command_serves_until_interrupted(planar_path):
     script = textwrap.dedent(
         f"""
-        import argparse, sys
-        from reactionless_pin.viz import commands
-        parser = argparse.ArgumentParser()
-        commands.register(parser.add_subparsers(dest="command"))
-        args = parser.parse_args(["replay", {str(planar_path)!r}])
+        import sys
+        from reactionless_pin.cli import build_parser
+        args = build_parser().parse_args(["replay", {str(planar_path)!r}])
         sys.exit(args.func(args))
         """
     )

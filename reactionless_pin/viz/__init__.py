@@ -1,10 +1,12 @@
-"""Views of a trajectory: meshcat replay, the paper's figures, and their commands.
+"""Views of a trajectory: meshcat replay and the paper's figures.
 
 * :mod:`.replay`: meshcat scene (robot, obstacles, end-effector paths, base
   frame, capture targets) with an animation, served live on 127.0.0.1 or
   written as a self-contained HTML page.
 * :mod:`.figures`: matplotlib figures of the paper (Fig. 3-10).
-* :mod:`.commands`: the ``reactionless replay`` and ``reactionless plot`` commands.
+
+``reactionless replay`` and ``reactionless plot`` (:mod:`reactionless_pin.cli`)
+call them.
 
 This module holds what both views need, without importing meshcat or matplotlib:
 the robot a file names, its end effectors and obstacles, and poses at any time.

@@ -1,0 +1,66 @@
+"""``reactionless replay TRAJ.npz [--html OUT.html] [--at T] [--open]``: meshcat in the browser.
+
+Without ``--html``, serve the replay on 127.0.0.1, print its URL and serve until
+Ctrl-C (exit 0); with ``--html``, write the self-contained page and exit.
+Errors are :class:`~reactionless_pin.errors.InputError` subclasses (a contract
+violation of the file, a robot whose joints are not the file's, a missing output
+folder): exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import time
+import webbrowser
+from pathlib import Path
+
+from .common import add_flags
+
+
+def register(subparsers) -> None:
+    """Add ``replay`` to the ``reactionless`` parser (``subparsers``: from ``add_subparsers``)."""
+    p = subparsers.add_parser("replay", help="replay a trajectory in the browser (meshcat)")
+    p.add_argument("trajectory", type=Path, help="trajectory file (.npz)")
+    p.add_argument("--robot", help="URDF or built-in robot (default: the one named in the file)")
+    p.add_argument("--html", type=Path, help="write a self-contained page instead of serving")
+    p.add_argument(
+        "--at",
+        type=float,
+        default=None,
+        metavar="T",
+        help="show the robot at time T [s], animation paused (default: play from t = 0)",
+    )
+    p.add_argument("--open", action="store_true", help="open the live replay in a browser")
+    add_flags(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Serve the replay until Ctrl-C, or write it with ``--html``; exit code 0."""
+    from ..trajectory import Trajectory
+    from ..viz import robot_for
+    from ..viz.replay import export_html, serve
+
+    traj = Trajectory.load(args.trajectory)
+    robot = robot_for(traj, args.robot)
+    if args.html is not None:
+        scene = export_html(robot, traj, args.html, at_time=args.at)
+        print(
+            f"wrote {args.html} ({scene.frames} frames at {scene.fps:g} fps, "
+            f"{traj.duration:.3f} s); open it in a browser, no server needed"
+        )
+        return 0
+    logging.getLogger("tornado.access").setLevel(logging.ERROR)  # no favicon 404 lines
+    live = serve(robot, traj, at_time=args.at)
+    try:
+        print(f"replay of {args.trajectory} at {live.url} (Ctrl-C to stop)", flush=True)
+        if args.open:
+            webbrowser.open(live.url, new=2)
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
+        print("replay stopped", flush=True)
+    finally:
+        live.close()
+    return 0
