@@ -45,13 +45,11 @@ from reactionless_pin.collision import CollisionModel  # noqa: E402
 from reactionless_pin.errors import PlanningFailed, ReactionlessError  # noqa: E402
 from reactionless_pin.knots import Step  # noqa: E402
 from reactionless_pin.limits import Limits  # noqa: E402
-from reactionless_pin.pipeline import capture_state, collision_model, plan_scenario  # noqa: E402
+from reactionless_pin.pipeline import plan_scenario, prepare  # noqa: E402
 from reactionless_pin.robot import SpaceRobot  # noqa: E402
 from reactionless_pin.scenario import (  # noqa: E402
     builtin_scenarios,
-    limits_for,
     load_scenario,
-    validate_against,
 )
 
 #: Knot spacing = OMPL propagation step [s], the planner's default h.
@@ -155,14 +153,8 @@ def load_problem(name: str) -> Problem:
             capture, start or capture in collision).
     """
     sc = load_scenario(name)
-    robot = SpaceRobot.from_urdf(sc.robot.urdf, planar=sc.robot.planar)
-    validate_against(sc, robot)
-    limits = limits_for(sc, robot)
-    capture = capture_state(sc, robot)
-    collision = collision_model(sc, robot)
-    collision.check_state(sc.start, capture.com, "start")
-    collision.check_state(capture.theta, capture.com, "capture")
-    return Problem(name, robot, limits, np.asarray(sc.start, float), capture, collision)
+    p = prepare(sc)
+    return Problem(name, p.robot, p.limits, np.asarray(sc.start, float), p.capture, p.collision)
 
 
 # --------------------------------------------------------------------------- dynamics

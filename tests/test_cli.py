@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -275,3 +277,129 @@ def test_info_warns_near_a_dynamic_singularity(tmp_path, capsys):
     info = json.loads(captured.out)
     assert not info["capture"]["near_singularity"] and captured.err == ""
     assert info["capture"]["smallest_singular_value"] > 1e-2
+
+
+# ------------------------------------------------------------ flags anywhere
+@pytest.mark.parametrize("where", ["before", "after"])
+def test_flags_before_or_after_the_verb(planned, capsys, where):
+    out, _ = planned
+    flags = ["--json", "--debug"]
+    argv = [*flags, "check", str(out)] if where == "before" else ["check", str(out), *flags]
+    assert main(argv) == 0
+    assert json.loads(capsys.readouterr().out)["limits_ok"] is True
+
+
+@pytest.mark.parametrize("where", ["before", "after"])
+def test_debug_before_or_after_the_verb_shows_the_traceback(tmp_path, where):
+    missing = str(tmp_path / "nope.npz")
+    argv = ["--debug", "check", missing] if where == "before" else ["check", missing, "--debug"]
+    proc = run_cli(*argv)
+    assert proc.returncode == 2 and "Traceback" in proc.stderr and "does not exist" in proc.stderr
+
+
+def test_quiet_before_the_verb(tmp_path, capsys):
+    out = tmp_path / "q.npz"
+    assert main(["--quiet", "--json", "plan", "planar_table1", "--out", str(out)]) == 0
+    assert json.loads(capsys.readouterr().out)["out"] == str(out)
+
+
+def test_every_verb_takes_debug_and_the_flags_its_help_lists(tmp_path):
+    """`--debug` everywhere; `--json`/`--quiet` where the top-level help says so."""
+    from reactionless_pin.cli import GLOBAL_FLAGS, VERBS, build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    for flag, text in GLOBAL_FLAGS.items():
+        listed = set(text[text.index("(") + 1 : text.index(")")].split(", ")) if "(" in text else {}
+        for verb in VERBS:
+            takes = any(f"--{flag}" in a.option_strings for a in sub.choices[verb]._actions)
+            assert takes == (flag == "debug" or verb in listed), (flag, verb)
+
+
+def test_a_flag_the_verb_does_not_take_is_a_usage_error(capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["--json", "compose", "z1", "--out", "x.urdf"])
+    assert info.value.code == 2
+    assert "--json does not apply to `reactionless compose`" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["compose", "z1", "--out", "x.urdf", "--json"])
+
+
+# --------------------------------------------------- exit codes tell the truth
+def _faster(traj: Trajectory, factor: float = 3.0) -> Trajectory:
+    """The same samples with the accelerations scaled: beyond the acceleration limit."""
+    return replace(traj, qdd=factor * traj.qdd)
+
+
+def test_plan_that_fails_its_limits_check_exits_1_and_writes_nothing(tmp_path, capsys, monkeypatch):
+    from reactionless_pin import pipeline
+
+    real_plan = pipeline.plan
+
+    def plan(*args, **kwargs):
+        result = real_plan(*args, **kwargs)
+        return replace(result, trajectory=_faster(result.trajectory))
+
+    monkeypatch.setattr(pipeline, "plan", plan)
+    out = tmp_path / "p.npz"
+    assert main(["plan", "planar_table1", "--out", str(out), "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("reactionless: error: the result fails its own")
+    assert "acceleration" in err and "of its limit" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_plan_below_the_clearance_margin_exits_1_and_writes_nothing(tmp_path, capsys, monkeypatch):
+    """The final check (not the planner's queries) finds a sample closer than the margin."""
+    from reactionless_pin import pipeline
+
+    real_verify = pipeline.verify_trajectory
+
+    def verify(trajectory, robot, *, limits=None, collision=None):
+        real_min = collision.min_clearance
+
+        def min_clearance(thetas, com):
+            return replace(real_min(thetas, com), distance=0.5 * collision.margin)
+
+        collision.min_clearance = min_clearance
+        return real_verify(trajectory, robot, limits=limits, collision=collision)
+
+    monkeypatch.setattr(pipeline, "verify_trajectory", verify)
+    out = tmp_path / "p.npz"
+    assert main(["plan", "planar_obstacle", "--out", str(out), "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "below the margin" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_retime_that_fails_its_limits_check_exits_1_and_writes_nothing(
+    planned, tmp_path, capsys, monkeypatch
+):
+    from reactionless_pin import retime
+
+    out, _ = planned
+    real_retime = retime.retime_trajectory
+
+    def retime_trajectory(*args, **kwargs):
+        result = real_retime(*args, **kwargs)
+        return replace(result, trajectory=_faster(result.trajectory))
+
+    monkeypatch.setattr(retime, "retime_trajectory", retime_trajectory)
+    target = tmp_path / "r.npz"
+    assert main(["retime", str(out), "--duration", "12", "--out", str(target)]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "acceleration" in err and "of its limit" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_retime_checks_clearance_with_the_recorded_scenario(planned, tmp_path, capsys):
+    """The recorded scenario's collision model is the check's: a 5 m margin fails it."""
+    out, _ = planned
+    traj = Trajectory.load(out)
+    table = dict(traj.record.scenario_table, collision={"margin": 5.0})
+    wide = tmp_path / "wide.npz"
+    replace(traj, record=replace(traj.record, scenario_table=table)).save(wide)
+    target = tmp_path / "r.npz"
+    assert main(["retime", str(wide), "--duration", "12", "--out", str(target)]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "below the margin 5 m" in err
+    assert not target.exists()

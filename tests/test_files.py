@@ -10,8 +10,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from reactionless_pin.errors import InputError, ScenarioError
-from reactionless_pin.files import atomic_write, json_default, json_default_or_text, load_toml
+from reactionless_pin.errors import InputError, OutputNotEmpty, ScenarioError
+from reactionless_pin.files import (
+    atomic_folder,
+    atomic_write,
+    json_default,
+    json_default_or_text,
+    load_toml,
+)
 
 
 def _mode(path: Path) -> int:
@@ -45,6 +51,45 @@ def test_atomic_write_permissions(tmp_path):
     assert _mode(default) == 0o600  # as any new file under this umask
     assert _mode(shared) == 0o644  # whatever the umask
     assert default.read_bytes() == b"a" and shared.read_bytes() == b"b"
+
+
+def test_atomic_folder_appears_whole_or_not_at_all(tmp_path):
+    previous = os.umask(0o022)
+    try:
+        with atomic_folder(tmp_path / "new") as folder:
+            assert folder.parent == tmp_path and folder.name.startswith(".new.")
+            (folder / "a").mkdir()
+            (folder / "a" / "f.txt").write_text("x")
+    finally:
+        os.umask(previous)
+    assert [p.name for p in tmp_path.iterdir()] == ["new"]
+    assert (tmp_path / "new" / "a" / "f.txt").read_text() == "x"
+    assert _mode(tmp_path / "new") == 0o755  # as any new folder under this umask
+    (tmp_path / "empty").mkdir()
+    with atomic_folder(tmp_path / "empty") as folder:
+        (folder / "g.txt").write_text("y")
+    assert [p.name for p in (tmp_path / "empty").iterdir()] == ["g.txt"]
+
+
+@pytest.mark.parametrize("error", [RuntimeError("disk full"), KeyboardInterrupt()])
+def test_atomic_folder_leaves_nothing_on_failure(tmp_path, error):
+    with pytest.raises(type(error)), atomic_folder(tmp_path / "new") as folder:
+        (folder / "half.txt").write_text("partial")
+        raise error
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_atomic_folder_refuses_what_it_would_mix_with(tmp_path):
+    (tmp_path / "full").mkdir()
+    (tmp_path / "full" / "old.txt").write_text("old")
+    (tmp_path / "file").write_text("file")
+    for name, what in (("full", "a folder with files"), ("file", "a file")):
+        with pytest.raises(OutputNotEmpty) as info, atomic_folder(tmp_path / name):
+            pass
+        assert info.value.path == str(tmp_path / name) and info.value.what == what
+    with pytest.raises(InputError, match="does not exist"), atomic_folder(tmp_path / "no" / "x"):
+        pass
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file", "full"]
 
 
 def test_json_default_encodes_numpy_and_paths():
