@@ -382,6 +382,34 @@ def simulate(
             do not match the trajectory's (naming the missing joints).
     """
     traj.match_robot(robot)
+    _check_settings(controller, dt, integrator, noise_std, torque_delay, feedforward)
+    gains = gains or DEFAULT_GAINS[controller]
+    kp = _per_joint("kp", gains.kp, robot.n)
+    kd = _per_joint("kd", gains.kd, robot.n)
+
+    started = time.perf_counter()
+    plant = _Plant(FreeFloatingModel(robot), Reference(traj), controller, kp, kd, feedforward)
+    history = _History(plant)
+    longest = _fly(plant, _Torques(plant, noise_std, torque_delay, seed), history, traj, dt)
+    elapsed = time.perf_counter() - started
+    return SimulationReport(
+        controller=controller,
+        integrator=integrator,
+        order=INTEGRATORS[integrator],
+        dt=float(longest),
+        steps=len(history.t) - 1,
+        duration=float(traj.duration),
+        noise_std=float(noise_std),
+        torque_delay=float(torque_delay),
+        seed=int(seed),
+        joint_names=list(robot.joint_names),
+        elapsed=elapsed,
+        **history.summary(),
+    )
+
+
+def _check_settings(controller, dt, integrator, noise_std, torque_delay, feedforward) -> None:
+    """Raise :class:`InputError` for an unknown controller or integrator, or a bad value."""
     if controller not in CONTROLLERS:
         raise InputError(f"unknown controller {controller!r}; choose one of {list(CONTROLLERS)}")
     if integrator not in INTEGRATORS:
@@ -393,129 +421,147 @@ def simulate(
             raise InputError(f"{name} must be finite and >= 0, got {value}")
     if feedforward and controller != "pd":
         raise InputError("feedforward applies to the pd controller only (computed-torque has it)")
-    gains = gains or DEFAULT_GAINS[controller]
-    kp = _per_joint("kp", gains.kp, robot.n)
-    kd = _per_joint("kd", gains.kd, robot.n)
 
-    started = time.perf_counter()
-    ffm = FreeFloatingModel(robot)
-    plant = _Plant(ffm, Reference(traj), controller, kp, kd, feedforward)
-    sampled = noise_std > 0 or torque_delay > 0
-    rng = np.random.default_rng(seed)
-    history: deque[tuple[float, np.ndarray]] = deque()
-    zero = np.zeros(robot.n)
 
-    q = ffm.configuration(traj.q[0], traj.base[0])
-    v = ffm.velocity(q, traj.qd[0])
-    ts, qs, vs, taus, refs, moms = [], [], [], [], [], []
-    scale_lin = scale_ang = 0.0
-    t_all = traj.t
-    longest = 0.0
+class _Torques:
+    """The torque the joints get: continuous, or sampled once per step with noise and delay.
 
-    def measured(q, v):
-        if not noise_std:
+    Without noise and delay the controller is evaluated at every RK4 stage. With
+    either, it is evaluated once per step on a noisy measurement, and the torque
+    applied during a step is the one computed ``torque_delay`` seconds earlier
+    (zero before the first one is due), held over the step.
+    """
+
+    def __init__(self, plant: _Plant, noise_std: float, torque_delay: float, seed: int):
+        self.plant = plant
+        self.noise_std = noise_std
+        self.torque_delay = torque_delay
+        self.sampled = noise_std > 0 or torque_delay > 0
+        self.rng = np.random.default_rng(seed)
+        self.history: deque[tuple[float, np.ndarray]] = deque()
+        self.zero = np.zeros(plant.idx.size)
+
+    def at_step(self, k: int, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Torque (n,) [N m] at the start of a step at time t in sample interval k."""
+        return self._held(k, t, q, v) if self.sampled else self.plant.torque(k, t, q, v)
+
+    def stages(self, k: int, t: float, h: float, tau: np.ndarray):
+        """``accel(stage, q, v)`` of :func:`_rk4_step` for the step [t, t + h] starting with tau."""
+        plant = self.plant
+        if self.sampled:
+            return lambda stage, q, v: plant.forward(q, v, tau)
+        stage_t = (t, t + 0.5 * h, t + h)
+
+        def accel(stage, q, v):
+            return plant.forward(q, v, tau if stage == 0 else plant.torque(k, stage_t[stage], q, v))
+
+        return accel
+
+    def _measured(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The state as the sensors see it: joint positions and velocities with noise."""
+        if not self.noise_std:
             return q, v
+        ffm = self.plant.ffm
+        n = self.zero.size
         dq = np.zeros(ffm.model.nv)
-        dq[ffm.idx_v] = rng.normal(0.0, noise_std, robot.n)
+        dq[ffm.idx_v] = self.rng.normal(0.0, self.noise_std, n)
         v_meas = v.copy()
-        v_meas[ffm.idx_v] += rng.normal(0.0, noise_std, robot.n)
+        v_meas[ffm.idx_v] += self.rng.normal(0.0, self.noise_std, n)
         return pin.integrate(ffm.model, q, dq), v_meas
 
-    def held_torque(k, t, q, v):
-        history.append((t, plant.torque(k, t, *measured(q, v))))
-        due = t - torque_delay + 1e-12
+    def _held(self, k: int, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Compute a torque now; apply the one computed ``torque_delay`` ago (zero before)."""
+        history = self.history
+        history.append((t, self.plant.torque(k, t, *self._measured(q, v))))
+        due = t - self.torque_delay + 1e-12
         while len(history) > 1 and history[1][0] <= due:
             history.popleft()
-        return history[0][1] if history[0][0] <= due else zero
+        return history[0][1] if history[0][0] <= due else self.zero
 
-    def record(k, t, q, v, tau):
-        nonlocal scale_lin, scale_ang
-        total, lin, ang = plant.momenta(q, v)
-        scale_lin, scale_ang = max(scale_lin, lin), max(scale_ang, ang)
-        ts.append(t)
-        qs.append(q)
-        vs.append(v)
-        taus.append(tau)
-        refs.append(plant.ref.at(k, t)[0])
-        moms.append(total)
 
+def _fly(plant: _Plant, torques: _Torques, history: _History, traj: Trajectory, dt: float):
+    """Integrate from the plan's first state to its end, recording every step.
+
+    Returns:
+        The longest step taken [s].
+    """
+    ffm, t_all = plant.ffm, traj.t
+    q = ffm.configuration(traj.q[0], traj.base[0])
+    v = ffm.velocity(q, traj.qd[0])
+    longest = 0.0
     for k in range(t_all.size - 1):
         m = max(1, math.ceil((t_all[k + 1] - t_all[k]) / dt - 1e-9))
         h = (t_all[k + 1] - t_all[k]) / m
         longest = max(longest, h)
         for i in range(m):
             t_n = t_all[k] + i * h
-            if sampled:
-                tau_n = held_torque(k, t_n, q, v)
+            tau_n = torques.at_step(k, t_n, q, v)
+            history.record(k, t_n, q, v, tau_n)
+            q, v = _rk4_step(plant, q, v, h, torques.stages(k, t_n, h, tau_n))
+    k_last, t_end = t_all.size - 2, float(t_all[-1])
+    history.record(k_last, t_end, q, v, torques.at_step(k_last, t_end, q, v))
+    return longest
 
-                def accel(stage, qs_, vs_, tau_n=tau_n):
-                    return plant.forward(qs_, vs_, tau_n)
 
-            else:
-                tau_n = plant.torque(k, t_n, q, v)
-                stage_t = (t_n, t_n + 0.5 * h, t_n + h)
+class _History:
+    """The state, torque, reference and momentum at every step, and the largest link momenta."""
 
-                def accel(stage, qs_, vs_, tau_n=tau_n, stage_t=stage_t, k=k):
-                    tau = tau_n if stage == 0 else plant.torque(k, stage_t[stage], qs_, vs_)
-                    return plant.forward(qs_, vs_, tau)
+    def __init__(self, plant: _Plant):
+        self.plant = plant
+        self.t, self.q, self.v, self.tau, self.refs, self.momenta = [], [], [], [], [], []
+        self.scale_lin = self.scale_ang = 0.0
 
-            record(k, t_n, q, v, tau_n)
-            q, v = _rk4_step(plant, q, v, h, accel)
-    k_last = t_all.size - 2
-    t_end = float(t_all[-1])
-    tau_end = held_torque(k_last, t_end, q, v) if sampled else plant.torque(k_last, t_end, q, v)
-    record(k_last, t_end, q, v, tau_end)
-    elapsed = time.perf_counter() - started
+    def record(self, k: int, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> None:
+        """Record the state (q, v) and the applied torque at time t in sample interval k."""
+        total, lin, ang = self.plant.momenta(q, v)
+        self.scale_lin, self.scale_ang = max(self.scale_lin, lin), max(self.scale_ang, ang)
+        self.t.append(t)
+        self.q.append(q)
+        self.v.append(v)
+        self.tau.append(tau)
+        self.refs.append(self.plant.ref.at(k, t)[0])
+        self.momenta.append(total)
 
-    qs_a, vs_a, taus_a = np.array(qs), np.array(vs), np.array(taus)
-    refs_a, moms_a = np.array(refs), np.array(moms)
-    errors = np.array(
-        [
-            pin.difference(ffm.model, qk, plant.reference_configuration(qk, rk))[ffm.idx_v]
-            for qk, rk in zip(qs_a, refs_a, strict=True)
-        ]
-    )
-    rot0 = pin.XYZQUATToSE3(qs_a[0, :7]).rotation
-    rot1 = pin.XYZQUATToSE3(qs_a[-1, :7]).rotation
-    turn = pin.log3(rot1 @ rot0.T)
-    peak = np.abs(taus_a).max(axis=0)
-    drift = moms_a - moms_a[0]
-    return SimulationReport(
-        controller=controller,
-        integrator=integrator,
-        order=INTEGRATORS[integrator],
-        dt=float(longest),
-        steps=len(ts) - 1,
-        duration=float(traj.duration),
-        noise_std=float(noise_std),
-        torque_delay=float(torque_delay),
-        seed=int(seed),
-        attitude_change=float(np.linalg.norm(turn)),
-        attitude_change_xyz=[float(x) for x in turn],
-        max_base_rate=float(np.linalg.norm(vs_a[:, 3:6], axis=1).max()),
-        tracking_error=float(np.abs(errors).max()),
-        tracking_error_joint=[float(x) for x in np.abs(errors).max(axis=0)],
-        joint_names=list(robot.joint_names),
-        peak_torque=[float(x) for x in peak],
-        effort_limit=[float(x) for x in ffm.effort_limit],
-        exceeded=[
-            n
-            for n, p, lim in zip(robot.joint_names, peak, ffm.effort_limit, strict=True)
-            if p > lim
-        ],
-        momentum_drift_linear=float(np.linalg.norm(drift[:, :3], axis=1).max() / scale_lin)
-        if scale_lin > 0
-        else 0.0,
-        momentum_drift_angular=float(np.linalg.norm(drift[:, 3:], axis=1).max() / scale_ang)
-        if scale_ang > 0
-        else 0.0,
-        momentum_scale_linear=scale_lin,
-        momentum_scale_angular=scale_ang,
-        elapsed=elapsed,
-        t=np.array(ts),
-        q=qs_a,
-        v=vs_a,
-        tau=taus_a,
-        theta_ref=refs_a,
-        momentum=moms_a,
-    )
+    def summary(self) -> dict:
+        """The fields of :class:`SimulationReport` that follow from the history."""
+        ffm, names = self.plant.ffm, self.plant.ffm.robot.joint_names
+        q, v, tau = np.array(self.q), np.array(self.v), np.array(self.tau)
+        refs, moms = np.array(self.refs), np.array(self.momenta)
+        errors = np.abs(
+            [
+                pin.difference(ffm.model, qk, self.plant.reference_configuration(qk, rk))[ffm.idx_v]
+                for qk, rk in zip(q, refs, strict=True)
+            ]
+        )
+        turn = pin.log3(
+            pin.XYZQUATToSE3(q[-1, :7]).rotation @ pin.XYZQUATToSE3(q[0, :7]).rotation.T
+        )
+        peak = np.abs(tau).max(axis=0)
+        drift = moms - moms[0]
+        return {
+            "attitude_change": float(np.linalg.norm(turn)),
+            "attitude_change_xyz": [float(x) for x in turn],
+            "max_base_rate": float(np.linalg.norm(v[:, 3:6], axis=1).max()),
+            "tracking_error": float(errors.max()),
+            "tracking_error_joint": [float(x) for x in errors.max(axis=0)],
+            "peak_torque": [float(x) for x in peak],
+            "effort_limit": [float(x) for x in ffm.effort_limit],
+            "exceeded": [
+                n for n, p, lim in zip(names, peak, ffm.effort_limit, strict=True) if p > lim
+            ],
+            "momentum_drift_linear": _relative(drift[:, :3], self.scale_lin),
+            "momentum_drift_angular": _relative(drift[:, 3:], self.scale_ang),
+            "momentum_scale_linear": self.scale_lin,
+            "momentum_scale_angular": self.scale_ang,
+            "t": np.array(self.t),
+            "q": q,
+            "v": v,
+            "tau": tau,
+            "theta_ref": refs,
+            "momentum": moms,
+        }
+
+
+def _relative(drift: np.ndarray, scale: float) -> float:
+    """Largest norm of the drift rows over the scale (0 when the scale is 0)."""
+    return float(np.linalg.norm(drift, axis=1).max() / scale) if scale > 0 else 0.0
