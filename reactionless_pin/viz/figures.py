@@ -190,14 +190,44 @@ def plot_configurations(
         raise InputError("a spatial robot needs a 3-D axes (projection='3d'), a planar one 2-D")
     frames = end_effectors(robot, traj) if frames is None else list(frames)
     specs = obstacles(traj) if obstacle_specs is None else list(obstacle_specs)
+    project, labels = _projection(robot)
+    _draw_obstacles(ax, specs, project, spatial)
+    for j, style, label in ((0, "--", "initial"), (-1, "-", "final")):
+        q = configuration(robot, traj.q[j], traj.base[j])
+        _draw_configuration(ax, robot, q, project, style, label)
+    paths = frame_paths(robot, traj, frames)
+    for i, name in enumerate(frames):
+        line = project(paths[:, i])
+        ax.plot(*line.T, color=f"C{(i + 2) % 10}", linewidth=1.2, label=f"{name} path")
+        ax.plot(*line[-1], "o", color=f"C{(i + 2) % 10}", markersize=5)
+    ax.set_title("Initial (dashed) and final (solid) configurations")
+    ax.set_xlabel(labels[0])
+    ax.set_ylabel(labels[1])
     if spatial:
-        project, labels = (lambda p: np.asarray(p)), ("x [m]", "y [m]", "z [m]")
+        ax.set_zlabel(labels[2])
+        _cube_view(ax)
     else:
-        e1, e2 = plane_axes(robot.plane_normal)
-        basis = np.array([e1, e2])
-        project = lambda p: np.asarray(p) @ basis.T  # noqa: E731
-        labels = tuple(_axis_label(e) for e in (e1, e2))
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.autoscale_view()
+    ax.legend(fontsize=7, loc="best")
+    return ax
 
+
+def _projection(robot: SpaceRobot):
+    """``project(points)`` onto the drawing's axes and their labels.
+
+    Spatial robot: the identity and x, y, z. Planar robot: the coordinates in
+    the plane of motion (:func:`~reactionless_pin.viz.plane_axes`).
+    """
+    if not robot.planar:
+        return (lambda p: np.asarray(p)), ("x [m]", "y [m]", "z [m]")
+    e1, e2 = plane_axes(robot.plane_normal)
+    basis = np.array([e1, e2])
+    return (lambda p: np.asarray(p) @ basis.T), tuple(_axis_label(e) for e in (e1, e2))
+
+
+def _draw_obstacles(ax: Axes, specs: Sequence[ObstacleSpec], project, spatial: bool) -> None:
+    """Each obstacle as its (projected) convex hull, with its name."""
     for obstacle in specs:
         points = project(_obstacle_points(obstacle))
         if spatial:
@@ -209,59 +239,41 @@ def plot_configurations(
             ax.add_patch(Polygon(_hull_2d(points), closed=True, **_OBSTACLE_STYLE))
         ax.text(*project(obstacle.position), obstacle.name, ha="center", fontsize=8)
 
-    for j, style, label in ((0, "--", "initial"), (-1, "-", "final")):
-        q = configuration(robot, traj.q[j], traj.base[j])
-        for k, (a, b) in enumerate(_link_segments(robot, q)):
-            ax.plot(
-                *project(np.array([a, b])).T,
-                style,
-                color="tab:blue",
-                linewidth=2,
-                marker="o",
-                markersize=3,
-                label=f"{label} configuration" if k == 0 else None,
-            )
-        outline = project(_base_points(robot, q))
-        if spatial:
-            _box_edges(ax, outline, style)
-        else:
-            ring = _hull_2d(outline)
-            ax.add_patch(
-                Polygon(
-                    ring,
-                    closed=True,
-                    fill=False,
-                    linestyle=style,
-                    edgecolor="tab:orange",
-                    linewidth=2,
-                )
-            )
 
-    paths = frame_paths(robot, traj, frames)
-    for i, name in enumerate(frames):
-        line = project(paths[:, i])
-        ax.plot(*line.T, color=f"C{(i + 2) % 10}", linewidth=1.2, label=f"{name} path")
-        ax.plot(*line[-1], "o", color=f"C{(i + 2) % 10}", markersize=5)
+def _draw_configuration(ax: Axes, robot: SpaceRobot, q: np.ndarray, project, style, label):
+    """The links of configuration q as segments, and the base as its outline."""
+    for k, (a, b) in enumerate(_link_segments(robot, q)):
+        ax.plot(
+            *project(np.array([a, b])).T,
+            style,
+            color="tab:blue",
+            linewidth=2,
+            marker="o",
+            markersize=3,
+            label=f"{label} configuration" if k == 0 else None,
+        )
+    outline = project(_base_points(robot, q))
+    if not robot.planar:
+        _box_edges(ax, outline, style)
+        return
+    ring = _hull_2d(outline)
+    ax.add_patch(
+        Polygon(ring, closed=True, fill=False, linestyle=style, edgecolor="tab:orange", linewidth=2)
+    )
 
-    ax.set_title("Initial (dashed) and final (solid) configurations")
-    ax.set_xlabel(labels[0])
-    ax.set_ylabel(labels[1])
-    if spatial:
-        ax.set_zlabel(labels[2])
-        # A cube around the data with a cubic box: equal scales on all three
-        # axes without squashing the short one ("equal" alone does).
-        lo = np.array([ax.get_xlim3d()[0], ax.get_ylim3d()[0], ax.get_zlim3d()[0]])
-        hi = np.array([ax.get_xlim3d()[1], ax.get_ylim3d()[1], ax.get_zlim3d()[1]])
-        centre, half = (lo + hi) / 2, (hi - lo).max() / 2
-        ax.set_xlim3d(centre[0] - half, centre[0] + half)
-        ax.set_ylim3d(centre[1] - half, centre[1] + half)
-        ax.set_zlim3d(centre[2] - half, centre[2] + half)
-        ax.set_box_aspect((1, 1, 1))
-    else:
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.autoscale_view()
-    ax.legend(fontsize=7, loc="best")
-    return ax
+
+def _cube_view(ax: Axes) -> None:
+    """A cube around the data with a cubic box: equal scales on all three axes.
+
+    (``set_aspect("equal")`` alone squashes the short axis.)
+    """
+    lo = np.array([ax.get_xlim3d()[0], ax.get_ylim3d()[0], ax.get_zlim3d()[0]])
+    hi = np.array([ax.get_xlim3d()[1], ax.get_ylim3d()[1], ax.get_zlim3d()[1]])
+    centre, half = (lo + hi) / 2, (hi - lo).max() / 2
+    ax.set_xlim3d(centre[0] - half, centre[0] + half)
+    ax.set_ylim3d(centre[1] - half, centre[1] + half)
+    ax.set_zlim3d(centre[2] - half, centre[2] + half)
+    ax.set_box_aspect((1, 1, 1))
 
 
 def _axis_label(axis: np.ndarray) -> str:
@@ -506,6 +518,27 @@ def plot_time_scaling(
             files have different joints.
     """
     a, b, boundaries = scaling_constants({"a": a, "b": b, "boundaries": boundaries})
+    _check_scaling_fits(original, retimed, a, b, boundaries)
+    if axes is None:
+        fig = Figure(figsize=(14, 3.6), layout="constrained")
+        FigureCanvasAgg(fig)
+        axes = list(fig.subplots(1, 3))
+    if len(axes) != 3:
+        raise InputError(f"plot_time_scaling needs 3 axes, got {len(axes)}")
+    plot_scaling_function(a, b, boundaries, axes[0])
+    velocity = None if limits is None else limits.velocity
+    acceleration = None if limits is None else limits.acceleration
+    _plot_scaled(axes[1], original, retimed, "qd", velocity, "velocity", "θ̇ [rad/s]")
+    _plot_scaled(axes[2], original, retimed, "qdd", acceleration, "acceleration", "θ̈ [rad/s²]")
+    return list(axes)
+
+
+def _check_scaling_fits(original: Trajectory, retimed: Trajectory, a, b, boundaries) -> None:
+    """Raise :class:`InputError` unless the scaling maps ``original`` onto ``retimed``.
+
+    The joints must agree, the boundaries span the original, and the duration
+    the constants give (eq. 18) be the retimed one.
+    """
     if list(original.joint_names) != list(retimed.joint_names):
         raise InputError(
             f"the original trajectory's joints {original.joint_names} are not the retimed "
@@ -525,41 +558,27 @@ def plot_time_scaling(
             f"the scaling gives a duration of {T:.6g} s but the retimed trajectory lasts "
             f"{retimed.duration:.6g} s; the constants do not belong to this file"
         )
-    if axes is None:
-        fig = Figure(figsize=(14, 3.6), layout="constrained")
-        FigureCanvasAgg(fig)
-        axes = list(fig.subplots(1, 3))
-    if len(axes) != 3:
-        raise InputError(f"plot_time_scaling needs 3 axes, got {len(axes)}")
-    plot_scaling_function(a, b, boundaries, axes[0])
+
+
+def _plot_scaled(ax: Axes, original, retimed, key: str, bound, what: str, unit: str) -> None:
+    """One joint quantity (``qd`` or ``qdd``): original dotted, scaled solid, limits dashed."""
     colors = [f"C{i % 10}" for i in range(len(retimed.joint_names))]
-    for ax, key, bound, what, unit in (
-        (axes[1], "qd", None if limits is None else limits.velocity, "velocity", "θ̇ [rad/s]"),
-        (
-            axes[2],
-            "qdd",
-            None if limits is None else limits.acceleration,
-            "acceleration",
-            "θ̈ [rad/s²]",
-        ),
-    ):
-        for i, color in enumerate(colors):
-            ax.plot(original.t, getattr(original, key)[:, i], ":", color=color, linewidth=1)
-            ax.plot(
-                retimed.t,
-                getattr(retimed, key)[:, i],
-                "-",
-                color=color,
-                linewidth=1.2,
-                label=retimed.joint_names[i],
-            )
-        if bound is not None:
-            _limit_lines(ax, bound, colors)
-        ax.set_title(f"Joint {what}: original (dotted) vs scaled (solid)")
-        ax.set_xlabel("time [s] (t original, τ scaled)")
-        ax.set_ylabel(unit)
-        ax.legend(fontsize=7, loc="best", ncol=2)
-    return list(axes)
+    for i, color in enumerate(colors):
+        ax.plot(original.t, getattr(original, key)[:, i], ":", color=color, linewidth=1)
+        ax.plot(
+            retimed.t,
+            getattr(retimed, key)[:, i],
+            "-",
+            color=color,
+            linewidth=1.2,
+            label=retimed.joint_names[i],
+        )
+    if bound is not None:
+        _limit_lines(ax, bound, colors)
+    ax.set_title(f"Joint {what}: original (dotted) vs scaled (solid)")
+    ax.set_xlabel("time [s] (t original, τ scaled)")
+    ax.set_ylabel(unit)
+    ax.legend(fontsize=7, loc="best", ncol=2)
 
 
 # ------------------------------------------------------------------ the set

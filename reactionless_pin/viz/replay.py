@@ -264,14 +264,7 @@ def build_scene(
         FrameNotFound: An end-effector frame is not in the robot.
         RobotError: The URDF's geometry does not load.
     """
-    check_robot(robot, traj)
-    if not (np.isfinite(fps) and fps > 0):
-        raise InputError(f"fps = {fps} must be a positive number of frames per second")
-    if at_time is not None and not 0.0 <= at_time <= traj.duration:
-        raise InputError(
-            f"time {at_time} s is outside the trajectory [0, {traj.duration:.6g}] s; "
-            f"pick one inside"
-        )
+    _check_scene_request(robot, traj, fps, at_time)
     frames = end_effectors(robot, traj) if frames is None else list(frames)
     for f in frames:
         robot.frame_id(f)
@@ -281,24 +274,9 @@ def build_scene(
     viz = MeshcatVisualizer(robot.model, None, geometry)
     viz.initViewer(viewer=vis)
     viz.loadViewerModel(rootNodeName="robot")
-
-    for obstacle in specs:
-        obj, intrinsic = _obstacle_object(obstacle)
-        node = vis["obstacles"][obstacle.name]
-        node.set_object(obj, mg.MeshPhongMaterial(color=0xCC3333, opacity=0.6, transparent=True))
-        node.set_transform(_homogeneous(obstacle_rotation(obstacle), obstacle.position) @ intrinsic)
-
+    _draw_obstacles(vis, specs)
     paths = frame_paths(robot, traj, frames)
-    for i, name in enumerate(frames):
-        color = _PATH_COLORS[i % len(_PATH_COLORS)]
-        vis["paths"][name].set_object(
-            mg.Line(
-                mg.PointsGeometry(paths[:, i].T.astype(np.float32)),
-                mg.LineBasicMaterial(color=color, linewidth=2),
-            )
-        )
-        vis["targets"][name].set_object(mg.Sphere(TARGET_RADIUS), mg.MeshPhongMaterial(color=color))
-        vis["targets"][name].set_transform(_homogeneous(np.eye(3), paths[-1, i]))
+    _draw_paths_and_targets(vis, frames, paths)
     radius = _radius(traj, paths, specs)
     vis["base_frame"].set_object(mg.triad(0.3 * radius))
 
@@ -321,6 +299,41 @@ def build_scene(
         duration=traj.duration,
         at_time=shown,
     )
+
+
+def _check_scene_request(robot: SpaceRobot, traj: Trajectory, fps: float, at_time) -> None:
+    """Raise :class:`InputError` for another robot's file, fps ≤ 0 or a time outside the file."""
+    check_robot(robot, traj)
+    if not (np.isfinite(fps) and fps > 0):
+        raise InputError(f"fps = {fps} must be a positive number of frames per second")
+    if at_time is not None and not 0.0 <= at_time <= traj.duration:
+        raise InputError(
+            f"time {at_time} s is outside the trajectory [0, {traj.duration:.6g}] s; "
+            f"pick one inside"
+        )
+
+
+def _draw_obstacles(vis: meshcat.Visualizer, specs: Sequence[ObstacleSpec]) -> None:
+    """Each obstacle as a translucent red solid at its pose, under ``obstacles/<name>``."""
+    for obstacle in specs:
+        obj, intrinsic = _obstacle_object(obstacle)
+        node = vis["obstacles"][obstacle.name]
+        node.set_object(obj, mg.MeshPhongMaterial(color=0xCC3333, opacity=0.6, transparent=True))
+        node.set_transform(_homogeneous(obstacle_rotation(obstacle), obstacle.position) @ intrinsic)
+
+
+def _draw_paths_and_targets(vis: meshcat.Visualizer, frames: Sequence[str], paths) -> None:
+    """Each end effector's path (``paths/<frame>``) and a sphere at its end (``targets/...``)."""
+    for i, name in enumerate(frames):
+        color = _PATH_COLORS[i % len(_PATH_COLORS)]
+        vis["paths"][name].set_object(
+            mg.Line(
+                mg.PointsGeometry(paths[:, i].T.astype(np.float32)),
+                mg.LineBasicMaterial(color=color, linewidth=2),
+            )
+        )
+        vis["targets"][name].set_object(mg.Sphere(TARGET_RADIUS), mg.MeshPhongMaterial(color=color))
+        vis["targets"][name].set_transform(_homogeneous(np.eye(3), paths[-1, i]))
 
 
 def _animation(vis, viz, robot, traj, times, fps) -> Animation:
