@@ -162,15 +162,7 @@ def solve_capture_configuration(
     """
     positions = np.asarray(positions, float).reshape(len(frames), 3)
     com = start_com(robot, start)
-    rows = robot.task_rows()
-    rots = None
-    if orientations is not None:
-        # (qx, qy, qz, qw) as a 4-vector: Pinocchio's coefficient order. (The
-        # four-scalar constructor would take (w, x, y, z).)
-        rots = [
-            pin.Quaternion(np.asarray(o, float).reshape(4, 1)).normalized().matrix()
-            for o in orientations
-        ]
+    rots = None if orientations is None else _rotations(orientations)
     if robot.planar:
         start_pos = robot.frame_positions(start, frames, com=com)
         off = np.abs((positions - start_pos) @ robot.plane_normal)
@@ -182,29 +174,9 @@ def solve_capture_configuration(
     lo = np.where(np.isfinite(robot.lower), robot.lower, -np.inf)
     hi = np.where(np.isfinite(robot.upper), robot.upper, np.inf)
     theta = np.clip(np.asarray(start, float).copy(), lo, hi)
-
-    def residual_and_jacobian(th):
-        err, jac = [], []
-        pos = robot.frame_positions(th, frames, com=com)
-        for J, p, target in zip(
-            robot.reactionless_jacobians(th, frames), pos, positions, strict=True
-        ):
-            err.append(rows @ (target - p))
-            jac.append(rows @ J)
-        if rots is not None:
-            current = robot.frame_rotations(th, frames)
-            for Jw, Rc, Rt in zip(robot.angular_jacobians(th, frames), current, rots, strict=True):
-                e = pin.log3(Rt @ Rc.T)
-                if robot.planar:
-                    err.append(np.atleast_1d(robot.plane_normal @ e))
-                    jac.append((robot.plane_normal @ Jw)[None, :])
-                else:
-                    err.append(e)
-                    jac.append(Jw)
-        return np.concatenate(err), np.vstack(jac)
-
+    pose = _PoseError(robot, frames, positions, rots, com)
     for _ in range(max_iterations):
-        err, J = residual_and_jacobian(theta)
+        err, J = pose(theta)
         if np.abs(err).max() < _POSITION_TOL:
             break
         J_pinv = np.linalg.pinv(J, rcond=1e-8)
@@ -214,9 +186,9 @@ def solve_capture_configuration(
         if norm > 0.3:  # trust region [rad]: keeps Gauss-Newton on one solution branch
             step *= 0.3 / norm
         theta = np.clip(theta + step, lo, hi)
-    err, _ = residual_and_jacobian(theta)
+    err, _ = pose(theta)
     if np.abs(err).max() >= _POSITION_TOL * 10:
-        d = rows.shape[0]
+        d = pose.rows.shape[0]
         per = [np.linalg.norm(err[i * d : (i + 1) * d]) for i in range(len(frames))]
         worst = int(np.argmax(per))
         raise CaptureUnreachable(
@@ -225,6 +197,55 @@ def solve_capture_configuration(
             "move the capture position closer to the robot or change its orientation",
         )
     return theta
+
+
+def _rotations(orientations: np.ndarray) -> list[np.ndarray]:
+    """Rotation matrices of unit quaternions (qx, qy, qz, qw), normalised."""
+    # (qx, qy, qz, qw) as a 4-vector: Pinocchio's coefficient order. (The
+    # four-scalar constructor would take (w, x, y, z).)
+    return [
+        pin.Quaternion(np.asarray(o, float).reshape(4, 1)).normalized().matrix()
+        for o in orientations
+    ]
+
+
+class _PoseError:
+    """End-effector pose error and its Jacobian at θ, the COM fixed (eq. 4).
+
+    Position rows are the task rows of the robot (:meth:`SpaceRobot.task_rows`,
+    the plane's for a planar robot) of ``target - p`` [m]; orientation rows,
+    when targets are given, ``log3(R_target R(θ)ᵀ)`` [rad] (its component along
+    the plane normal for a planar robot). Jacobians are the reactionless ones
+    (base position following the COM).
+    """
+
+    def __init__(self, robot, frames, positions, rotations, com):
+        self.robot, self.frames, self.positions = robot, frames, positions
+        self.rotations, self.com = rotations, com
+        self.rows = robot.task_rows()
+
+    def __call__(self, th: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(error (m,), Jacobian (m, n)) at θ [rad]."""
+        robot, rows = self.robot, self.rows
+        err, jac = [], []
+        pos = robot.frame_positions(th, self.frames, com=self.com)
+        for J, p, target in zip(
+            robot.reactionless_jacobians(th, self.frames), pos, self.positions, strict=True
+        ):
+            err.append(rows @ (target - p))
+            jac.append(rows @ J)
+        if self.rotations is not None:
+            current = robot.frame_rotations(th, self.frames)
+            angular = robot.angular_jacobians(th, self.frames)
+            for Jw, Rc, Rt in zip(angular, current, self.rotations, strict=True):
+                e = pin.log3(Rt @ Rc.T)
+                if robot.planar:
+                    err.append(np.atleast_1d(robot.plane_normal @ e))
+                    jac.append((robot.plane_normal @ Jw)[None, :])
+                else:
+                    err.append(e)
+                    jac.append(Jw)
+        return np.concatenate(err), np.vstack(jac)
 
 
 def solve_capture(

@@ -6,8 +6,7 @@ models) and one per static obstacle of the scenario. For a state (θ, COM) it
 places the robot geometry by Pinocchio forward kinematics, with the base
 position that keeps the system COM fixed (paper eq. 4, base attitude the
 identity), and queries python-fcl broadphase managers (robot against itself,
-robot against obstacles) whose callbacks skip the pairs that are not checked
-(issue 3).
+robot against obstacles) whose callbacks skip the pairs that are not checked.
 
 Checked pairs: every pair of robot links except links of the same rigid body
 (links joined by fixed joints), bodies joined by a movable joint (adjacent), and
@@ -16,16 +15,16 @@ Obstacles are never checked against each other. A state is *free* iff every
 checked distance is ≥ ``margin`` [m].
 
 Distances are signed. Separated pairs get fcl's unsigned distance, with boxes
-as 12-triangle meshes (fcl's GJK box–box distance is wrong by up to 0.2 m when
-faces are parallel, fcl issue #508, which is every other pose of a planar
-robot). Whether a pair intersects is decided by fcl's collision query on the
+as 12-triangle meshes (fcl's GJK box–box distance is wrong when faces are
+parallel, fcl issue #508, which is every other pose of a planar robot; see
+notes/collision.md). Whether a pair intersects is decided by fcl's collision query on the
 primitives (exact separating-axis test for boxes, containment included), and an
 intersecting pair gets minus its penetration depth: the contact depth fcl
 reports for two primitives (exact for boxes and spheres, a rough MPR estimate
 with a cylinder), or ``CONTACT_DEPTH`` (2.2e-16 m: depth unknown) for a pair
 involving a mesh. Either way an intersecting pair is below every margin ≥ 0.
-(fcl's signed-distance mode is not used: it errs by 3e-4 m for a sphere and its
-EPA can abort the process, fcl issues #493, #578.)
+(fcl's signed-distance mode is not used: it errs for a sphere and its EPA can
+abort the process, fcl issues #493, #578; see notes/collision.md.)
 
 The free-state test is the fast path: with no margin a collision query; with a
 margin a collision query on every shape grown by margin/2 (a superset of the
@@ -464,51 +463,11 @@ class CollisionModel:
         if not (math.isfinite(margin) and margin >= 0.0):
             raise InputError(f"collision margin must be a finite number >= 0 [m], got {margin:g}")
         urdf_path = Path(robot.urdf_path).resolve()
-        try:
-            urdf = yourdfpy.URDF.load(
-                str(urdf_path),
-                build_scene_graph=False,
-                build_collision_scene_graph=False,
-                load_meshes=False,
-                load_collision_meshes=False,
-            )
-        except Exception as exc:  # yourdfpy raises lxml, KeyError, ValueError, ...
-            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            raise RobotError(urdf_path, f"does not parse for collision: {first}") from exc
-        body = _rigid_bodies(urdf.robot)
-        adjacent = {
-            tuple(sorted((body[j.parent], body[j.child])))
-            for j in urdf.robot.joints
-            if j.type != "fixed"
-        }
-        ignored = set()
-        for pair in ignore_pairs:
-            if len(pair) != 2:
-                raise InputError(f"ignore_pairs entries are [link, link] pairs, got {pair!r}")
-            for link in pair:
-                if link not in body:
-                    raise InputError(
-                        f"ignore_pairs names {link!r}, which is not a link of {urdf_path.name}; "
-                        f"links: {', '.join(body)}"
-                    )
-            ignored.add(tuple(sorted((body[pair[0]], body[pair[1]]))))
-        n_bodies = max(body.values()) + 1
-        checked = (
-            {(a, b) for a in range(n_bodies) for b in range(a + 1, n_bodies)} - adjacent - ignored
-        )
+        urdf = _load_urdf(urdf_path)
+        body = _rigid_bodies(urdf)
+        checked = _checked_bodies(urdf, body, ignore_pairs, urdf_path.name)
         roots = [urdf_path.parent] + [Path(d).resolve() for d in package_dirs]
-        geometries = []
-        for link in urdf.robot.links:
-            if not link.collisions:
-                continue
-            if not robot.model.existFrame(link.name, pin.BODY):
-                raise RobotError(urdf_path.name, f"link {link.name!r} is not in the model")
-            frame = robot.model.getFrameId(link.name, pin.BODY)
-            for element in link.collisions:
-                shape = _urdf_shape(element.geometry, link.name, urdf_path, roots)
-                origin = np.eye(4) if element.origin is None else np.asarray(element.origin)
-                offset = pin.SE3(origin[:3, :3].copy(), origin[:3, 3].copy())
-                geometries.append(_RobotGeometry(shape, link.name, body[link.name], frame, offset))
+        geometries = _robot_geometries(robot, urdf, body, urdf_path, roots)
         parsed = [_obstacle(spec, i) for i, spec in enumerate(obstacles)]
         names = [o.name for o in parsed]
         clash = sorted({n for n in names if names.count(n) > 1} | (set(names) & set(body)))
@@ -820,6 +779,86 @@ class CollisionModel:
             f"{len(self.checked_pairs)} self pairs, {len(self.obstacle_names)} obstacles, "
             f"margin={self.margin:g} m)"
         )
+
+
+def _load_urdf(urdf_path: Path) -> yourdfpy.Robot:
+    """The URDF's robot description (yourdfpy), without meshes.
+
+    Raises:
+        RobotError: The URDF does not parse.
+    """
+    try:
+        urdf = yourdfpy.URDF.load(
+            str(urdf_path),
+            build_scene_graph=False,
+            build_collision_scene_graph=False,
+            load_meshes=False,
+            load_collision_meshes=False,
+        )
+    except Exception as exc:  # yourdfpy raises lxml, KeyError, ValueError, ...
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise RobotError(urdf_path, f"does not parse for collision: {first}") from exc
+    return urdf.robot
+
+
+def _checked_bodies(
+    urdf_robot: yourdfpy.Robot,
+    body: dict[str, int],
+    ignore_pairs: Sequence[tuple[str, str]],
+    urdf_name: str,
+) -> set[tuple[int, int]]:
+    """Pairs of rigid bodies to check: all, but those joined by a joint and the ignored ones.
+
+    Raises:
+        InputError: An ``ignore_pairs`` entry is not two links of the URDF.
+    """
+    adjacent = {
+        tuple(sorted((body[j.parent], body[j.child])))
+        for j in urdf_robot.joints
+        if j.type != "fixed"
+    }
+    ignored = set()
+    for pair in ignore_pairs:
+        if len(pair) != 2:
+            raise InputError(f"ignore_pairs entries are [link, link] pairs, got {pair!r}")
+        for link in pair:
+            if link not in body:
+                raise InputError(
+                    f"ignore_pairs names {link!r}, which is not a link of {urdf_name}; "
+                    f"links: {', '.join(body)}"
+                )
+        ignored.add(tuple(sorted((body[pair[0]], body[pair[1]]))))
+    n_bodies = max(body.values()) + 1
+    every = {(a, b) for a in range(n_bodies) for b in range(a + 1, n_bodies)}
+    return every - adjacent - ignored
+
+
+def _robot_geometries(
+    robot: SpaceRobot,
+    urdf_robot: yourdfpy.Robot,
+    body: dict[str, int],
+    urdf_path: Path,
+    roots: Sequence[Path],
+) -> list[_RobotGeometry]:
+    """Every ``<collision>`` element of the URDF as a shape on its link's frame.
+
+    Raises:
+        RobotError: A link is not in the model, an element has no geometry, or a
+            mesh is missing, unreadable or outside ``roots``.
+    """
+    geometries = []
+    for link in urdf_robot.links:
+        if not link.collisions:
+            continue
+        if not robot.model.existFrame(link.name, pin.BODY):
+            raise RobotError(urdf_path.name, f"link {link.name!r} is not in the model")
+        frame = robot.model.getFrameId(link.name, pin.BODY)
+        for element in link.collisions:
+            shape = _urdf_shape(element.geometry, link.name, urdf_path, roots)
+            origin = np.eye(4) if element.origin is None else np.asarray(element.origin)
+            offset = pin.SE3(origin[:3, :3].copy(), origin[:3, 3].copy())
+            geometries.append(_RobotGeometry(shape, link.name, body[link.name], frame, offset))
+    return geometries
 
 
 def _rigid_bodies(robot: yourdfpy.Robot) -> dict[str, int]:

@@ -79,12 +79,7 @@ def compose_dual_arm(
         RobotError: An arm's URDF cannot be composed (a mesh file is missing, no
             single root, the flange link is absent, a joint cannot be frozen at 0).
     """
-    arms = (arm, arm) if isinstance(arm, str) else tuple(arm) if isinstance(arm, Sequence) else ()
-    if len(arms) != 2:
-        raise InputError(
-            f"give one arm name or a pair of them ({', '.join(sorted(robot_data.ARMS))}), "
-            f"got {arm!r}"
-        )
+    arms = _arm_pair(arm)
     models = [robot_data.arm_model(a) for a in arms]
     size = _positive_vector(base_size)
     mass = float(base_mass)
@@ -102,17 +97,9 @@ def compose_dual_arm(
     header = ET.Comment("")
     robot.append(header)
     robot.append(_box_link("base", size, mass))
-    axis, forward = MOUNTS[mount]
     frozen = []
     for k, model in enumerate(models, start=1):
-        sign = 1.0 if k == 1 else -1.0
-        position = np.zeros(3)
-        position[axis] = sign * size[axis] / 2
-        rotation = np.zeros((3, 3))
-        rotation[forward, 0] = 1.0
-        rotation[axis, 2] = sign
-        rotation[:, 1] = np.cross(rotation[:, 2], rotation[:, 0])
-        frozen += _append_arm(robot, model, f"arm{k}_", pin.SE3(rotation, position))
+        frozen += _append_arm(robot, model, f"arm{k}_", _mount_pose(mount, k, size))
     header.text = (
         f" Composed by reactionless_pin.compose: {arms[0]} and {arms[1]} from example-robot-data "
         f"on a {size[0]:g} x {size[1]:g} x {size[2]:g} m, {mass:g} kg solid box bus (link base), "
@@ -130,6 +117,38 @@ def compose_dual_arm(
     # A URDF is meant to be shared: readable by all whatever the umask.
     atomic_write(out, lambda handle: handle.write(page), mode=0o644)
     return out
+
+
+def _arm_pair(arm: str | tuple[str, str]) -> tuple[str, str]:
+    """``(arm, arm)`` for one name, the pair itself for two.
+
+    Raises:
+        InputError: Neither one name nor two.
+    """
+    arms = (arm, arm) if isinstance(arm, str) else tuple(arm) if isinstance(arm, Sequence) else ()
+    if len(arms) != 2:
+        raise InputError(
+            f"give one arm name or a pair of them ({', '.join(sorted(robot_data.ARMS))}), "
+            f"got {arm!r}"
+        )
+    return arms
+
+
+def _mount_pose(mount: str, k: int, size: np.ndarray) -> pin.SE3:
+    """Pose of arm k's base in the bus frame: at the centre of its face, z out of it.
+
+    Arm 1 sits on the + face of the mount axis, arm 2 on the - face; the arm's
+    base x axis points along the bus's forward axis (:data:`MOUNTS`).
+    """
+    axis, forward = MOUNTS[mount]
+    sign = 1.0 if k == 1 else -1.0
+    position = np.zeros(3)
+    position[axis] = sign * size[axis] / 2
+    rotation = np.zeros((3, 3))
+    rotation[forward, 0] = 1.0
+    rotation[axis, 2] = sign
+    rotation[:, 1] = np.cross(rotation[:, 2], rotation[:, 0])
+    return pin.SE3(rotation, position)
 
 
 def _positive_vector(values: Sequence[float]) -> np.ndarray:
