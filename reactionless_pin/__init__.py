@@ -4,6 +4,26 @@ Pipeline (one direction): URDF → :class:`SpaceRobot` → capture state →
 reverse-time RRT (:func:`plan`) → exact connect (steering) → time scaling →
 :class:`Trajectory` file.
 
+The modules, in layers along that flow. A module imports only modules of its
+own layer or of an earlier one (``tests/test_layers.py`` checks every import);
+``viz`` and ``cli`` stand for their subpackages. Why flat modules and not
+subpackages: ``notes/layout.md``.
+
+=============  ===============================================================
+layer          modules
+=============  ===============================================================
+foundation     errors, files, ipopt, knots, limits, obstacles
+model          robot, robot_data, symbolic, compose, collision
+record         record, trajectory
+planning       capture, extend, steer, planner
+timing         timescale, retime
+simulation     dynamics, simulate
+scenario       scenario
+orchestration  pipeline, problems, batch
+views          viz
+entry          cli
+=============  ===============================================================
+
 The workflow in a few lines::
 
     from reactionless_pin import plan_scenario, retime_trajectory
