@@ -325,21 +325,21 @@ def test_a_flag_the_verb_does_not_take_is_a_usage_error(capsys):
 
 
 # --------------------------------------------------- exit codes tell the truth
-def _faster(traj: Trajectory, factor: float = 3.0) -> Trajectory:
-    """The same samples with the accelerations scaled: beyond the acceleration limit."""
-    return replace(traj, qdd=factor * traj.qdd)
+def _faster_result(compute):
+    """``compute`` (plan or retime), its result's accelerations tripled: beyond the limit."""
+
+    def faster(*args, **kwargs):
+        result = compute(*args, **kwargs)
+        traj = result.trajectory
+        return replace(result, trajectory=replace(traj, qdd=3.0 * traj.qdd))
+
+    return faster
 
 
 def test_plan_that_fails_its_limits_check_exits_1_and_writes_nothing(tmp_path, capsys, monkeypatch):
     from reactionless_pin import pipeline
 
-    real_plan = pipeline.plan
-
-    def plan(*args, **kwargs):
-        result = real_plan(*args, **kwargs)
-        return replace(result, trajectory=_faster(result.trajectory))
-
-    monkeypatch.setattr(pipeline, "plan", plan)
+    monkeypatch.setattr(pipeline, "plan", _faster_result(pipeline.plan))
     out = tmp_path / "p.npz"
     assert main(["plan", "planar_table1", "--out", str(out), "--quiet"]) == 1
     err = capsys.readouterr().err
@@ -377,13 +377,7 @@ def test_retime_that_fails_its_limits_check_exits_1_and_writes_nothing(
     from reactionless_pin import retime
 
     out, _ = planned
-    real_retime = retime.retime_trajectory
-
-    def retime_trajectory(*args, **kwargs):
-        result = real_retime(*args, **kwargs)
-        return replace(result, trajectory=_faster(result.trajectory))
-
-    monkeypatch.setattr(retime, "retime_trajectory", retime_trajectory)
+    monkeypatch.setattr(retime, "retime_trajectory", _faster_result(retime.retime_trajectory))
     target = tmp_path / "r.npz"
     assert main(["retime", str(out), "--duration", "12", "--out", str(target)]) == 1
     err = capsys.readouterr().err

@@ -1,10 +1,11 @@
-"""What the verb modules share: the flags, JSON output, progress bars on a terminal."""
+"""What the verb modules share: flags, the trajectory argument, JSON, progress bars."""
 
 from __future__ import annotations
 
 import argparse
 import json
 import sys
+from pathlib import Path
 from typing import Any
 
 from ..files import json_default_or_text
@@ -24,6 +25,29 @@ def add_flags(parser: argparse.ArgumentParser, *names: str) -> None:
     """
     for name in ("debug", *names):
         parser.add_argument(f"--{name}", action="store_true", help=_FLAG_HELP[name])
+
+
+def add_trajectory(parser: argparse.ArgumentParser) -> None:
+    """The trajectory file argument and ``--robot`` (a verb that reads a trajectory)."""
+    parser.add_argument("trajectory", type=Path, help="trajectory file (.npz)")
+    parser.add_argument(
+        "--robot", help="URDF or built-in robot (default: the one named in the file)"
+    )
+
+
+def load_trajectory(args: argparse.Namespace):
+    """The trajectory of ``args.trajectory`` and its robot (``--robot``, else the recorded one).
+
+    Raises:
+        TrajectoryFileError: The file violates the contract.
+        InputError: No URDF given or recorded; the robot's joints are not the file's.
+        RobotError: The URDF does not load.
+    """
+    from ..trajectory import Trajectory
+
+    traj = Trajectory.load(args.trajectory)
+    robot = traj.record.robot(args.robot, joints=traj.joint_names, where=args.trajectory)
+    return traj, robot
 
 
 def print_json(data: Any) -> None:

@@ -11,15 +11,14 @@ import argparse
 import sys
 from pathlib import Path
 
-from .common import add_flags
+from .common import add_flags, add_trajectory, load_trajectory
 
 
 def register(subparsers) -> None:
     """Add ``plot`` to the ``reactionless`` parser (``subparsers``: from ``add_subparsers``)."""
     p = subparsers.add_parser("plot", help="the paper's figures of a trajectory (matplotlib)")
-    p.add_argument("trajectory", type=Path, help="trajectory file (.npz)")
+    add_trajectory(p)
     p.add_argument("--out", required=True, type=Path, help="figure to write (.png, .pdf, .svg)")
-    p.add_argument("--robot", help="URDF or built-in robot (default: the one named in the file)")
     p.add_argument(
         "--original",
         type=Path,
@@ -31,12 +30,9 @@ def register(subparsers) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Write the figure set; exit code 0."""
-    from ..trajectory import Trajectory
-    from ..viz import robot_for
     from ..viz.figures import save_figures
 
-    traj = Trajectory.load(args.trajectory)
-    robot = robot_for(traj, args.robot)
+    traj, robot = load_trajectory(args)
     original = _original(traj, args.trajectory, args.original)
     out = save_figures(robot, traj, args.out, original=original)
     print(f"wrote {out}")

@@ -15,14 +15,13 @@ import time
 import webbrowser
 from pathlib import Path
 
-from .common import add_flags
+from .common import add_flags, add_trajectory, load_trajectory
 
 
 def register(subparsers) -> None:
     """Add ``replay`` to the ``reactionless`` parser (``subparsers``: from ``add_subparsers``)."""
     p = subparsers.add_parser("replay", help="replay a trajectory in the browser (meshcat)")
-    p.add_argument("trajectory", type=Path, help="trajectory file (.npz)")
-    p.add_argument("--robot", help="URDF or built-in robot (default: the one named in the file)")
+    add_trajectory(p)
     p.add_argument("--html", type=Path, help="write a self-contained page instead of serving")
     p.add_argument(
         "--at",
@@ -38,12 +37,9 @@ def register(subparsers) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Serve the replay until Ctrl-C, or write it with ``--html``; exit code 0."""
-    from ..trajectory import Trajectory
-    from ..viz import robot_for
     from ..viz.replay import export_html, serve
 
-    traj = Trajectory.load(args.trajectory)
-    robot = robot_for(traj, args.robot)
+    traj, robot = load_trajectory(args)
     if args.html is not None:
         scene = export_html(robot, traj, args.html, at_time=args.at)
         print(

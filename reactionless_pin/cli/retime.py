@@ -11,7 +11,7 @@ import argparse
 from pathlib import Path
 
 from . import check_interrupt
-from .common import add_flags, print_json
+from .common import add_flags, add_trajectory, load_trajectory, print_json
 
 
 def register(subparsers) -> None:
@@ -19,7 +19,7 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "retime", help="retime a trajectory to a capture time (paper Section IV)"
     )
-    p.add_argument("trajectory", type=Path)
+    add_trajectory(p)
     group = p.add_mutually_exclusive_group(required=True)
     group.add_argument("--duration", type=float, help="capture time T [s]")
     group.add_argument("--min-duration", action="store_true", help="the shortest reachable T")
@@ -30,7 +30,6 @@ def register(subparsers) -> None:
         action="store_true",
         help="bound only acceleration and velocity (the paper's program), not the jerk",
     )
-    p.add_argument("--robot", help="URDF (default: the one named in the file)")
     add_flags(p, "json")
     p.set_defaults(func=run)
 
@@ -39,10 +38,8 @@ def run(args: argparse.Namespace) -> int:
     """Retime, check, write; exit code 0 (failures raise and map to 1 or 2)."""
     from ..pipeline import verify_trajectory
     from ..retime import retime_trajectory
-    from ..trajectory import Trajectory
 
-    traj = Trajectory.load(args.trajectory)
-    robot = traj.record.robot(args.robot, joints=traj.joint_names, where=args.trajectory)
+    traj, robot = load_trajectory(args)
     result = retime_trajectory(
         robot,
         traj,

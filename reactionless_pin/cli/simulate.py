@@ -9,7 +9,7 @@ import argparse
 import warnings
 from pathlib import Path
 
-from .common import add_flags, print_json
+from .common import add_flags, add_trajectory, load_trajectory, print_json
 
 
 def register(subparsers) -> None:
@@ -26,8 +26,7 @@ def register(subparsers) -> None:
             "Exit code 1 if a torque exceeds an effort limit."
         ),
     )
-    p.add_argument("trajectory", type=Path)
-    p.add_argument("--robot", help="URDF (default: the one named in the file)")
+    add_trajectory(p)
     p.add_argument("--controller", choices=CONTROLLERS, default="computed-torque")
     p.add_argument(
         "--noise",
@@ -59,10 +58,8 @@ def run(args: argparse.Namespace) -> int:
     """Save the planned torques, simulate, report; exit code 1 if an effort limit is exceeded."""
     from ..dynamics import EffortLimitWarning, joint_torques, save_torques, torques_path
     from ..simulate import simulate
-    from ..trajectory import Trajectory
 
-    traj = Trajectory.load(args.trajectory)
-    robot = traj.record.robot(args.robot, joints=traj.joint_names, where=args.trajectory)
+    traj, robot = load_trajectory(args)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", EffortLimitWarning)  # reported below instead
         profile = joint_torques(robot, traj)
