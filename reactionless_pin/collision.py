@@ -127,6 +127,26 @@ class SequenceClearance(Clearance):
 
 
 @dataclass(frozen=True)
+class Proximity:
+    """A checked pair near the margin at one state, with its witness points.
+
+    Attributes:
+        distance: Signed distance [m] (negative: penetration).
+        pair: Names of the two elements (links or obstacle).
+        elements: Their element indices (robot geometries first, then obstacles).
+        points: World points [m] of the two elements that attain the distance (for a
+            penetrating pair: the contact point moved half the depth along the normal).
+        normal: Unit vector from the first element toward the second.
+    """
+
+    distance: float
+    pair: tuple[str, str]
+    elements: tuple[int, int]
+    points: tuple[np.ndarray, np.ndarray]
+    normal: np.ndarray
+
+
+@dataclass(frozen=True)
 class _Shape:
     """The fcl geometries of one element, in its own frame.
 
@@ -613,6 +633,97 @@ class CollisionModel:
         raise CollisionError(what, worst.pair, self.margin - worst.distance)
 
     # ---------------------------------------------------------------- internals
+    def proximities(self, theta: np.ndarray, com: np.ndarray, within: float) -> list[Proximity]:
+        """The checked pairs closer than ``within`` [m] at (θ, com), with witness points.
+
+        Candidates are the pairs whose bounding balls are closer than ``within``; each
+        is measured as :meth:`clearance` measures it, and its witness points come from
+        fcl's nearest points (or, for a penetrating pair, its contact).
+
+        Raises:
+            InputError: θ or com has the wrong shape.
+        """
+        self._place(theta, com)
+        centres = self._positions + np.matmul(self._rotations, self._centres[:, :, None])[..., 0]
+        out = []
+        for i, j in self._pairs:
+            gap = np.linalg.norm(centres[i] - centres[j]) - self._radii[i] - self._radii[j]
+            if gap >= within:
+                continue
+            d = self._measure(int(i), int(j))
+            if d < within:
+                points, normal = self._witness(int(i), int(j), d, centres)
+                names = (self._names[i], self._names[j])
+                out.append(Proximity(d, names, (int(i), int(j)), points, normal))
+        return out
+
+    def distance_gradient(self, theta: np.ndarray, com: np.ndarray, near: Proximity) -> np.ndarray:
+        """Gradient (n,) [m/rad] of a pair's distance with respect to θ at (θ, com).
+
+        ``nᵀ (J_b - J_a)`` with J the Jacobians of the witness points
+        (:meth:`SpaceRobot.point_jacobian`; zero for an obstacle) and n the normal.
+        """
+        grad = np.zeros(self.robot.n)
+        for sign, k, point in zip((-1.0, 1.0), near.elements, near.points, strict=True):
+            if k < len(self._geoms):
+                J = self.robot.point_jacobian(theta, com, self._geoms[k].frame, point)
+                grad += sign * (near.normal @ J)
+        return grad
+
+    def _witness(self, i: int, j: int, d: float, centres: np.ndarray):
+        """World witness points of elements i and j and the unit normal from i to j.
+
+        fcl reports a mesh's nearest point in the mesh's own frame when the other shape
+        is a sphere, and may report the two points in either order: the reading that
+        matches the distance and the two bounding balls is taken.
+        """
+        if d <= 0.0:
+            return self._contact_points(i, j, centres)
+        result = fcl.DistanceResult()
+        fcl.distance(self._distance[i], self._distance[j], _NEAREST, result)
+        reported = [np.asarray(x, dtype=float) for x in result.nearest_points]
+        best, best_cost = None, math.inf
+        for first, second in (reported, reported[::-1]):
+            for a in (first, self._to_world(i, first)):
+                for b in (second, self._to_world(j, second)):
+                    cost = (
+                        abs(np.linalg.norm(b - a) - d)
+                        + self._outside(i, a, centres)
+                        + (self._outside(j, b, centres))
+                    )
+                    if cost < best_cost:
+                        best, best_cost = (a, b), cost
+        a, b = best
+        gap = b - a
+        length = np.linalg.norm(gap)
+        normal = gap / length if length > 0 else _direction(centres[i], centres[j])
+        return (a, b), normal
+
+    def _contact_points(self, i: int, j: int, centres: np.ndarray):
+        """Witness points and normal of an intersecting pair from fcl's contact (primitives),
+        or from the element centres when fcl gives no contact (meshes)."""
+        result = fcl.CollisionResult()
+        fcl.collide(self._collide[i], self._collide[j], self._contact_request, result)
+        if result.contacts and not (self._mesh[i] or self._mesh[j]):
+            contact = result.contacts[0]
+            normal = np.asarray(contact.normal, dtype=float)
+            if self._index.get(id(contact.o1)) == j:
+                normal = -normal
+            if normal @ (centres[j] - centres[i]) < 0:
+                normal = -normal
+            half = 0.5 * contact.penetration_depth * normal
+            pos = np.asarray(contact.pos, dtype=float)
+            return (pos + half, pos - half), normal
+        normal = _direction(centres[i], centres[j])
+        return (centres[i], centres[j]), normal
+
+    def _to_world(self, k: int, point: np.ndarray) -> np.ndarray:
+        return self._rotations[k] @ point + self._positions[k]
+
+    def _outside(self, k: int, point: np.ndarray, centres: np.ndarray) -> float:
+        """How far [m] a point lies outside element k's bounding ball."""
+        return max(float(np.linalg.norm(point - centres[k]) - self._radii[k]), 0.0)
+
     def _states(self, thetas: np.ndarray) -> np.ndarray:
         thetas = np.asarray(thetas, dtype=float)
         if thetas.ndim != 2 or thetas.shape[1] != self.robot.n:
@@ -859,6 +970,17 @@ def _robot_geometries(
             offset = pin.SE3(origin[:3, :3].copy(), origin[:3, 3].copy())
             geometries.append(_RobotGeometry(shape, link.name, body[link.name], frame, offset))
     return geometries
+
+
+#: fcl request for the nearest points of a pair.
+_NEAREST = fcl.DistanceRequest(enable_nearest_points=True)
+
+
+def _direction(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Unit vector from a to b (x if they coincide)."""
+    gap = b - a
+    length = np.linalg.norm(gap)
+    return gap / length if length > 0 else np.array([1.0, 0.0, 0.0])
 
 
 def _rigid_bodies(robot: yourdfpy.Robot) -> dict[str, int]:

@@ -422,6 +422,26 @@ class SpaceRobot:
         """Angular velocity Jacobians (3, n) of frames, world axes, base not rotating."""
         return [J[3:, self._idx_v] for J in self._frame_jacobians(theta, frames)]
 
+    def point_jacobian(
+        self, theta: np.ndarray, com: np.ndarray, frame: int, point: np.ndarray
+    ) -> np.ndarray:
+        """Jacobian (3, n) of the world velocity of a point fixed to a frame [m/s per joint unit].
+
+        The base translates with the velocity of zero linear momentum (the COM stays at
+        ``com``) and does not rotate, as along a reactionless motion (eq. 2-3).
+
+        Args:
+            theta: Joint coordinates (n,).
+            com: System COM [m, world].
+            frame: Pinocchio frame index the point moves with.
+            point: The point's world position (3,) [m] at this state.
+        """
+        q = self.configuration(theta, self.base_position(theta, com))
+        J = pin.computeFrameJacobian(self.model, self.data, q, frame, pin.LOCAL_WORLD_ALIGNED)
+        r = np.asarray(point, dtype=float) - self.data.oMf[frame].translation
+        J_point = J[:3] - pin.skew(r) @ J[3:]
+        return J_point[:, self._idx_v] + J_point[:, :3] @ self._base_map(theta)
+
     def com_jacobian(self, theta: np.ndarray) -> np.ndarray:
         """Jacobian (3, n) of the COM offset from the base origin, base fixed."""
         return pin.jacobianCenterOfMass(self.model, self.data, self.configuration(theta))[

@@ -24,9 +24,11 @@ import trimesh
 
 from reactionless_pin.collision import CONTACT_DEPTH, Clearance, CollisionModel, _PairBounds
 from reactionless_pin.errors import CollisionError, InputError, RobotError
+from reactionless_pin.obstacles import ObstacleSpec
 from reactionless_pin.robot import SpaceRobot
 from reactionless_pin.robot_data import package_dirs
-from reactionless_pin.scenario import ObstacleSpec
+
+from .urdf_factory import OTHER_PLANAR, dual_arm_urdf
 
 TOL = 1e-6  # m, fcl's GJK distance tolerance; see the module docstring
 HALF_PI = math.pi / 2
@@ -874,3 +876,61 @@ def test_absolute_mesh_outside_every_allowed_folder_raises(tmp_path):
     # Declared as a package folder, the same file is allowed.
     model = CollisionModel.from_robot(robot, package_dirs=[tmp_path / "elsewhere"])
     assert "link1" in model.links
+
+
+# ---------------------------------------------------------------- proximities
+def _suite_like_robot(tmp_path):
+    """A planar two-arm robot with a sphere near its first arm (box links, sphere obstacle)."""
+    path = tmp_path / "near.urdf"
+    path.write_text(dual_arm_urdf(**OTHER_PLANAR))
+    robot = SpaceRobot.from_urdf(path)
+    theta = np.array([0.4, -0.9, 0.7, -0.3, 1.1, -0.6])
+    com = robot.com_offset(theta) + np.array([0.1, -0.2, 0.0])
+    tip = robot.frame_positions(theta, ["left_gripper"], com)[0]
+    sphere = ObstacleSpec("sphere", np.array([0.15]), tip + np.array([0.25, 0.1, 0.0]))
+    return robot, CollisionModel.from_robot(robot, [sphere], margin=0.02), theta, com
+
+
+def test_distance_gradients_match_finite_differences(tmp_path):
+    robot, model, theta, com = _suite_like_robot(tmp_path)
+    near = model.proximities(theta, com, within=0.6)
+    assert any("obstacle0" in p.pair for p in near) and len(near) >= 2
+    for prox in near:
+        grad = model.distance_gradient(theta, com, prox)
+        fd = np.empty(robot.n)
+        for k in range(robot.n):
+            step = np.zeros(robot.n)
+            step[k] = 1e-6
+
+            def distance(th, prox=prox):
+                (match,) = [
+                    p for p in model.proximities(th, com, 5.0) if p.elements == prox.elements
+                ]
+                return match.distance
+
+            fd[k] = (distance(theta + step) - distance(theta - step)) / 2e-6
+        # central differences of exact triangle/sphere distances: O(1e-6^2) truncation plus
+        # round-off of 1e-15 m / 1e-6 rad; 1e-6 relative leaves room for both
+        np.testing.assert_allclose(grad, fd, atol=1e-6 * max(1.0, np.abs(fd).max()))
+
+
+def test_proximity_points_attain_the_distance(tmp_path):
+    _, model, theta, com = _suite_like_robot(tmp_path)
+    for prox in model.proximities(theta, com, within=0.6):
+        a, b = prox.points
+        assert abs(np.linalg.norm(b - a) - prox.distance) <= 1e-9
+        np.testing.assert_allclose(prox.normal, (b - a) / np.linalg.norm(b - a), atol=1e-12)
+
+
+def test_penetrating_pair_has_a_separating_normal(tmp_path):
+    robot, _, theta, com = _suite_like_robot(tmp_path)
+    tip = robot.frame_positions(theta, ["left_gripper"], com)[0]
+    inside = ObstacleSpec("sphere", np.array([0.1]), tip - np.array([0.2, 0.0, 0.0]))
+    model = CollisionModel.from_robot(robot, [inside], margin=0.0)
+    near = [p for p in model.proximities(theta, com, 0.1) if "obstacle0" in p.pair]
+    assert near and all(p.distance < 0 for p in near)
+    for prox in near:
+        grad = model.distance_gradient(theta, com, prox)
+        moved = theta + 1e-3 * grad / np.linalg.norm(grad)
+        after = [p for p in model.proximities(moved, com, 1.0) if p.elements == prox.elements]
+        assert after[0].distance > prox.distance  # the gradient separates the pair

@@ -253,3 +253,24 @@ def test_bad_urdf(tmp_path, text, match):
 def test_missing_urdf_lists_builtins():
     with pytest.raises(RobotError, match="planar_dual_arm"):
         SpaceRobot.from_urdf("no_such_robot")
+
+
+def test_point_jacobian_matches_finite_differences_with_the_com_fixed():
+    """The velocity of a point on a link, the base moving so that the COM stays put."""
+    robot = SpaceRobot.from_urdf("spatial_dual_arm")
+    rng = np.random.default_rng(3)
+    theta, com = rng.uniform(-1.0, 1.0, robot.n), np.array([0.3, -0.2, 0.1])
+    frame = robot.frame_id("arm1_ee")
+    offset = np.array([0.1, -0.05, 0.2])
+
+    def world(th):
+        q = robot.configuration(th, robot.base_position(th, com))
+        pin.framesForwardKinematics(robot.model, robot.data, q)
+        placement = robot.data.oMf[frame]
+        return placement.translation + placement.rotation @ offset
+
+    J = robot.point_jacobian(theta, com, frame, world(theta))
+    steps = np.eye(robot.n) * 1e-6
+    fd = np.column_stack([(world(theta + e) - world(theta - e)) / 2e-6 for e in steps])
+    # central differences: truncation O(1e-12) on O(1) second derivatives, round-off 1e-10
+    np.testing.assert_allclose(J, fd, atol=1e-8)
