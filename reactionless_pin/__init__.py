@@ -13,9 +13,9 @@ subpackages: ``notes/layout.md``.
 layer          modules
 =============  ===============================================================
 foundation     errors, files, ipopt, knots, limits, obstacles
-model          robot, robot_data, symbolic, compose, collision
+model          robot, robot_data, symbolic, compose, collision, freefloating
 record         record, trajectory
-planning       capture, extend, steer, planner
+planning       capture, extend, steer, collocation, refine, optimize, planner
 timing         timescale, retime
 simulation     dynamics, simulate
 scenario       scenario

@@ -11,8 +11,9 @@ external force and zero initial momentum the rest of the state follows:
   ``a_b = -M_bb⁻¹ (M_bθ θ̈ + (C v)_b)``;
 * joint torques ``τ`` = the joint rows of ``RNEA(q, v, a)``.
 
-:class:`FreeFloatingModel` implements these for one state (the simulator in
-:mod:`reactionless_pin.simulate` uses it for computed-torque control);
+:class:`~reactionless_pin.freefloating.FreeFloatingModel` implements these for one
+state (the simulator in :mod:`reactionless_pin.simulate` uses it for computed-torque
+control);
 :func:`joint_torques` applies them to every sample of a :class:`Trajectory`, and
 :func:`save_torques` writes the result beside the trajectory file.
 """
@@ -24,132 +25,15 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 
 from .files import atomic_write
+from .freefloating import FreeFloatingModel, effort_limits
 from .robot import SpaceRobot
 from .trajectory import Trajectory
 
 
 class EffortLimitWarning(UserWarning):
     """A joint torque exceeds the URDF's effort limit."""
-
-
-def effort_limits(robot: SpaceRobot) -> np.ndarray:
-    """URDF effort limits (n,) [N m or N]; ``inf`` where none is given (missing, 0, not finite)."""
-    limit = np.asarray(robot.effort_limit, dtype=float)
-    return np.where(np.isfinite(limit) & (limit > 0), limit, np.inf)
-
-
-class FreeFloatingModel:
-    """Zero-gravity free-floating dynamics of a :class:`SpaceRobot`.
-
-    Holds its own copy of the robot's Pinocchio model with gravity set to zero
-    (the robot's model is left untouched) and its own data.
-
-    Args:
-        robot: The robot.
-
-    Attributes:
-        robot: The robot.
-        model: Pinocchio model, gravity zero.
-        data: Pinocchio data of :attr:`model`.
-        idx_v: Indices of the joint coordinates θ in Pinocchio's v, in θ order (n,).
-        effort_limit: |τ| bounds from the URDF (n,), see :func:`effort_limits`.
-    """
-
-    def __init__(self, robot: SpaceRobot):
-        self.robot = robot
-        self.model = pin.Model(robot.model)
-        self.model.gravity.setZero()
-        self.data = self.model.createData()
-        self.idx_v = np.array(
-            [self.model.joints[self.model.getJointId(n)].idx_v for n in robot.joint_names]
-        )
-        self.effort_limit = effort_limits(robot)
-
-    def configuration(self, theta: np.ndarray, base_pose: np.ndarray) -> np.ndarray:
-        """Pinocchio q from joint coordinates and a base pose.
-
-        Args:
-            theta: Joint coordinates (n,) [rad or m].
-            base_pose: Base position [m, world] and quaternion (qx, qy, qz, qw) (7,).
-
-        Returns:
-            q of size ``model.nq``.
-        """
-        q = self.robot.configuration(theta, base_pose[:3])
-        q[3:7] = base_pose[3:7]
-        return q
-
-    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        """Joint-space inertia matrix M(q) (nv, nv) from CRBA, symmetrized."""
-        M = pin.crba(self.model, self.data, q)
-        return np.triu(M) + np.triu(M, 1).T
-
-    def velocity(self, q: np.ndarray, theta_dot: np.ndarray) -> np.ndarray:
-        """Generalized velocity with the base twist that keeps the momentum zero.
-
-        ``v_b = -M_bb⁻¹ M_bθ θ̇`` (base twist in the base's LOCAL frame: linear
-        [m/s], angular [rad/s]).
-
-        Args:
-            q: Configuration (nq,).
-            theta_dot: Joint velocities (n,) [rad/s].
-
-        Returns:
-            v of size ``model.nv``.
-        """
-        M = self.mass_matrix(q)
-        v = np.zeros(self.model.nv)
-        v[self.idx_v] = theta_dot
-        v[:6] = -np.linalg.solve(M[:6, :6], M[:6, self.idx_v] @ theta_dot)
-        return v
-
-    def acceleration(self, q: np.ndarray, v: np.ndarray, theta_ddot: np.ndarray) -> np.ndarray:
-        """Generalized acceleration with the base acceleration of free fall.
-
-        Solves the 6 base rows of ``M a + C(q, v) v = [0; τ]`` for the base
-        acceleration given the joint accelerations: no external force acts on
-        the base, so the momentum rate is zero.
-
-        Args:
-            q: Configuration (nq,).
-            v: Velocity (nv,).
-            theta_ddot: Joint accelerations (n,) [rad/s²].
-
-        Returns:
-            a of size ``model.nv`` (base part in the LOCAL frame, [m/s², rad/s²]).
-        """
-        M = self.mass_matrix(q)
-        bias = pin.nonLinearEffects(self.model, self.data, q, v)
-        a = np.zeros(self.model.nv)
-        a[self.idx_v] = theta_ddot
-        a[:6] = -np.linalg.solve(M[:6, :6], M[:6, self.idx_v] @ theta_ddot + bias[:6])
-        return a
-
-    def generalized_forces(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
-        """RNEA ``M a + C v`` (nv,): base wrench (≈0 in free fall) and joint torques."""
-        return pin.rnea(self.model, self.data, q, v, a).copy()
-
-    def inverse_dynamics(
-        self, q: np.ndarray, theta_dot: np.ndarray, theta_ddot: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Full free-floating state and joint torques for one joint state.
-
-        Args:
-            q: Configuration (nq,).
-            theta_dot: Joint velocities (n,) [rad/s].
-            theta_ddot: Joint accelerations (n,) [rad/s²].
-
-        Returns:
-            ``(v, a, tau)``: velocity (nv,), acceleration (nv,), joint torques (n,)
-            [N m, or N for prismatic joints].
-        """
-        v = self.velocity(q, theta_dot)
-        a = self.acceleration(q, v, theta_ddot)
-        tau = self.generalized_forces(q, v, a)[self.idx_v]
-        return v, a, tau
 
 
 @dataclass

@@ -158,3 +158,22 @@ def _pairs(x, axis: int):
     if axis == 0:
         return x[:-1], x[1:]
     return x[:, :-1], x[:, 1:]
+
+
+def sample(t, theta, w, a, times):
+    """The knot model's motion at arbitrary times: constant jerk between the knots.
+
+    Args:
+        t: Knot times (N+1,) [s], increasing.
+        theta, w, a: Knots (N+1, n): θ [rad], w [rad/s], a [rad/s²].
+        times: Times (M,) [s], clamped to [t[0], t[-1]].
+
+    Returns:
+        θ, w, a at the times (M, n).
+    """
+    t = np.asarray(t, dtype=float)
+    times = np.clip(np.asarray(times, dtype=float), t[0], t[-1])
+    k = np.clip(np.searchsorted(t, times, side="right") - 1, 0, t.size - 2)
+    h = (t[k + 1] - t[k])[:, None]
+    jerk = (a[k + 1] - a[k]) / h
+    return cubic(theta[k], w[k], a[k], jerk, (times - t[k])[:, None])

@@ -44,8 +44,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from .dynamics import FreeFloatingModel
 from .errors import InputError
+from .freefloating import FreeFloatingModel
 from .robot import SpaceRobot
 from .trajectory import Trajectory
 

@@ -119,3 +119,25 @@ def test_numpy_and_casadi_defects_agree_bit_for_bit():
     for ours, theirs in zip(defects(theta, w, a, H, axis=1), function(theta, w, a), strict=True):
         assert np.abs(ours).max() > 1e-4  # perturbed: far from round-off
         np.testing.assert_array_equal(ours, np.asarray(theirs))
+
+
+def test_sample_is_the_cubic_between_knots():
+    """At the knots of the model the samples are the knots; in between, the cubic."""
+    from reactionless_pin.knots import advance, cubic, sample
+
+    rng = np.random.default_rng(7)
+    t = np.array([0.0, 0.4, 1.0, 1.3])
+    a = rng.normal(size=(4, 2))
+    theta, w = [rng.normal(size=2)], [rng.normal(size=2)]
+    for k in range(3):
+        th, v = advance(theta[-1], w[-1], a[k], a[k + 1], t[k + 1] - t[k])
+        theta.append(th)
+        w.append(v)
+    theta, w = np.array(theta), np.array(w)
+    for got, want in zip(sample(t, theta, w, a, t), (theta, w, a), strict=True):
+        np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-14)
+    inside = sample(t, theta, w, a, np.array([0.7]))
+    jerk = (a[2] - a[1]) / 0.6
+    expected = cubic(theta[1], w[1], a[1], jerk, 0.3)
+    for got, want in zip(inside, expected, strict=True):
+        np.testing.assert_allclose(got[0], want, rtol=1e-14)

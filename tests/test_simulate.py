@@ -10,8 +10,9 @@ import pinocchio as pin
 import pytest
 
 from reactionless_pin.cli.simulate import register
-from reactionless_pin.dynamics import FreeFloatingModel, joint_torques
+from reactionless_pin.dynamics import joint_torques
 from reactionless_pin.errors import InputError
+from reactionless_pin.freefloating import FreeFloatingModel
 from reactionless_pin.robot import SpaceRobot
 from reactionless_pin.simulate import DEFAULT_GAINS, Gains, Reference, simulate
 

@@ -1,0 +1,297 @@
+"""The collocation NLP of the whole-motion optimization: the knot model with a free duration.
+
+N segments of durations H_k = τ T_ref Δs_k, with Σ Δs_k = 1 (the grid, a parameter), a
+reference duration T_ref and the duration scale τ a variable (T = τ T_ref). The knots
+(θ_k, w_k, a_k) are physical [rad, rad/s, rad/s²]; the knot model
+(:mod:`reactionless_pin.knots`) is written with H_k multiplied through, so every row
+is polynomial in τ:
+
+    θ_{k+1} - θ_k - H_k w_k - H_k² (a_k/3 + a_{k+1}/6) = 0
+    w_{k+1} - w_k - H_k (a_k + a_{k+1})/2 = 0
+    R(θ_k) w_k = 0                                                      (eq. 2)
+    |w_k| ≤ v,  |a_k| ≤ a_max,  lower ≤ θ_k ≤ upper          (variable bounds; eq. 9)
+    |a_{k+1} - a_k| ≤ j H_k                                             (eq. 10)
+    ±(Ā_i(θ̄_k) a_k + c_i(θ̄_k, w̄_k)) ≤ τ_i                              (joint torques)
+    ∇d(θ̄)ᵀ θ(σ) ≥ margin - d(θ̄) + ∇d(θ̄)ᵀ θ̄(σ)                         (clearance)
+
+Knot 0 is the start at rest (θ_s, 0, 0) and knot N the capture state (θ_c, θ̇_c, a_N),
+so both ends hold exactly. The torques τ = Ā θ̈ + c of the free-floating robot and
+the signed distances d are linearised at a reference motion θ̄ and passed as
+parameters: E torque rows per knot and K clearance rows per segment, θ(σ) the
+segment's cubic at the fraction σ, linear in the segment's knots for a given τ.
+The objective is τ plus a small multiple of the squared jerk.
+
+Only R w is nonlinear in a knot's own variables; its Jacobian and Hessian come from
+one small SX block per knot scattered into place (as in :mod:`reactionless_pin.steer`),
+the rest (polynomial in τ) from SX functions of the whole vector.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from .ipopt import nlpsol
+from .steer import _block_diagonal, _Deadline
+from .symbolic import SymbolicRobot
+
+#: IPOPT options: the duration is the objective, so optimality matters, but feasibility
+#: is what is verified afterwards.
+IPOPT_OPTIONS = {
+    "ipopt.print_level": 0,
+    "ipopt.sb": "yes",
+    "print_time": False,
+    "ipopt.bound_relax_factor": 0.0,
+    "ipopt.mu_strategy": "adaptive",
+    "ipopt.tol": 1e-6,
+    "ipopt.acceptable_tol": 1e-4,
+    "ipopt.constr_viol_tol": 1e-9,
+    "ipopt.max_iter": 150,
+}
+
+#: Coefficients per clearance row: gradient (n), the weights (c0, c1, c2, c3) of θ_k,
+#: τ w_k, τ² a_k, τ² a_{k+1} in θ(σ), and the right-hand side.
+CLEARANCE_EXTRA = 5
+#: Coefficients per torque row: γ (n), β and the cap.
+TORQUE_EXTRA = 2
+
+
+class ParameterLayout:
+    """Names, sizes and order of the NLP's parameter vector."""
+
+    def __init__(self, n: int, N: int, E: int, K: int):
+        self.n, self.N, self.E, self.K = n, N, E, K
+        self.sizes = {
+            "start": n,
+            "theta_end": n,
+            "w_end": n,
+            "t_ref": 1,
+            "spacing": N,
+            "jerk": n,
+            "jerk_weight": n * N,
+            "smoothness": 1,
+            "torque": N * E * (n + TORQUE_EXTRA),
+            "clearance": N * K * (n + CLEARANCE_EXTRA),
+        }
+        self.size = sum(self.sizes.values())
+
+    def split(self, P) -> dict:
+        """The parameter vector cut into named (and reshaped) pieces."""
+        out, offset = {}, 0
+        for name, size in self.sizes.items():
+            out[name] = P[offset : offset + size]
+            offset += size
+        n, N = self.n, self.N
+        out["spacing"] = ca.reshape(out["spacing"], 1, N)
+        out["jerk_weight"] = ca.reshape(out["jerk_weight"], n, N)
+        out["torque"] = ca.reshape(out["torque"], n + TORQUE_EXTRA, N * self.E)
+        out["clearance"] = ca.reshape(out["clearance"], n + CLEARANCE_EXTRA, N * self.K)
+        return out
+
+    def pack(self, values: dict) -> np.ndarray:
+        """The parameter vector from arrays; row tables are (rows, coefficients), matrices
+        (n, N) are packed column-major."""
+        parts = []
+        for name, size in self.sizes.items():
+            value = np.asarray(values[name], dtype=float)
+            parts.append(value.T.ravel() if name == "jerk_weight" else value.ravel())
+            if parts[-1].size != size:
+                raise ValueError(f"parameter {name}: {parts[-1].size} values, expected {size}")
+        return np.concatenate(parts)
+
+
+class MotionNLP:
+    """IPOPT on N segments with E torque rows per knot and K clearance rows per segment.
+
+    Built once per (robot, N, E, K) and solved many times.
+
+    Attributes:
+        layout: The parameter layout.
+        nx: Number of variables, x = [τ; (θ_k, w_k, a_k), k = 1..N-1; a_N].
+        lbg, ubg: Constraint bounds.
+        constraints, objective: Functions (x, p) → g and f.
+        jacobian, hessian: The assembled derivatives IPOPT uses (``nlp_jac_g``,
+            ``nlp_hess_l``).
+        deadline: The IPOPT iteration callback; set its ``deadline`` before a solve.
+    """
+
+    def __init__(self, sym: SymbolicRobot, N: int, E: int, K: int):
+        n, m = sym.n, (1 if sym.robot.planar else 3)
+        self.N, self.n, self.E, self.K = N, n, E, K
+        self.nx = 1 + 3 * n * (N - 1) + n
+        self.layout = ParameterLayout(n, N, E, K)
+        self.first = 2 * n * N  # the R w rows follow the model rows
+        rest = _RestFunctions(self.layout, self.nx, self.first, m * (N - 1))
+        self.lbg, self.ubg = rest.lbg, rest.ubg
+        X, P = ca.MX.sym("x", self.nx), ca.MX.sym("p", self.layout.size)
+        knots = knot_matrices(X, self.layout.split(P), n, N, ca.MX)
+        jac_g, hess_lag, g = _derivatives(sym, X, P, rest, knots, self.first)
+        self.constraints = ca.Function("g", [X, P], [g])
+        self.jacobian, self.hessian = jac_g, hess_lag
+        self.objective = rest.objective
+        self.deadline = _Deadline(self.nx, g.shape[0], P.shape[0])
+        options = {
+            **IPOPT_OPTIONS,
+            "jac_g": jac_g,
+            "hess_lag": hess_lag,
+            "iteration_callback": self.deadline,
+        }
+        nlp = {"x": X, "p": P, "f": rest.objective(X, P), "g": g}
+        self.solver = nlpsol("motion", nlp, options)
+
+    def pack(self, tau: float, knots: np.ndarray) -> np.ndarray:
+        """Variables from τ and knots (N+1, 3n)."""
+        return np.concatenate([[tau], knots[1:-1].ravel(), knots[-1, 2 * self.n :]])
+
+    def unpack(self, x: np.ndarray, start, theta_end, w_end) -> tuple[float, np.ndarray]:
+        """τ and the knots (N+1, 3n) of a variable vector."""
+        n, N = self.n, self.N
+        inner = x[1 : 1 + 3 * n * (N - 1)].reshape(N - 1, 3 * n)
+        first = np.concatenate([start, np.zeros(2 * n)])
+        last = np.concatenate([theta_end, w_end, x[1 + 3 * n * (N - 1) :]])
+        return float(x[0]), np.vstack([first, inner, last])
+
+    def bounds(self, knot_lower, knot_upper, tau_range) -> tuple[np.ndarray, np.ndarray]:
+        """lbx, ubx from the interior knots' bounds (N-1, 3n), the last acceleration's
+        (taken from the interior acceleration bounds) and τ's range."""
+        n = self.n
+        lbx = np.concatenate([[tau_range[0]], knot_lower.ravel(), knot_lower[0, 2 * n :]])
+        ubx = np.concatenate([[tau_range[1]], knot_upper.ravel(), knot_upper[0, 2 * n :]])
+        return lbx, ubx
+
+
+def knot_matrices(X, par: dict, n: int, N: int, kind):
+    """Θ, W, A (n, N+1) and τ from the variables and the parameters."""
+    tau = X[0]
+    inner = ca.reshape(X[1 : 1 + 3 * n * (N - 1)], 3 * n, N - 1)
+    Th = ca.horzcat(par["start"], inner[:n, :], par["theta_end"])
+    W = ca.horzcat(kind.zeros(n), inner[n : 2 * n, :], par["w_end"])
+    A = ca.horzcat(kind.zeros(n), inner[2 * n :, :], X[1 + 3 * n * (N - 1) :])
+    return Th, W, A, tau
+
+
+class _RestFunctions:
+    """SX functions of everything but R w = 0: constraint values (with zero R rows), their
+    Jacobian, the objective and the Hessian of the Lagrangian's rest."""
+
+    def __init__(self, layout: ParameterLayout, nx: int, first: int, rw_rows: int):
+        n, N = layout.n, layout.N
+        X, P = ca.SX.sym("x", nx), ca.SX.sym("p", layout.size)
+        par = layout.split(P)
+        Th, W, A, tau = knot_matrices(X, par, n, N, ca.SX)
+        rest, lbg, ubg = _constraints(Th, W, A, tau, par, N)
+        g = ca.vertcat(rest[:first], ca.SX.zeros(rw_rows), rest[first:])
+        self.lbg = np.concatenate([lbg[:first], np.zeros(rw_rows), lbg[first:]])
+        self.ubg = np.concatenate([ubg[:first], np.zeros(rw_rows), ubg[first:]])
+        jerk = (A[:, 1:] - A[:, :-1]) * par["jerk_weight"]
+        f = tau + par["smoothness"] * ca.sumsqr(jerk)
+        lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.shape[0])
+        self.values = ca.Function("rest", [X, P], [g])
+        self.objective = ca.Function("objective", [X, P], [f])
+        self.jacobian = ca.Function("rest_jacobian", [X, P], [ca.jacobian(g, X)])
+        lagrangian = lam_f * f + ca.dot(lam_g, g)
+        self.hessian = ca.Function(
+            "rest_hessian", [X, P, lam_f, lam_g], [ca.triu(ca.hessian(lagrangian, X)[0])]
+        )
+        self.size = g.shape[0]
+
+
+def _constraints(Th, W, A, tau, par, N: int):
+    """Every row but R w = 0, with its bounds: model, jerk, torque, clearance."""
+    n = Th.shape[0]
+    H_ref = par["t_ref"] * ca.repmat(par["spacing"], n, 1)  # (n, N) reference segment durations
+    H = tau * H_ref
+    e_theta = (Th[:, 1:] - Th[:, :-1]) / H_ref - tau * W[:, :-1]
+    e_theta -= tau * H * (A[:, :-1] / 3 + A[:, 1:] / 6)
+    e_w = W[:, 1:] - W[:, :-1] - H * (A[:, :-1] + A[:, 1:]) / 2
+    rows = [ca.vec(e_theta), ca.vec(e_w)]
+    bounds = [(0.0, 0.0, n * N), (0.0, 0.0, n * N)]
+    jump, cap = A[:, 1:] - A[:, :-1], ca.repmat(par["jerk"], 1, N) * H
+    rows.extend([ca.vec(jump - cap), ca.vec(jump + cap)])
+    bounds.extend([(-np.inf, 0.0, n * N), (0.0, np.inf, n * N)])
+    E = par["torque"].shape[1] // N
+    if E:
+        rows.append(_torque_rows(A, par["torque"], N, E))
+        bounds.append((-np.inf, 0.0, N * E))
+    K = par["clearance"].shape[1] // N
+    if K:
+        rows.append(_clearance_rows(Th, W, A, tau, par["clearance"], N, K))
+        bounds.append((0.0, np.inf, N * K))
+    lbg = np.concatenate([np.full(c, lo) for lo, _, c in bounds])
+    ubg = np.concatenate([np.full(c, hi) for _, hi, c in bounds])
+    return ca.vertcat(*rows), lbg, ubg
+
+
+def _torque_rows(A, C, N: int, E: int):
+    """γᵀ a_k + β - cap (≤ 0), E rows per knot k = 1..N: one side of one joint's torque,
+    linearised at the reference [N m]."""
+    n = A.shape[0]
+    out = []
+    for k in range(N):
+        for r in range(E):
+            c = C[:, k * E + r]
+            out.append(ca.dot(c[:n], A[:, k + 1]) + c[n] - c[n + 1])
+    return ca.vertcat(*out)
+
+
+def _clearance_rows(Th, W, A, tau, C, N: int, K: int):
+    """gᵀ(c0 θ_k + c1 τ w_k + c2 τ² a_k + c3 τ² a_{k+1}) - rhs (≥ 0), K rows per segment."""
+    n = Th.shape[0]
+    out = []
+    for k in range(N):
+        for r in range(K):
+            c = C[:, k * K + r]
+            point = (
+                c[n] * Th[:, k]
+                + c[n + 1] * tau * W[:, k]
+                + tau**2 * (c[n + 2] * A[:, k] + c[n + 3] * A[:, k + 1])
+            )
+            out.append(ca.dot(c[:n], point) - c[n + 4])
+    return ca.vertcat(*out)
+
+
+def _derivatives(sym: SymbolicRobot, X, P, rest: _RestFunctions, knots, first: int):
+    """IPOPT's constraints, their Jacobian and the Lagrangian's Hessian.
+
+    Returns:
+        ``nlp_jac_g``, ``nlp_hess_l`` (the signatures IPOPT's CasADi interface expects)
+        and the constraint expression g.
+    """
+    n, m = sym.n, (1 if sym.robot.planar else 3)
+    Th, W, _, _ = knots
+    N = Th.shape[1] - 1
+    th, w, lam = ca.SX.sym("theta", n), ca.SX.sym("w", n), ca.SX.sym("lam", m)
+    z = ca.vertcat(th, w)
+    rw = sym.reaction(th) @ w / sym.reaction_scale
+    jac_block = ca.jacobian(rw, z)
+    hess_block = ca.triu(ca.hessian(ca.dot(lam, rw), z)[0])
+    value = ca.Function("rw", [th, w], [rw]).map(N - 1)
+    knot_jac = ca.Function("knot_jacobian", [th, w], [jac_block]).map(N - 1)
+    knot_hess = ca.Function("knot_hessian", [th, w, lam], [hess_block]).map(N - 1)
+    rw_rows = m * (N - 1)
+    g_rest = rest.values(X, P)
+    g = ca.vertcat(
+        g_rest[:first], ca.vec(value(Th[:, 1:-1], W[:, 1:-1])), g_rest[first + rw_rows :]
+    )
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", rest.size)
+    lam_rw = ca.reshape(lam_g[first : first + rw_rows], m, N - 1)
+    nx = X.shape[0]
+    blocks = knot_jac(Th[:, 1:-1], W[:, 1:-1])
+    jac = rest.jacobian(X, P) + _block_diagonal(
+        blocks, jac_block.sparsity(), (rest.size, nx), first, 1, m, 3 * n
+    )
+    blocks = knot_hess(Th[:, 1:-1], W[:, 1:-1], lam_rw)
+    hess = rest.hessian(X, P, lam_f, lam_g) + _block_diagonal(
+        blocks, hess_block.sparsity(), (nx, nx), 1, 1, 3 * n, 3 * n
+    )
+    return (
+        ca.Function("nlp_jac_g", [X, P], [g, jac], ["x", "p"], ["g", "jac_g_x"]),
+        ca.Function(
+            "nlp_hess_l",
+            [X, P, lam_f, lam_g],
+            [hess],
+            ["x", "p", "lam_f", "lam_g"],
+            ["triu_hess_gamma_x_x"],
+        ),
+        g,
+    )

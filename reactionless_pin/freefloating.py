@@ -1,0 +1,157 @@
+"""The free-floating robot's dynamics in zero gravity, with zero momentum.
+
+Pinocchio's model of the whole robot on its free-flyer root, gravity removed: the
+base twist that keeps the momentum zero, the base acceleration of free fall, joint
+torques by RNEA (:class:`FreeFloatingModel`), and the joint torques as an affine map
+of the joint accelerations at a state (:func:`torque_terms`): the rows the planner's
+optimization constrains with the URDF's effort limits.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from .robot import SpaceRobot
+
+
+def effort_limits(robot: SpaceRobot) -> np.ndarray:
+    """URDF effort limits (n,) [N m or N]; ``inf`` where none is given (missing, 0, not finite)."""
+    limit = np.asarray(robot.effort_limit, dtype=float)
+    return np.where(np.isfinite(limit) & (limit > 0), limit, np.inf)
+
+
+class FreeFloatingModel:
+    """Zero-gravity free-floating dynamics of a :class:`SpaceRobot`.
+
+    Holds its own copy of the robot's Pinocchio model with gravity set to zero
+    (the robot's model is left untouched) and its own data.
+
+    Args:
+        robot: The robot.
+
+    Attributes:
+        robot: The robot.
+        model: Pinocchio model, gravity zero.
+        data: Pinocchio data of :attr:`model`.
+        idx_v: Indices of the joint coordinates θ in Pinocchio's v, in θ order (n,).
+        effort_limit: |τ| bounds from the URDF (n,), see :func:`effort_limits`.
+    """
+
+    def __init__(self, robot: SpaceRobot):
+        self.robot = robot
+        self.model = pin.Model(robot.model)
+        self.model.gravity.setZero()
+        self.data = self.model.createData()
+        self.idx_v = np.array(
+            [self.model.joints[self.model.getJointId(n)].idx_v for n in robot.joint_names]
+        )
+        self.effort_limit = effort_limits(robot)
+
+    def configuration(self, theta: np.ndarray, base_pose: np.ndarray) -> np.ndarray:
+        """Pinocchio q from joint coordinates and a base pose.
+
+        Args:
+            theta: Joint coordinates (n,) [rad or m].
+            base_pose: Base position [m, world] and quaternion (qx, qy, qz, qw) (7,).
+
+        Returns:
+            q of size ``model.nq``.
+        """
+        q = self.robot.configuration(theta, base_pose[:3])
+        q[3:7] = base_pose[3:7]
+        return q
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """Joint-space inertia matrix M(q) (nv, nv) from CRBA, symmetrized."""
+        M = pin.crba(self.model, self.data, q)
+        return np.triu(M) + np.triu(M, 1).T
+
+    def velocity(self, q: np.ndarray, theta_dot: np.ndarray) -> np.ndarray:
+        """Generalized velocity with the base twist that keeps the momentum zero.
+
+        ``v_b = -M_bb⁻¹ M_bθ θ̇`` (base twist in the base's LOCAL frame: linear
+        [m/s], angular [rad/s]).
+
+        Args:
+            q: Configuration (nq,).
+            theta_dot: Joint velocities (n,) [rad/s].
+
+        Returns:
+            v of size ``model.nv``.
+        """
+        M = self.mass_matrix(q)
+        v = np.zeros(self.model.nv)
+        v[self.idx_v] = theta_dot
+        v[:6] = -np.linalg.solve(M[:6, :6], M[:6, self.idx_v] @ theta_dot)
+        return v
+
+    def acceleration(self, q: np.ndarray, v: np.ndarray, theta_ddot: np.ndarray) -> np.ndarray:
+        """Generalized acceleration with the base acceleration of free fall.
+
+        Solves the 6 base rows of ``M a + C(q, v) v = [0; τ]`` for the base
+        acceleration given the joint accelerations: no external force acts on
+        the base, so the momentum rate is zero.
+
+        Args:
+            q: Configuration (nq,).
+            v: Velocity (nv,).
+            theta_ddot: Joint accelerations (n,) [rad/s²].
+
+        Returns:
+            a of size ``model.nv`` (base part in the LOCAL frame, [m/s², rad/s²]).
+        """
+        M = self.mass_matrix(q)
+        bias = pin.nonLinearEffects(self.model, self.data, q, v)
+        a = np.zeros(self.model.nv)
+        a[self.idx_v] = theta_ddot
+        a[:6] = -np.linalg.solve(M[:6, :6], M[:6, self.idx_v] @ theta_ddot + bias[:6])
+        return a
+
+    def generalized_forces(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """RNEA ``M a + C v`` (nv,): base wrench (≈0 in free fall) and joint torques."""
+        return pin.rnea(self.model, self.data, q, v, a).copy()
+
+    def inverse_dynamics(
+        self, q: np.ndarray, theta_dot: np.ndarray, theta_ddot: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Full free-floating state and joint torques for one joint state.
+
+        Args:
+            q: Configuration (nq,).
+            theta_dot: Joint velocities (n,) [rad/s].
+            theta_ddot: Joint accelerations (n,) [rad/s²].
+
+        Returns:
+            ``(v, a, tau)``: velocity (nv,), acceleration (nv,), joint torques (n,)
+            [N m, or N for prismatic joints].
+        """
+        v = self.velocity(q, theta_dot)
+        a = self.acceleration(q, v, theta_ddot)
+        tau = self.generalized_forces(q, v, a)[self.idx_v]
+        return v, a, tau
+
+
+def torque_terms(ffm: FreeFloatingModel, com: np.ndarray, theta, w) -> tuple:
+    """Ā(θ_k) (K, n, n) and c(θ_k, w_k) (K, n): the joint torques τ = Ā θ̈ + c [N m].
+
+    With zero momentum and no external force the base rows of ``M a + b = [0; τ]`` (b
+    the velocity terms, zero gravity) fix the base acceleration, so
+    ``Ā = M_θθ - M_θb M_bb⁻¹ M_bθ`` (the Schur complement of the CRBA mass matrix) and
+    ``c = b_θ - M_θb M_bb⁻¹ b_b``, with the base twist that keeps the momentum zero.
+    """
+    robot, model, data, idx = ffm.robot, ffm.model, ffm.data, ffm.idx_v
+    A, c = np.empty((len(theta), robot.n, robot.n)), np.empty((len(theta), robot.n))
+    v = np.zeros(model.nv)
+    for k, (th, wk) in enumerate(zip(theta, w, strict=True)):
+        q = robot.configuration(th, robot.base_position(th, com))
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        coupling = M[:6][:, idx]
+        v[idx] = wk
+        v[:6] = -np.linalg.solve(M[:6, :6], coupling @ wk)
+        b = pin.nonLinearEffects(model, data, q, v)
+        inverse = np.linalg.solve(M[:6, :6], np.column_stack([coupling, b[:6]]))
+        A[k] = M[np.ix_(idx, idx)] - coupling.T @ inverse[:, :-1]
+        c[k] = b[idx] - coupling.T @ inverse[:, -1]
+    return A, c

@@ -1,0 +1,680 @@
+"""Whole-motion optimization: the shortest reactionless motion from rest to the capture state.
+
+The motion is found by direct collocation (:mod:`reactionless_pin.collocation`):
+minimise the duration T (plus a little squared jerk) subject to the knot model,
+R(θ) θ̇ = 0 at every knot (eq. 2), the acceleration, jerk, velocity and position
+limits (eq. 9, 10), the joint torque limits (the URDF's ``effort``) and clearance
+≥ the margin, with both ends fixed exactly: rest at the start, the capture state at
+the end.
+
+The torque and clearance rows are linear in the variables with coefficients taken
+at a reference motion (sequential linearisation): each round solves the NLP with
+rows linearised at the previous round's motion, inside a trust region, refines the
+solution onto the file's grid (:mod:`reactionless_pin.refine`) and checks it with
+Pinocchio and python-fcl, independently of the symbolic model: model defects, R w
+at every sample, every limit, torques at every sample, clearance at every sample
+and every sample midpoint. Where the refinement's correction is large (near a
+dynamic singularity of R the constraint bends fast) the coarse grid is refined
+there for the next round (the segment lengths are equidistributed), so the coarse
+problem sees what the fine motion needs.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from .collocation import CLEARANCE_EXTRA, TORQUE_EXTRA, MotionNLP
+from .errors import InputError, SolverError, SteeringFailed
+from .freefloating import FreeFloatingModel, effort_limits, torque_terms
+from .knots import KnotState, defects, sample
+from .limits import Limits
+from .refine import FineRefiner, fine_grid
+from .robot import SpaceRobot
+from .steer import SteeringSolvers, initial_motion, polish
+from .symbolic import SymbolicRobot
+
+#: Largest sample spacing of the result [s] (the trajectory file's).
+FINE_SPACING = 0.01
+_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+_STOPPED = "User_Requested_Stop"
+
+
+class OptimizationFailed(SolverError):
+    """The whole-motion optimization found no motion that passes every check.
+
+    Attributes:
+        reason: What failed (IPOPT's status, or the check that did not hold).
+        duration: Duration of the last motion tried [s] (nan if none).
+    """
+
+    def __init__(self, reason: str, duration: float = math.nan):
+        self.reason = reason
+        self.duration = float(duration)
+        super().__init__(f"whole-motion optimization failed: {reason}")
+
+
+@dataclass(frozen=True)
+class OptimizeSettings:
+    """Settings of :func:`optimize_motion`.
+
+    Attributes:
+        spacing: Target coarse knot spacing [s] (N = T/spacing, within
+            ``[min_segments, max_segments]``).
+        min_segments: Fewest collocation segments.
+        max_segments: Most collocation segments.
+        margin: Relative tightening of the rate and torque limits on the coarse grid:
+            room for the refinement's correction.
+        smoothness: Weight of the time-averaged squared jerk (relative to the jerk
+            limit) in the objective, relative to the duration.
+        rounds: Most linearise-and-solve rounds.
+        trust_radius: Largest change of a knot position per round [rad] after the first.
+        clearance_band: Pairs closer than the margin plus this [m] at the reference get
+            linearised clearance rows.
+        clearance_safety: Extra clearance [m] the linearised rows ask for, against the
+            error of the linearisation.
+        rows_per_segment: Clearance rows per coarse segment.
+        settle: The rounds stop at a verified motion whose duration changed by less than
+            this fraction from the round before.
+        jerk_margin: Relative tightening of the jerk limit on the coarse grid: the
+            refinement's correction of the jerk does not shrink with the coarse spacing.
+        polish_slack: Duration stretches tried, in order, when the refined motion leaves
+            a limit and is polished on the fine grid (:func:`reactionless_pin.steer.polish`).
+    """
+
+    spacing: float = 0.08
+    min_segments: int = 20
+    max_segments: int = 120
+    margin: float = 0.03
+    smoothness: float = 1e-3
+    rounds: int = 8
+    trust_radius: float = 0.25
+    clearance_band: float = 0.05
+    clearance_safety: float = 0.002
+    rows_per_segment: int = 4
+    settle: float = 0.01
+    jerk_margin: float = 0.1
+    polish_slack: tuple[float, ...] = (1.0, 1.03, 1.1)
+
+    def validate(self) -> None:
+        """Raise :class:`InputError` for settings out of range."""
+        if not 0.0 < self.spacing <= 1.0:
+            raise InputError(f"optimize spacing must be in (0, 1] s, got {self.spacing}")
+        if not 2 <= self.min_segments <= self.max_segments:
+            raise InputError(
+                f"optimize segments need 2 <= min <= max, got {self.min_segments}, "
+                f"{self.max_segments}"
+            )
+        if not 0.0 <= self.margin < 0.5:
+            raise InputError(f"optimize margin must be in [0, 0.5), got {self.margin}")
+
+
+@dataclass(frozen=True)
+class MotionResult:
+    """A verified motion from rest at the start to the capture state, forward time.
+
+    Attributes:
+        t: Sample times (K+1,) [s] from 0; spacing ≤ :data:`FINE_SPACING`.
+        theta: Positions (K+1, n) [rad]; ``theta[0]`` is the start.
+        w: Velocities (K+1, n) [rad/s]; ``w[0] = 0``, ``w[-1]`` the capture velocity.
+        a: Accelerations (K+1, n) [rad/s²]; ``a[0] = 0``.
+        segments: Collocation segments N.
+        status: IPOPT's status of the accepted round.
+        iterations: IPOPT iterations over all rounds.
+        rounds: Linearise-and-solve rounds.
+        solve_time: Wall time [s], solver construction excluded.
+        model_residual: Largest defect of the knot model (h·e_θ [rad], e_w [rad/s]).
+        reactionless_residual: max_k |R(θ_k) w_k| / (‖R(θ_k)‖₂ max_k ‖w_k‖), Pinocchio's R.
+        effort_ratio: Largest |τ|/τ_max over the samples (0 without effort limits).
+    """
+
+    t: np.ndarray
+    theta: np.ndarray
+    w: np.ndarray
+    a: np.ndarray
+    segments: int
+    status: str
+    iterations: int
+    rounds: int
+    solve_time: float
+    model_residual: float
+    reactionless_residual: float
+    effort_ratio: float
+
+    @property
+    def duration(self) -> float:
+        """Duration [s]."""
+        return float(self.t[-1])
+
+
+class MotionSolvers:
+    """The symbolic model, the dynamics and the built solvers of one robot.
+
+    Building an NLP costs more than most solves, so a planner keeps one of these per
+    robot and passes it to every :func:`optimize_motion` call.
+
+    Args:
+        robot: The robot.
+        symbolic: Its symbolic model; built here if None.
+
+    Attributes:
+        build_time: Wall time spent building solvers so far [s].
+
+    Raises:
+        InputError: ``symbolic`` was built from another robot.
+    """
+
+    def __init__(self, robot: SpaceRobot, symbolic: SymbolicRobot | None = None):
+        if symbolic is not None and symbolic.robot is not robot:
+            raise InputError("MotionSolvers: the symbolic model was built from another robot")
+        self.robot = robot
+        self.symbolic = SymbolicRobot(robot) if symbolic is None else symbolic
+        self.dynamics = FreeFloatingModel(robot)
+        self.refiner = FineRefiner(self.symbolic)
+        self.steering = SteeringSolvers(robot, self.symbolic)
+        self.build_time = 0.0
+        self._built: dict = {}
+
+    def nlp(self, N: int, E: int, K: int) -> MotionNLP:
+        """The NLP on N segments, E torque rows per knot and K clearance rows per segment."""
+        key = (N, E, K)
+        if key not in self._built:
+            tic = time.perf_counter()
+            self._built[key] = MotionNLP(self.symbolic, N, E, K)
+            self.build_time += time.perf_counter() - tic
+        return self._built[key]
+
+
+# ------------------------------------------------------------------------ driver
+@dataclass
+class _Motion:
+    """A motion on a coarse grid: duration [s], segment fractions (N,) and physical knots."""
+
+    T: float
+    spacing: np.ndarray
+    knots: np.ndarray
+
+
+@dataclass
+class _Problem:
+    """What one optimization keeps over its rounds."""
+
+    robot: SpaceRobot
+    limits: Limits
+    start: np.ndarray
+    theta_end: np.ndarray
+    w_end: np.ndarray
+    com: np.ndarray
+    effort: np.ndarray
+    collision: object | None
+    settings: OptimizeSettings
+    solvers: MotionSolvers
+    deadline: float
+    margin: float = 0.0
+    torque_keep: float = 1.0
+    fix_first: bool = True
+    clearance_rows: bool = False
+    trust: float = 0.25
+    loaded: set = field(default_factory=set)
+    iterations: int = 0
+    rounds: int = 0
+    status: str = ""
+
+
+def optimize_motion(
+    robot: SpaceRobot,
+    limits: Limits,
+    start: np.ndarray,
+    capture_theta: np.ndarray,
+    capture_velocity: np.ndarray,
+    com: np.ndarray,
+    *,
+    initial: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    effort: np.ndarray | None = None,
+    collision=None,
+    settings: OptimizeSettings = OptimizeSettings(),
+    solvers: MotionSolvers | None = None,
+    deadline: float | None = None,
+) -> MotionResult:
+    """The shortest reactionless motion from rest at ``start`` to the capture state.
+
+    Args:
+        robot: The robot.
+        limits: Acceleration, jerk, velocity and position limits (eq. 9, 10).
+        start: Start configuration (n,) [rad]; the robot is at rest there.
+        capture_theta: Capture configuration (n,) [rad].
+        capture_velocity: Capture joint velocity (n,) [rad/s], reactionless.
+        com: System COM [m, world] (fixed: the base translates to keep it).
+        initial: A motion to start from, (t (M,) [s], θ, θ̇, θ̈ (M, n)) from rest at the
+            start to the capture state; it need not satisfy the constraints.
+        effort: Joint torque limits (n,) [N m]; the URDF's if None; ``inf``: unbounded.
+        collision: A :class:`~reactionless_pin.collision.CollisionModel`, or None.
+        settings: Optimization settings.
+        solvers: Solver cache for this robot (built if None).
+        deadline: :func:`time.perf_counter` value [s] after which IPOPT stops.
+
+    Returns:
+        The verified motion (the shortest over the rounds).
+
+    Raises:
+        OptimizationFailed: No round gave a motion that passes every check, or the
+            deadline passed first.
+    """
+    settings.validate()
+    solvers = solvers or MotionSolvers(robot)
+    problem = _Problem(
+        robot,
+        limits,
+        np.asarray(start, float),
+        np.asarray(capture_theta, float),
+        np.asarray(capture_velocity, float),
+        np.asarray(com, float),
+        effort_limits(robot) if effort is None else np.asarray(effort, dtype=float),
+        collision,
+        settings,
+        solvers,
+        math.inf if deadline is None else float(deadline),
+        margin=settings.margin,
+        torque_keep=1.0 - settings.margin,
+        trust=settings.trust_radius,
+    )
+    t0, built0 = time.perf_counter(), solvers.build_time
+    reference = _initial_motion(initial, settings)
+    if collision is not None:  # a colliding guess needs clearance rows from the first round
+        problem.clearance_rows = (
+            collision.first_collision(reference.knots[:, : robot.n], com) is not None
+        )
+    best = _rounds(problem, reference)
+    elapsed = time.perf_counter() - t0 - (solvers.build_time - built0)
+    return replace(best, iterations=problem.iterations, rounds=problem.rounds, solve_time=elapsed)
+
+
+def direct_guess(
+    robot: SpaceRobot,
+    limits: Limits,
+    start: np.ndarray,
+    capture_theta: np.ndarray,
+    capture_velocity: np.ndarray,
+    *,
+    solvers: MotionSolvers,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A motion (t, θ, θ̇, θ̈) from rest at the start to the capture state to optimize from
+    when there is no plan yet: steering's initial guess (a quintic between the two states
+    plus one null-space loop for the forbidden part of the displacement), over twice the
+    shortest time the velocity and acceleration limits allow for the largest move.
+    """
+    n = robot.n
+    move = np.abs(np.asarray(capture_theta) - np.asarray(start))
+    v, a = limits.velocity, limits.acceleration
+    bang = np.where(move < v * v / a, 2 * np.sqrt(move / a), move / v + v / a)
+    T = max(2.0 * float(bang.max()), 2.0)
+    N = 60
+    knots = initial_motion(
+        robot,
+        solvers.symbolic,
+        KnotState(np.asarray(start, float), np.zeros(n), np.zeros(n)),
+        KnotState(np.asarray(capture_theta, float), np.asarray(capture_velocity, float), 0 * v),
+        T,
+        N,
+    )
+    return np.linspace(0.0, T, N + 1), knots[:, :n], knots[:, n : 2 * n], knots[:, 2 * n :]
+
+
+def _initial_motion(initial, settings: OptimizeSettings) -> _Motion:
+    """The initial motion on a uniform grid of N = T/spacing segments."""
+    t = np.asarray(initial[0], dtype=float)
+    T = float(t[-1] - t[0])
+    N = int(np.clip(round(T / settings.spacing), settings.min_segments, settings.max_segments))
+    spacing = np.full(N, 1.0 / N)
+    return _Motion(T, spacing, _resample(initial, T * np.concatenate([[0], np.cumsum(spacing)])))
+
+
+def _rounds(problem: _Problem, reference: _Motion) -> MotionResult:
+    """Linearise, solve, refine, check until a round's motion passes and T has settled.
+
+    The trust region shrinks when a round's NLP fails or its motion breaks a linearised
+    limit (torque, clearance), and grows back after a motion that passes.
+    """
+    best, failure = None, OptimizationFailed("no round finished")
+    while problem.rounds < problem.settings.rounds:
+        problem.rounds += 1
+        try:
+            candidate = _solve_round(problem, reference)
+        except _RoundFailed as exc:
+            failure, problem.trust = exc, problem.trust * 0.5
+            continue
+        try:
+            result = _refine_and_check(problem, candidate)
+        except _Retry as retry:
+            failure = OptimizationFailed(retry.reason, candidate.T)
+            reference, problem.trust = retry.next_reference, problem.trust * 0.7
+            continue
+        problem.trust = min(problem.trust * 1.5, problem.settings.trust_radius)
+        if best is None or result.duration < best.duration:
+            best = result
+        if abs(candidate.T - reference.T) <= problem.settings.settle * candidate.T:
+            break
+        reference = candidate
+    if best is None:
+        raise failure
+    return best
+
+
+class _RoundFailed(OptimizationFailed):
+    """IPOPT found no nearly feasible point in a round (the next round tries a smaller
+    trust region)."""
+
+
+class _Retry(Exception):
+    """A round's motion failed a check: why, and the motion the next round starts from."""
+
+    def __init__(self, reason: str, next_reference: _Motion):
+        self.reason = reason
+        self.next_reference = next_reference
+        super().__init__(reason)
+
+
+def _resample(initial, times: np.ndarray) -> np.ndarray:
+    """Knots (len(times), 3n) of a motion (t, θ, θ̇, θ̈) of the knot model at the given
+    times [s] from its start."""
+    t, theta, w, a = (np.asarray(x, dtype=float) for x in initial)
+    knots = np.hstack(sample(t - t[0], theta, w, a, times))
+    knots[0, theta.shape[1] :] = 0.0  # rest at the start, exactly
+    return knots
+
+
+def _solve_round(problem: _Problem, reference: _Motion) -> _Motion:
+    """IPOPT with every row linearised at ``reference``; the new motion (physical knots)."""
+    lim, N = problem.limits, reference.spacing.size
+    T, knots, ds = reference.T, reference.knots, reference.spacing
+    torque = _torque_table(problem, reference)
+    clearance = _clearance_table(problem, reference)
+    nlp = problem.solvers.nlp(N, torque.shape[0] // N, clearance.shape[0] // N)
+    values = {
+        "start": problem.start,
+        "theta_end": problem.theta_end,
+        "w_end": problem.w_end,
+        "t_ref": [T],
+        "spacing": ds,
+        "jerk": lim.jerk * (1.0 - problem.settings.jerk_margin),
+        "jerk_weight": np.sqrt(ds)[None, :] / (lim.jerk[:, None] * ds[None, :] * T),
+        "smoothness": [problem.settings.smoothness],
+        "torque": torque,
+        "clearance": clearance,
+    }
+    lbx, ubx = _variable_bounds(problem, reference, nlp)
+    x0 = np.clip(nlp.pack(1.0, knots), lbx, ubx)
+    params = nlp.layout.pack(values)
+    if problem.rounds == 1 and problem.fix_first:
+        # a duration-free start from a guess that is far from feasible crawls: first
+        # make the guess feasible at its own duration, then let the duration go
+        fixed_lbx, fixed_ubx = lbx.copy(), ubx.copy()
+        fixed_lbx[0] = fixed_ubx[0] = 1.0
+        x0 = _ipopt(problem, nlp, x0, params, fixed_lbx, fixed_ubx)
+    x = _ipopt(problem, nlp, x0, params, lbx, ubx)
+    tau, motion = nlp.unpack(x, problem.start, problem.theta_end, problem.w_end)
+    return _Motion(tau * T, ds, motion)
+
+
+#: Largest constraint violation of an iterate IPOPT did not call optimal (iteration
+#: limit) that is still refined and checked: the checks decide, not IPOPT's status.
+REFINABLE = 1e-6
+
+
+def _ipopt(problem: _Problem, nlp: MotionNLP, x0, params, lbx, ubx) -> np.ndarray:
+    """One IPOPT solve; the solution, or a nearly feasible last iterate.
+
+    Raises:
+        OptimizationFailed: The deadline passed, or IPOPT failed far from feasibility.
+    """
+    nlp.deadline.deadline = problem.deadline
+    sol = nlp.solver(x0=x0, p=params, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+    stats = nlp.solver.stats()
+    problem.iterations += int(stats["iter_count"])
+    problem.status = stats["return_status"]
+    if problem.status == _STOPPED:
+        raise OptimizationFailed("deadline: the planning budget is spent")
+    g = np.asarray(sol["g"]).ravel()
+    violation = float(max(np.max(nlp.lbg - g, initial=0.0), np.max(g - nlp.ubg, initial=0.0)))
+    if problem.status not in _SUCCESS and not violation <= REFINABLE:
+        raise (_RoundFailed if problem.rounds > 1 else OptimizationFailed)(
+            f"IPOPT: {problem.status}, constraint violation {violation:.3g} "
+            f"(round {problem.rounds})"
+        )
+    return np.asarray(sol["x"]).ravel()
+
+
+def _variable_bounds(problem: _Problem, reference: _Motion, nlp: MotionNLP):
+    """lbx, ubx: the rate limits tightened by the margin and by the overshoot between knots,
+    the position limits less their overshoot, and after the first round a trust region
+    around the reference's positions."""
+    n, lim, N = problem.robot.n, problem.limits, reference.spacing.size
+    H = reference.T * reference.spacing.max()
+    keep = 1.0 - problem.margin
+    velocity = lim.velocity * keep - lim.jerk * H**2 / 8
+    acceleration = lim.acceleration * keep
+    dq = lim.acceleration * H**2 / 8 + 1e-9
+    lo = np.tile(np.concatenate([lim.lower + dq, -velocity, -acceleration]), (N - 1, 1))
+    hi = np.tile(np.concatenate([lim.upper - dq, velocity, acceleration]), (N - 1, 1))
+    if problem.rounds > 1:
+        inner, radius = reference.knots[1:-1, :n], problem.trust
+        lo[:, :n] = np.maximum(lo[:, :n], inner - radius)
+        hi[:, :n] = np.minimum(hi[:, :n], inner + radius)
+    return nlp.bounds(lo, hi, (0.05, 20.0))
+
+
+#: Joints whose torque exceeds this fraction of their effort limit get torque rows.
+EFFORT_BAND = 0.8
+
+
+def _torque_table(problem: _Problem, reference: _Motion) -> np.ndarray:
+    """Torque rows (N E, n + 2) [γ, β, cap] at the reference's knots 1..N.
+
+    Every joint whose torque came above :data:`EFFORT_BAND` of its limit in a motion of
+    this optimization gets both rows ``±(Ā_i(θ̄_k) a_k + c_i(θ̄_k, w̄_k)) ≤ keep τ_i`` at
+    every knot, linearised at the reference, so the set of rows only grows.
+    """
+    n, N = problem.robot.n, reference.spacing.size
+    joints = sorted(problem.loaded)
+    if not joints:
+        return np.zeros((0, n + TORQUE_EXTRA))
+    knots = reference.knots[1:]
+    A, c = torque_terms(problem.solvers.dynamics, problem.com, knots[:, :n], knots[:, n : 2 * n])
+    E = 2 * len(joints)
+    table = np.zeros((N, E, n + TORQUE_EXTRA))
+    for r, i in enumerate(joints):
+        cap = problem.torque_keep * problem.effort[i]
+        for side, row in ((1.0, 2 * r), (-1.0, 2 * r + 1)):
+            table[:, row, :n] = side * A[:, i]
+            table[:, row, n] = side * c[:, i]
+            table[:, row, n + 1] = cap
+    return table.reshape(N * E, n + TORQUE_EXTRA)
+
+
+#: Fractions of a coarse segment at which the reference's clearance is linearised.
+_CLEARANCE_SAMPLES = (0.0, 0.25, 0.5, 0.75)
+
+
+def _clearance_table(problem: _Problem, reference: _Motion) -> np.ndarray:
+    """Clearance rows (N K, n + 5) [g, c0..c3, rhs], linearised at the reference.
+
+    At a few points of every coarse segment the pairs closer than the margin plus the
+    band get ``∇dᵀ θ(s) ≥ margin + safety - d̄ + ∇dᵀ θ̄(s)`` (θ(s) is linear in the
+    segment's knot variables); per segment the K closest (distinct pairs first) are
+    kept. K = 0 until a motion of this optimization has come closer than the margin (or
+    when no pair comes near); unused rows read ``0 ≥ -1``.
+    """
+    n, N, settings = problem.robot.n, reference.spacing.size, problem.settings
+    if problem.collision is None or not problem.clearance_rows:
+        return np.zeros((0, n + CLEARANCE_EXTRA))
+    rows = [_segment_rows(problem, reference, k) for k in range(N)]
+    if not any(rows):
+        return np.zeros((0, n + CLEARANCE_EXTRA))
+    K = settings.rows_per_segment
+    table = np.zeros((N, K, n + CLEARANCE_EXTRA))
+    table[:, :, -1] = -1.0
+    for k, candidates in enumerate(rows):
+        for r, row in enumerate(_pick(candidates, K)):
+            table[k, r] = row[2]
+    return table.reshape(N * K, n + CLEARANCE_EXTRA)
+
+
+def _segment_rows(problem: _Problem, reference: _Motion, k: int) -> list:
+    """(distance, pair, row) of the near pairs at the sample points of coarse segment k."""
+    n, collision, com = problem.robot.n, problem.collision, problem.com
+    H = reference.T * reference.spacing[k]
+    start, end = reference.knots[k], reference.knots[k + 1]
+    theta, w, a = start[:n], start[n : 2 * n], start[2 * n :]
+    jerk = (end[2 * n :] - a) / H
+    within = collision.margin + problem.settings.clearance_band
+    out = []
+    for sigma in _CLEARANCE_SAMPLES:
+        u = sigma * H  # time into the segment [s]
+        point = theta + u * w + u * u / 2 * a + u**3 / 6 * jerk
+        weights = [1.0, u, u * u / 2 - u**3 / (6 * H), u**3 / (6 * H)]
+        for near in collision.proximities(point, com, within):
+            g = collision.distance_gradient(point, com, near)
+            rhs = collision.margin + problem.settings.clearance_safety - near.distance + g @ point
+            out.append((near.distance, near.pair, np.concatenate([g, weights, [rhs]])))
+    return out
+
+
+def _pick(candidates: list, K: int) -> list:
+    """The K closest candidates, the closest of every pair first."""
+    ordered = sorted(candidates, key=lambda c: c[0])
+    firsts, seen = [], set()
+    for c in ordered:
+        if c[1] not in seen:
+            seen.add(c[1])
+            firsts.append(c)
+    rest = [c for c in ordered if not any(c is f for f in firsts)]
+    return (firsts + rest)[:K]
+
+
+def _refine_and_check(problem: _Problem, candidate: _Motion) -> MotionResult:
+    """The candidate on the fine grid, exact and checked; raises _Retry or OptimizationFailed.
+
+    The coarse knots are subdivided and refined (:mod:`reactionless_pin.refine`); if the
+    refined motion leaves a limit, it is polished on a uniform fine grid instead.
+    """
+    robot, n = problem.robot, problem.robot.n
+    t, fine, spacing, _ = fine_grid(candidate.knots, candidate.T * candidate.spacing, FINE_SPACING)
+    residual = problem.solvers.refiner.refine(fine, spacing, problem.limits)
+    theta, w, a = fine[:, :n], fine[:, n : 2 * n], fine[:, 2 * n :]
+    if residual <= 1e-9 and _within_rates(problem.limits, theta, w, a, spacing):
+        for j in range(1, len(theta) - 1):
+            w[j] = robot.project(theta[j], w[j])
+    else:
+        t, theta, w, a = _polished(problem, t, fine)
+        spacing = np.diff(t)
+    effort_ratio = _check_effort(problem, theta, w, a, candidate)
+    _check_clearance(problem, theta, w, a, spacing, candidate)
+    e_theta, e_w = defects(theta, w, a, spacing[:, None])
+    return MotionResult(
+        t=t,
+        theta=theta,
+        w=w,
+        a=a,
+        segments=candidate.spacing.size,
+        status=problem.status,
+        iterations=problem.iterations,
+        rounds=problem.rounds,
+        solve_time=0.0,
+        model_residual=float(max((spacing[:, None] * np.abs(e_theta)).max(), np.abs(e_w).max())),
+        reactionless_residual=_reactionless_residual(robot, theta, w),
+        effort_ratio=effort_ratio,
+    )
+
+
+def _within_rates(limits: Limits, theta, w, a, spacing) -> bool:
+    """Whether every sample keeps the velocity, acceleration, jerk and position limits."""
+    jerk = np.abs(np.diff(a, axis=0)) / (limits.jerk * spacing[:, None])
+    return bool(
+        jerk.max() <= 1.0
+        and np.all(np.abs(w) <= limits.velocity)
+        and np.all(np.abs(a) <= limits.acceleration)
+        and np.all(theta >= limits.lower)
+        and np.all(theta <= limits.upper)
+    )
+
+
+def _polished(problem: _Problem, t: np.ndarray, fine: np.ndarray):
+    """The motion (t, θ, w, a) polished on a uniform grid ≤ :data:`FINE_SPACING`, its
+    duration stretched by the first slack of the settings that works."""
+    n, T = problem.robot.n, float(t[-1])
+    failure = None
+    for slack in problem.settings.polish_slack:
+        N = math.ceil(T * slack / FINE_SPACING - 1e-9)
+        h = T * slack / N
+        theta, w, a = sample(
+            t, fine[:, :n], fine[:, n : 2 * n], fine[:, 2 * n :], np.linspace(0, T, N + 1)
+        )
+        guess = np.hstack([theta, w / slack, a / slack**2])
+        guess[0, n:] = 0.0
+        guess[-1, :n], guess[-1, n : 2 * n] = problem.theta_end, problem.w_end
+        try:
+            result = polish(
+                problem.robot,
+                problem.limits,
+                guess,
+                h,
+                deadline=problem.deadline,
+                solvers=problem.solvers.steering,
+            )
+        except SteeringFailed as exc:
+            failure = exc
+            if "deadline" in exc.status:
+                break
+            continue
+        return h * np.arange(result.n_knots), result.theta, result.w, result.a
+    raise OptimizationFailed(f"the refined motion leaves a limit and polishing failed: {failure}")
+
+
+def _check_effort(problem: _Problem, theta, w, a, candidate) -> float:
+    """Largest |τ|/τ_max over the samples; the joints above :data:`EFFORT_BAND` get torque
+    rows from now on, and above 1 the round is retried (with tighter caps if they had rows).
+    """
+    if not np.isfinite(problem.effort).any():
+        return 0.0
+    A, c = torque_terms(problem.solvers.dynamics, problem.com, theta, w)
+    ratios = (np.abs(np.einsum("kij,kj->ki", A, a) + c) / problem.effort).max(axis=0)
+    over = {int(i) for i in np.flatnonzero(ratios > EFFORT_BAND)}
+    ratio = float(ratios.max())
+    if ratio > 1.0:
+        if over <= problem.loaded:
+            problem.torque_keep *= max(0.9, min(0.99, 1.0 / ratio))
+        problem.loaded |= over
+        raise _Retry(f"a joint torque exceeds its effort limit ({ratio:.4g} of it)", candidate)
+    problem.loaded |= over
+    return ratio
+
+
+def _check_clearance(problem: _Problem, theta, w, a, spacing, candidate) -> None:
+    """Raise _Retry if a sample or a sample midpoint comes closer than the margin."""
+    if problem.collision is None:
+        return
+    h = spacing[:, None]
+    mid = theta[:-1] + h / 2 * w[:-1] + h * h / 8 * a[:-1] + h * h / 48 * (a[1:] - a[:-1])
+    both = np.empty((2 * len(theta) - 1, theta.shape[1]))
+    both[0::2], both[1::2] = theta, mid
+    hit = problem.collision.first_collision(both, problem.com)
+    if hit is not None:
+        problem.clearance_rows = True
+        worst = problem.collision.clearance(both[hit], problem.com)
+        raise _Retry(
+            f"clearance {worst.distance:.4g} m ({' / '.join(worst.pair)}) below the margin",
+            candidate,
+        )
+
+
+def _reactionless_residual(robot: SpaceRobot, theta, w) -> float:
+    """max_k |R(θ_k) w_k| / (‖R(θ_k)‖₂ max_k ‖w_k‖) with Pinocchio's R."""
+    wmax = max(float(np.max(np.linalg.norm(w, axis=1))), 1e-300)
+    rel = 0.0
+    for th, wk in zip(theta, w, strict=True):
+        R = robot.reaction_matrix(th)
+        rel = max(rel, float(np.max(np.abs(R @ wk)) / (np.linalg.norm(R, 2) * wmax)))
+    return rel

@@ -1,0 +1,59 @@
+"""The collocation NLP: its hand-assembled derivatives are CasADi's exact ones."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from reactionless_pin.collocation import CLEARANCE_EXTRA, TORQUE_EXTRA, MotionNLP
+from reactionless_pin.symbolic import SymbolicRobot
+
+
+@pytest.fixture(scope="module", params=["planar_dual_arm", "spatial_dual_arm"])
+def problem(request):
+    from reactionless_pin.robot import SpaceRobot
+
+    robot = SpaceRobot.from_urdf(request.param)
+    N, E, K = 5, 2, 2
+    nlp = MotionNLP(SymbolicRobot(robot), N, E, K)
+    rng = np.random.default_rng(4)
+    n = robot.n
+    values = {
+        "start": rng.uniform(-1, 1, n),
+        "theta_end": rng.uniform(-1, 1, n),
+        "w_end": rng.uniform(-0.2, 0.2, n),
+        "t_ref": [2.5],
+        "spacing": rng.dirichlet(np.ones(N)),
+        "jerk": rng.uniform(5, 10, n),
+        "jerk_weight": rng.uniform(0.1, 1.0, (n, N)),
+        "smoothness": [1e-3],
+        "torque": rng.normal(size=(N * E, n + TORQUE_EXTRA)),
+        "clearance": rng.normal(size=(N * K, n + CLEARANCE_EXTRA)),
+    }
+    x = np.concatenate([[0.8], rng.normal(scale=0.5, size=nlp.nx - 1)])
+    return nlp, x, nlp.layout.pack(values)
+
+
+def test_the_jacobian_is_the_exact_one(problem):
+    nlp, x, p = problem
+    X = ca.MX.sym("x", nlp.nx)
+    exact = ca.Function("J", [X], [ca.jacobian(nlp.constraints(X, p), X)])(x)
+    g, J = nlp.jacobian(x, p)
+    np.testing.assert_allclose(np.asarray(g).ravel(), np.asarray(nlp.constraints(x, p)).ravel())
+    # the same derivatives in another evaluation order: round-off relative to their size
+    np.testing.assert_allclose(
+        ca.DM(J).full(), ca.DM(exact).full(), rtol=1e-10, atol=1e-10 * np.abs(ca.DM(exact)).max()
+    )
+
+
+def test_the_hessian_is_the_exact_one(problem):
+    nlp, x, p = problem
+    rng = np.random.default_rng(5)
+    lam_f, lam_g = 0.7, rng.normal(size=nlp.lbg.size)
+    X = ca.MX.sym("x", nlp.nx)
+    lagrangian = lam_f * nlp.objective(X, p) + ca.dot(lam_g, nlp.constraints(X, p))
+    exact = ca.Function("H", [X], [ca.triu(ca.hessian(lagrangian, X)[0])])(x)
+    H = nlp.hessian(x, p, lam_f, lam_g)
+    scale = np.abs(ca.DM(exact)).max()
+    np.testing.assert_allclose(ca.DM(H).full(), ca.DM(exact).full(), rtol=1e-10, atol=1e-10 * scale)

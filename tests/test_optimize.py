@@ -1,0 +1,144 @@
+"""Whole-motion optimization: short, exact, within every limit, checked independently."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from reactionless_pin.capture import solve_capture
+from reactionless_pin.collision import CollisionModel
+from reactionless_pin.dynamics import joint_torques
+from reactionless_pin.obstacles import ObstacleSpec
+from reactionless_pin.optimize import (
+    MotionSolvers,
+    OptimizationFailed,
+    direct_guess,
+    optimize_motion,
+)
+from reactionless_pin.trajectory import Trajectory
+
+from .conftest import TABLE1_CAPTURE, TABLE1_EE_VELOCITY, TABLE1_START
+
+
+@pytest.fixture(scope="module")
+def table1(planar_robot, planar_limits):
+    capture = solve_capture(
+        planar_robot,
+        TABLE1_START,
+        ["arm1_ee", "arm2_ee"],
+        joints=TABLE1_CAPTURE,
+        ee_velocity=TABLE1_EE_VELOCITY,
+    )
+    solvers = MotionSolvers(planar_robot)
+    initial = direct_guess(
+        planar_robot, planar_limits, TABLE1_START, capture.theta, capture.theta_dot, solvers=solvers
+    )
+    return capture, solvers, initial
+
+
+def _optimize(robot, limits, capture, solvers, initial, **options):
+    return optimize_motion(
+        robot,
+        limits,
+        TABLE1_START,
+        capture.theta,
+        capture.theta_dot,
+        capture.com,
+        initial=initial,
+        solvers=solvers,
+        **options,
+    )
+
+
+def _trajectory(robot, result, capture) -> Trajectory:
+    meta = {"com": capture.com.tolist()}
+    return Trajectory.from_knots(
+        robot, result.t, result.theta, result.w, result.a, capture.com, meta
+    )
+
+
+@pytest.fixture(scope="module")
+def table1_motion(planar_robot, planar_limits, table1):
+    capture, solvers, initial = table1
+    return _optimize(planar_robot, planar_limits, capture, solvers, initial)
+
+
+def test_table1_is_shorter_than_the_papers_path_and_exact(
+    planar_robot, planar_limits, table1, table1_motion
+):
+    capture = table1[0]
+    result = table1_motion
+    # the paper's path lasts 4.62 s and starts 2 degrees off; the joint limits alone
+    # need 3.1 s for the largest move (2.09 rad at 1 rad/s, 1 rad/s^2)
+    assert 3.0 <= result.duration <= 4.0
+    traj = _trajectory(planar_robot, result, capture)
+    report = traj.check(
+        planar_robot,
+        limits=planar_limits,
+        start=TABLE1_START,
+        capture=(capture.theta, capture.theta_dot),
+    )
+    assert report.max_base_rate <= 1e-12  # CRBA base block, independent of R
+    assert report.limits_ok, report.format()
+    assert report.start_error == 0.0 and report.capture_error <= 1e-12
+    assert np.diff(traj.t).max() <= 0.01 + 1e-15
+    assert result.reactionless_residual <= 1e-12 and result.model_residual <= 1e-9
+
+
+def test_torques_stay_within_the_urdf_effort(planar_robot, table1, table1_motion):
+    traj = _trajectory(planar_robot, table1_motion, table1[0])
+    torques = joint_torques(planar_robot, traj, warn=False)
+    assert torques.peak.max() <= planar_robot.effort_limit.min()
+    assert table1_motion.effort_ratio == pytest.approx(
+        (torques.peak / planar_robot.effort_limit).max(), rel=1e-9
+    )
+
+
+def test_no_standing_still_half_way(table1_motion):
+    inside = (table1_motion.t > 0.3) & (table1_motion.t < table1_motion.duration - 0.3)
+    speed = np.abs(table1_motion.w[inside]).max(axis=1)
+    assert speed.min() > 1e-3
+
+
+def test_same_inputs_same_motion_bit_for_bit(planar_robot, planar_limits, table1, table1_motion):
+    capture, solvers, initial = table1
+    again = _optimize(planar_robot, planar_limits, capture, MotionSolvers(planar_robot), initial)
+    for key in ("t", "theta", "w", "a"):
+        assert np.array_equal(getattr(again, key), getattr(table1_motion, key))
+
+
+def test_tighter_effort_limits_hold_on_every_sample(planar_robot, planar_limits, table1):
+    capture, solvers, initial = table1
+    effort = np.full(planar_robot.n, 40.0)  # below the 51 N m the free optimum needs
+    result = _optimize(planar_robot, planar_limits, capture, solvers, initial, effort=effort)
+    traj = _trajectory(planar_robot, result, capture)
+    assert joint_torques(planar_robot, traj, warn=False).peak.max() <= 40.0
+    assert traj.check(planar_robot, limits=planar_limits).limits_ok
+
+
+def test_an_obstacle_near_the_optimum_is_cleared(
+    planar_robot, planar_limits, table1, table1_motion
+):
+    """A sphere that the obstacle-free optimum grazes: the rounds keep the margin."""
+    capture, solvers, initial = table1
+    free = CollisionModel.from_robot(planar_robot, margin=0.02)
+    mid = table1_motion.theta[len(table1_motion.t) // 2]
+    tip = planar_robot.frame_positions(mid, ["arm1_ee"], capture.com)[0]
+    sphere = ObstacleSpec("sphere", np.array([0.1]), tip + np.array([0.0, 0.11, 0.0]))
+    model = CollisionModel.from_robot(planar_robot, [sphere], margin=0.02)
+    assert model.first_collision(table1_motion.theta, capture.com) is not None
+    assert free.first_collision(table1_motion.theta, capture.com) is None
+    result = _optimize(planar_robot, planar_limits, capture, solvers, initial, collision=model)
+    traj = _trajectory(planar_robot, result, capture)
+    report = traj.check(planar_robot, limits=planar_limits, collision=model)
+    assert report.collision_free and report.limits_ok
+
+
+def test_a_spent_budget_raises(planar_robot, planar_limits, table1):
+    capture, solvers, initial = table1
+    with pytest.raises(OptimizationFailed, match="deadline"):
+        _optimize(
+            planar_robot, planar_limits, capture, solvers, initial, deadline=time.perf_counter()
+        )
