@@ -238,6 +238,7 @@ def optimize_motion(
     settings: OptimizeSettings = OptimizeSettings(),
     solvers: MotionSolvers | None = None,
     deadline: float | None = None,
+    feasible: bool = False,
 ) -> MotionResult:
     """The shortest reactionless motion from rest at ``start`` to the capture state.
 
@@ -255,6 +256,9 @@ def optimize_motion(
         settings: Optimization settings.
         solvers: Solver cache for this robot (built if None).
         deadline: :func:`time.perf_counter` value [s] after which IPOPT stops.
+        feasible: Whether ``initial`` already keeps every constraint (a plan): the first
+            round then frees the duration at once; otherwise it first makes the guess
+            feasible at its own duration.
 
     Returns:
         The verified motion (the shortest over the rounds).
@@ -280,6 +284,7 @@ def optimize_motion(
         margin=settings.margin,
         torque_keep=1.0 - settings.margin,
         trust=settings.trust_radius,
+        fix_first=not feasible,
     )
     t0, built0 = time.perf_counter(), solvers.build_time
     reference = _initial_motion(initial, settings)
@@ -300,17 +305,19 @@ def direct_guess(
     capture_velocity: np.ndarray,
     *,
     solvers: MotionSolvers,
+    stretch: float = 2.0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """A motion (t, θ, θ̇, θ̈) from rest at the start to the capture state to optimize from
     when there is no plan yet: steering's initial guess (a quintic between the two states
-    plus one null-space loop for the forbidden part of the displacement), over twice the
-    shortest time the velocity and acceleration limits allow for the largest move.
+    plus one null-space loop for the forbidden part of the displacement), over ``stretch``
+    times the shortest time the velocity and acceleration limits allow for the largest
+    move (at least 2 s).
     """
     n = robot.n
     move = np.abs(np.asarray(capture_theta) - np.asarray(start))
     v, a = limits.velocity, limits.acceleration
     bang = np.where(move < v * v / a, 2 * np.sqrt(move / a), move / v + v / a)
-    T = max(2.0 * float(bang.max()), 2.0)
+    T = max(stretch * float(bang.max()), 2.0)
     N = 60
     knots = initial_motion(
         robot,
