@@ -4,9 +4,9 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint bench fuzz clean
+.PHONY: demo test wheel-test lint bench fuzz clean
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml setup.py
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test]'
@@ -26,6 +26,10 @@ test: $(STAMP)
 	$(BIN)/ruff format --check reactionless_pin tests benchmarks fuzz
 	$(BIN)/python -m pytest -q -n 2
 
+# The built wheel in a fresh venv outside the checkout: plans, checks, a notebook (a few minutes).
+wheel-test:
+	PYTHON=$(PYTHON) bash .ci/wheel-test
+
 lint: $(STAMP)
 	$(BIN)/ruff check --fix reactionless_pin tests benchmarks
 	$(BIN)/ruff format reactionless_pin tests benchmarks
@@ -43,4 +47,4 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/report.py
 
 clean:
-	rm -rf $(VENV) out build *.egg-info
+	rm -rf $(VENV) out build dist *.egg-info

@@ -15,6 +15,7 @@ local and world axes of the base coincide.
 
 from __future__ import annotations
 
+import importlib.resources
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,8 +25,23 @@ import pinocchio as pin
 
 from .errors import FrameNotFound, NoNullSpace, RobotError
 
-#: Directory of the robots shipped with the toolkit (``robots/urdf``).
-BUILTIN_ROBOTS = Path(__file__).resolve().parent.parent / "robots" / "urdf"
+
+def builtin_robots_dir() -> Path:
+    """Folder of the robots shipped with the toolkit.
+
+    Installed from a wheel, the package holds them as ``reactionless_pin/robots/``
+    (mapped from the checkout's ``robots/urdf/`` at build time, see ``setup.py``);
+    run from a checkout (an editable install or ``PYTHONPATH``), the checkout's
+    ``robots/urdf/`` is the folder.
+    """
+    packaged = importlib.resources.files(__package__) / "robots"
+    if isinstance(packaged, Path) and packaged.is_dir():
+        return packaged
+    return Path(__file__).resolve().parent.parent / "robots" / "urdf"
+
+
+#: Folder of the robots shipped with the toolkit (:func:`builtin_robots_dir`).
+BUILTIN_ROBOTS = builtin_robots_dir()
 
 #: Relative size under which an out-of-plane reaction row counts as zero.
 _PLANAR_ROW_TOL = 1e-10
@@ -36,7 +52,7 @@ def resolve_urdf(name_or_path: str | Path, relative_to: Path | None = None) -> P
 
     Args:
         name_or_path: A path to a ``.urdf`` file, or the name of a built-in robot
-            (a file stem in ``robots/urdf``), e.g. ``"planar_dual_arm"``.
+            (a file stem in :data:`BUILTIN_ROBOTS`), e.g. ``"planar_dual_arm"``.
         relative_to: Folder that relative paths are resolved against.
 
     Returns:
@@ -53,12 +69,16 @@ def resolve_urdf(name_or_path: str | Path, relative_to: Path | None = None) -> P
     builtin = BUILTIN_ROBOTS / f"{name_or_path}.urdf"
     if builtin.is_file():
         return builtin
-    known = sorted(p.stem for p in BUILTIN_ROBOTS.glob("*.urdf"))
     raise RobotError(
         name_or_path,
         f"not found (looked at {path}); give a path to a .urdf file or a built-in robot: "
-        f"{', '.join(known)}",
+        f"{', '.join(builtin_robots())}",
     )
+
+
+def builtin_robots() -> list[str]:
+    """Names of the robots shipped with the toolkit (loadable by :func:`resolve_urdf`)."""
+    return sorted(p.stem for p in BUILTIN_ROBOTS.glob("*.urdf"))
 
 
 @dataclass(frozen=True)

@@ -8,6 +8,7 @@ lengths, frame names, joint limits) are done by :func:`validate_against`.
 from __future__ import annotations
 
 import difflib
+import importlib.resources
 import math
 from dataclasses import dataclass, fields, is_dataclass, replace
 from pathlib import Path
@@ -25,8 +26,8 @@ from .planner import PlannerSettings
 from .robot import SpaceRobot, resolve_urdf
 from .robot_data import package_dirs
 
-#: Folder of the built-in scenarios, loadable by name (``planar_table1``).
-BUILTIN_SCENARIOS = Path(__file__).resolve().parent / "scenarios"
+#: Folder of the built-in scenarios, loadable by name (``planar_table1``): package data.
+BUILTIN_SCENARIOS = Path(str(importlib.resources.files(__package__) / "scenarios"))
 
 
 @dataclass(frozen=True)

@@ -2,12 +2,20 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
 import pytest
 
 from reactionless_pin.errors import FrameNotFound, NoNullSpace, RobotError
-from reactionless_pin.robot import SpaceRobot
+from reactionless_pin.robot import (
+    BUILTIN_ROBOTS,
+    SpaceRobot,
+    builtin_robots,
+    builtin_robots_dir,
+    resolve_urdf,
+)
 
 from .conftest import TABLE1_START
 from .urdf_factory import dual_arm_urdf
@@ -251,7 +259,7 @@ def test_bad_urdf(tmp_path, text, match):
 
 
 def test_missing_urdf_lists_builtins():
-    with pytest.raises(RobotError, match="planar_dual_arm"):
+    with pytest.raises(RobotError, match="dual_z1, planar_dual_arm, spatial_dual_arm"):
         SpaceRobot.from_urdf("no_such_robot")
 
 
@@ -274,3 +282,12 @@ def test_point_jacobian_matches_finite_differences_with_the_com_fixed():
     fd = np.column_stack([(world(theta + e) - world(theta - e)) / 2e-6 for e in steps])
     # central differences: truncation O(1e-12) on O(1) second derivatives, round-off 1e-10
     np.testing.assert_allclose(J, fd, atol=1e-8)
+
+
+def test_builtin_robots_are_the_checkouts_robots_urdf():
+    # Run from a checkout the source folder itself; a wheel maps it into the package
+    # (setup.py), which .ci/wheel-test exercises.
+    source = Path(__file__).resolve().parents[1] / "robots" / "urdf"
+    assert builtin_robots_dir() == BUILTIN_ROBOTS == source
+    assert builtin_robots() == sorted(p.stem for p in source.glob("*.urdf"))
+    assert resolve_urdf("dual_z1") == source / "dual_z1.urdf"

@@ -11,12 +11,13 @@ import pytest
 
 from reactionless_pin.errors import ScenarioError
 from reactionless_pin.planner import PlannerSettings
-from reactionless_pin.robot import BUILTIN_ROBOTS, SpaceRobot
+from reactionless_pin.robot import BUILTIN_ROBOTS, SpaceRobot, builtin_robots
 from reactionless_pin.scenario import (
     BUILTIN_SCENARIOS,
     builtin_scenarios,
     limits_for,
     load_scenario,
+    read_scenario_toml,
     scenario_from_dict,
     scenario_to_dict,
     validate_against,
@@ -125,6 +126,15 @@ def test_builtin_is_consistent_with_its_robot(table1, robot):
     np.testing.assert_array_equal(limits.jerk, np.full(6, 10.0))
     np.testing.assert_array_equal(limits.velocity, robot.velocity_limit)  # from the URDF
     np.testing.assert_array_equal(limits.lower, robot.lower)
+
+
+@pytest.mark.parametrize("name", builtin_scenarios())
+def test_builtins_name_their_robot_by_builtin_name(name):
+    # A path relative to the scenario would not exist in an installed wheel, where the
+    # robots are package data of their own (robot.builtin_robots_dir).
+    urdf = read_scenario_toml(BUILTIN_SCENARIOS / f"{name}.toml")["robot"]["urdf"]
+    assert urdf in builtin_robots(), urdf
+    assert load_scenario(name).robot.urdf == BUILTIN_ROBOTS / f"{urdf}.urdf"
 
 
 def test_unknown_name_lists_the_builtins(tmp_path):
