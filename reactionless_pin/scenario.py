@@ -3,6 +3,13 @@
 The format is the contract of DESIGN.md ("Scenario file"). Unknown keys are
 errors, so typos are never silently ignored. Checks that need the robot (vector
 lengths, frame names, joint limits) are done by :func:`validate_against`.
+
+Per-joint vectors (:data:`PER_JOINT_KEYS`: start and capture joints, capture
+joint velocity, per-joint limits) are lists in the robot's joint order
+(Pinocchio's, :attr:`SpaceRobot.joint_names`, not necessarily the order the URDF
+file lists its joints), or tables ``{ joint_name = value, ... }`` that name every
+joint exactly once, in any order. An error that a list in the wrong order can
+cause says so (:func:`joint_order_hints`).
 """
 
 from __future__ import annotations
@@ -10,6 +17,8 @@ from __future__ import annotations
 import difflib
 import importlib.resources
 import math
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, fields, is_dataclass, replace
 from pathlib import Path
 from typing import Any, NoReturn
@@ -18,13 +27,32 @@ import numpy as np
 import pinocchio as pin
 
 from .collision import CollisionModel
-from .errors import FrameNotFound, InputError, LimitViolation, RobotError, ScenarioError
+from .errors import (
+    CaptureUnreachable,
+    CollisionError,
+    FrameNotFound,
+    InputError,
+    LimitViolation,
+    ReactionlessError,
+    RobotError,
+    ScenarioError,
+)
 from .files import load_toml
 from .limits import Limits
 from .obstacles import SHAPES, UNIT_TOLERANCE, ObstacleSpec, shape_names
 from .planner import PlannerSettings
 from .robot import SpaceRobot, resolve_urdf
 from .robot_data import package_dirs
+
+#: Keys of the per-joint vectors: a list in the robot's joint order or a table by joint name.
+PER_JOINT_KEYS = (
+    "start.joints",
+    "capture.joints",
+    "capture.joint_velocity",
+    "limits.acceleration",
+    "limits.jerk",
+    "limits.velocity",
+)
 
 #: Folder of the built-in scenarios, loadable by name (``planar_table1``): package data.
 BUILTIN_SCENARIOS = Path(str(importlib.resources.files(__package__) / "scenarios"))
@@ -85,6 +113,9 @@ class Scenario:
     ``planner`` holds the ``[planner]`` table; the settings a scenario file
     cannot set (all but seed, goal_bias, goal_tolerance, time_limit and
     exact_start) keep the defaults of :class:`~reactionless_pin.planner.PlannerSettings`.
+    Per-joint vectors are arrays in the robot's joint order, whichever form the
+    file used; ``by_name`` lists the keys (of :data:`PER_JOINT_KEYS`) the file
+    gave as tables by joint name.
     """
 
     name: str
@@ -97,6 +128,7 @@ class Scenario:
     collision: CollisionSpec = CollisionSpec()
     planner: PlannerSettings = PlannerSettings()
     timing: TimingSpec = TimingSpec()
+    by_name: frozenset[str] = frozenset()  # keys of PER_JOINT_KEYS given as tables
 
 
 #: Allowed keys of every table (``""`` is the top level), in documentation order.
@@ -129,10 +161,20 @@ def _show(value: Any) -> str:
 
 
 class _Reader:
-    """Typed accessors over parsed TOML that raise :class:`ScenarioError` on bad input."""
+    """Typed accessors over parsed TOML that raise :class:`ScenarioError` on bad input.
 
-    def __init__(self, path: str | Path):
+    ``joint_names(key)`` gives the robot's joint names in its order, for tables by
+    joint name (it fails at ``key`` if they cannot be read); ``by_name`` collects the
+    keys read from such tables.
+    """
+
+    def __init__(self, path: str | Path, joint_names: Callable[[str], list[str]] | None = None):
         self.path = str(path)
+        self.joint_names = joint_names or self._no_robot
+        self.by_name: set[str] = set()
+
+    def _no_robot(self, key: str) -> NoReturn:
+        self.fail(key, "a table by joint name needs the robot; give a list in its joint order")
 
     def fail(self, key: str, why: str) -> NoReturn:
         raise ScenarioError(self.path, key, " ".join(why.split()))  # always one line
@@ -212,14 +254,41 @@ class _Reader:
             )
         return q / norm
 
+    def joint_vector(self, value: Any, key: str) -> np.ndarray:
+        """A list in the robot's joint order, or a table naming every joint once."""
+        if isinstance(value, dict):
+            return self.by_joint_name(value, key, self.number)
+        return self.vector(value, key)
+
     def per_joint(self, value: Any, key: str) -> np.ndarray:
-        """A positive scalar (0-d array) or a list of positive values."""
+        """A positive scalar (0-d array), a list of positive values, or a table of them."""
+        if isinstance(value, dict):
+            return self.by_joint_name(value, key, self.positive)
         if isinstance(value, list):
             arr = self.vector(value, key)
             if np.any(arr <= 0):
                 self.fail(key, f"every value must be > 0, got {arr.tolist()}")
             return arr
         return np.asarray(self.positive(value, key))
+
+    def by_joint_name(self, table: dict, key: str, read) -> np.ndarray:
+        """``{ joint_name = value }`` → the values in the robot's joint order.
+
+        Every joint must be named exactly once (TOML allows no key twice).
+        """
+        names = self.joint_names(key)
+        unknown = [_repr(name) for name in table if name not in names]
+        missing = [name for name in names if name not in table]
+        if unknown or missing:
+            problems = [f"unknown joints {', '.join(unknown)}"] if unknown else []
+            problems += [f"missing joints {', '.join(missing)}"] if missing else []
+            self.fail(
+                key,
+                f"names every joint exactly once as a table; {'; '.join(problems)}; the "
+                f"robot's joints: {', '.join(names)}",
+            )
+        self.by_name.add(key)
+        return np.array([read(table[name], f"{key}.{name}") for name in names])
 
     def string(self, value: Any, key: str) -> str:
         if not isinstance(value, str) or not value:
@@ -264,11 +333,11 @@ def _capture(r: _Reader, data: Any, k: int) -> CaptureSpec:
         r.fail("capture.ee_orientation", "needs ee_position; with joints the pose is fixed")
     k_rows = (r.rows, k)
     return CaptureSpec(
-        joints=r.opt(t, "capture.joints", r.vector),
+        joints=r.opt(t, "capture.joints", r.joint_vector),
         ee_position=r.opt(t, "capture.ee_position", *k_rows, 3),
         ee_orientation=r.opt(t, "capture.ee_orientation", *k_rows, 4),
         ee_velocity=r.opt(t, "capture.ee_velocity", *k_rows, 3),
-        joint_velocity=r.opt(t, "capture.joint_velocity", r.vector),
+        joint_velocity=r.opt(t, "capture.joint_velocity", r.joint_vector),
     )
 
 
@@ -361,6 +430,7 @@ def scenario_from_dict(
     default_name = Path(path).stem if str(path) != "<dict>" else "scenario"
     name = r.opt(top, "name", r.string, default=default_name)
     robot = _robot(r, top["robot"], Path(folder) if folder is not None else Path.cwd())
+    r.joint_names = _joint_names_of(r, robot)
     start = r.table(top["start"], "start", "start", ("joints",))
     limits = r.table(top["limits"], "limits", "limits", ("acceleration", "jerk"))
     timing = r.table(top.get("timing", {}), "timing", "timing")
@@ -368,7 +438,7 @@ def scenario_from_dict(
         name=name,
         path=Path(path),
         robot=robot,
-        start=r.vector(start["joints"], "start.joints"),
+        start=r.joint_vector(start["joints"], "start.joints"),
         capture=_capture(r, top["capture"], len(robot.end_effectors)),
         limits=LimitsSpec(
             acceleration=r.per_joint(limits["acceleration"], "limits.acceleration"),
@@ -379,7 +449,23 @@ def scenario_from_dict(
         collision=_collision(r, top.get("collision", {})),
         planner=_planner(r, top.get("planner", {})),
         timing=TimingSpec(r.opt(timing, "timing.duration", r.positive)),
+        by_name=frozenset(r.by_name),
     )
+
+
+def _joint_names_of(r: _Reader, spec: RobotSpec) -> Callable[[str], list[str]]:
+    """``joint_names(key)``: the robot's joint names, its URDF read once on first use."""
+    cache: list[list[str]] = []
+
+    def joint_names(key: str) -> list[str]:
+        if not cache:
+            try:
+                cache.append(SpaceRobot.from_urdf(spec.urdf, planar=spec.planar).joint_names)
+            except ReactionlessError as exc:
+                r.fail(key, f"is a table by joint name, but the robot does not load: {exc}")
+        return cache[0]
+
+    return joint_names
 
 
 def builtin_scenarios() -> list[str]:
@@ -436,7 +522,8 @@ def _check_length(
     r.fail(
         key,
         f"has {arr.size} values but {robot.urdf_path.name} has {robot.n} joints "
-        f"({', '.join(robot.joint_names)}); give {give}, in that order",
+        f"({', '.join(robot.joint_names)}); give {give}, in that order, or a table "
+        f"{{ joint_name = value }} naming each joint",
     )
 
 
@@ -475,7 +562,7 @@ def validate_against(scenario: Scenario, robot: SpaceRobot) -> None:
             if theta is not None:
                 robot.check_joint_limits(theta, key.split(".")[0])
         except LimitViolation as exc:
-            r.fail(key, str(exc))
+            r.fail(key, f"{exc}{joint_order_hint(scenario, robot, [key])}")
     links = [f.name for f in robot.model.frames if f.type == pin.FrameType.BODY]
     for i, pair in enumerate(scenario.collision.ignore_pairs):
         for link in pair:
@@ -484,6 +571,70 @@ def validate_against(scenario: Scenario, robot: SpaceRobot) -> None:
                     f"collision.ignore_pairs[{i}]",
                     f"{link!r} is not a link of {robot.urdf_path.name}; links: {', '.join(links)}",
                 )
+
+
+def joint_order_hint(scenario: Scenario, robot: SpaceRobot, keys: Sequence[str]) -> str:
+    """What to add to an error that a per-joint list in the wrong order may cause.
+
+    Args:
+        scenario: The scenario.
+        robot: Its robot.
+        keys: The per-joint keys (of :data:`PER_JOINT_KEYS`) the error depends on.
+
+    Returns:
+        ``"; ..."`` naming those of ``keys`` the scenario gives as lists (a scalar
+        limit has no order, a table by joint name cannot be in the wrong one) and
+        the robot's joint order; ``""`` if there are none.
+    """
+    listed = [
+        key
+        for key in keys
+        if key in PER_JOINT_KEYS and key not in scenario.by_name and _is_list(scenario, key)
+    ]
+    if not listed:
+        return ""
+    example = ", ".join(f"{name} = ..." for name in robot.joint_names[:2])
+    return (
+        f"; {' and '.join(listed)} {'is a list' if len(listed) == 1 else 'are lists'}, and "
+        f"lists follow the robot's joint order ({', '.join(robot.joint_names)}), which need "
+        f"not be the order of the URDF file (`reactionless info` prints it): if the values "
+        f"are in another order, write a table by joint name instead, {{ {example} }}"
+    )
+
+
+def _is_list(scenario: Scenario, key: str) -> bool:
+    """Whether the per-joint ``key`` is set to a vector (not absent, not a scalar limit)."""
+    table, leaf = key.split(".")
+    value = scenario.start if table == "start" else getattr(getattr(scenario, table), leaf)
+    return value is not None and np.ndim(value) == 1
+
+
+@contextmanager
+def joint_order_hints(scenario: Scenario, robot: SpaceRobot) -> Iterator[None]:
+    """Errors raised inside that a per-joint list in the wrong order can cause say so.
+
+    A start or capture configuration in collision, a capture joint velocity that
+    rotates the base or exceeds a velocity limit, joints outside their limits:
+    the error is re-raised (same exception, same fields) with
+    :func:`joint_order_hint` appended to its message when the vectors it
+    depends on are lists.
+    """
+    try:
+        yield
+    except (CollisionError, CaptureUnreachable, LimitViolation) as exc:
+        hint = joint_order_hint(scenario, robot, _suspects(exc))
+        if hint:
+            exc.args = (f"{exc}{hint}",)
+        raise
+
+
+def _suspects(exc: ReactionlessError) -> tuple[str, ...]:
+    """The per-joint keys an error of :func:`joint_order_hints` depends on."""
+    if isinstance(exc, CollisionError):
+        return (f"{exc.what}.joints",)
+    if isinstance(exc, LimitViolation) and exc.quantity == "position":
+        return (f"{exc.what}.joints",)
+    return ("capture.joints", "capture.joint_velocity")
 
 
 def limits_for(scenario: Scenario, robot: SpaceRobot) -> Limits:
@@ -539,11 +690,13 @@ def _plain(value: Any) -> Any:
 def scenario_to_dict(scenario: Scenario) -> dict:
     """The scenario as JSON-serialisable data in the TOML layout (for trajectory metadata).
 
-    ``robot.urdf`` is the absolute path and unset options are left out, so
-    ``scenario_from_dict(scenario_to_dict(s))`` gives back ``s`` (but its ``path``).
+    ``robot.urdf`` is the absolute path, unset options are left out and per-joint
+    vectors are lists in the robot's joint order (as the plan record stores them),
+    so ``scenario_from_dict(scenario_to_dict(s))`` gives back ``s`` but its ``path``
+    and ``by_name``.
     """
     out = _plain(scenario)
-    del out["path"]
+    del out["path"], out["by_name"]
     out["start"] = {"joints": out["start"]}
     out["planner"] = {key: out["planner"][key] for key in _KEYS["planner"]}
     return out

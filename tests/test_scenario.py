@@ -3,18 +3,27 @@
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 import shutil
 
 import numpy as np
 import pytest
 
-from reactionless_pin.errors import ScenarioError
+from reactionless_pin.errors import (
+    CaptureUnreachable,
+    CollisionError,
+    LimitViolation,
+    ScenarioError,
+)
+from reactionless_pin.pipeline import plan_scenario
 from reactionless_pin.planner import PlannerSettings
 from reactionless_pin.robot import BUILTIN_ROBOTS, SpaceRobot, builtin_robots
 from reactionless_pin.scenario import (
     BUILTIN_SCENARIOS,
     builtin_scenarios,
+    joint_order_hint,
+    joint_order_hints,
     limits_for,
     load_scenario,
     read_scenario_toml,
@@ -379,3 +388,209 @@ def test_ignore_pairs_must_be_links(table1, robot):
         with pytest.raises(ScenarioError) as info:
             validate_against(_with(table1, collision__ignore_pairs=(pair,)), robot)
         assert info.value.key == "collision.ignore_pairs[0]" and "arm1_link1" in str(info.value)
+
+
+# ---------------------------------------------------------------- vectors by joint name
+def _table(names, values, order) -> str:
+    """A TOML inline table ``{ name = value, ... }`` listing the joints in ``order``."""
+    return "{ " + ", ".join(f"{names[i]} = {values[i]!r}" for i in order) + " }"
+
+
+SHUFFLE = [4, 1, 5, 0, 3, 2]
+NAMES = [f"joint{i}" for i in range(1, 7)]
+PER_JOINT = {"acceleration": [1.0, 1.5, 2.0, 1.0, 1.5, 2.0], "velocity": [0.9, 0.8, 0.7] * 2}
+
+
+def test_tables_by_joint_name_equal_the_lists_in_any_order(tmp_path):
+    velocity = [0.01, -0.02, 0.03, 0.0, 0.01, 0.0]  # any numbers: only the reading is tested
+    listed = (
+        BASE.replace(EE_VEL, f"joint_velocity = {velocity}")
+        .replace("acceleration = 1.0", f"acceleration = {PER_JOINT['acceleration']}")
+        .replace("jerk = 10.0", f"jerk = 10.0\nvelocity = {PER_JOINT['velocity']}")
+    )
+    named = listed
+    for key, values in [
+        ("joints = [2.3562", TABLE1_START),
+        (CAPTURE_JOINTS[:16], TABLE1_FINAL),
+        ("joint_velocity = ", velocity),
+        ("acceleration = ", PER_JOINT["acceleration"]),
+        ("velocity = [0.9", PER_JOINT["velocity"]),
+    ]:
+        line = next(ln for ln in named.splitlines() if ln.startswith(key))
+        named = named.replace(line, f"{line.split(' = ')[0]} = {_table(NAMES, values, SHUFFLE)}")
+    assert named.count("{ joint5 = ") == 5
+    by_list = load_scenario(write(tmp_path, listed, "list.toml"))
+    by_name = load_scenario(write(tmp_path, named, "named.toml"))
+    assert by_list.by_name == frozenset()
+    assert by_name.by_name == {
+        "start.joints",
+        "capture.joints",
+        "capture.joint_velocity",
+        "limits.acceleration",
+        "limits.velocity",
+    }
+    for get in (
+        lambda s: s.start,
+        lambda s: s.capture.joints,
+        lambda s: s.capture.joint_velocity,
+        lambda s: s.limits.acceleration,
+        lambda s: s.limits.velocity,
+    ):
+        assert get(by_name).tobytes() == get(by_list).tobytes()
+    # The record stores lists in the robot's joint order, whichever form the file used.
+    assert scenario_to_dict(by_name) == {**scenario_to_dict(by_list), "name": "base"}
+
+
+@pytest.mark.parametrize(
+    "table, named",
+    [
+        ("{ joint1 = 0.1, joint2 = 0.1 }", "missing joints joint3, joint4, joint5, joint6"),
+        (
+            "{ " + ", ".join(f"joint{i} = 0.1" for i in range(1, 7)) + ", arm_joint7 = 0.0 }",
+            "unknown joints 'arm_joint7'",
+        ),
+        (
+            "{ " + ", ".join(f"{n} = 0.1" for n in ["jiont1", *NAMES[1:]]) + " }",
+            "unknown joints 'jiont1'; missing joints joint1",
+        ),
+        ("{}", "missing joints joint1, joint2, joint3, joint4, joint5, joint6"),
+    ],
+)
+def test_a_table_names_every_joint_exactly_once(tmp_path, table, named):
+    message = assert_error(tmp_path, edited(CAPTURE_JOINTS, f"joints = {table}"), "capture.joints")
+    assert named in message
+    assert "the robot's joints: joint1, joint2, joint3, joint4, joint5, joint6" in message
+
+
+@pytest.mark.parametrize(
+    "old, new, key",
+    [
+        (
+            CAPTURE_JOINTS,
+            "joints = " + _table(NAMES, [0.1] * 5 + ["x"], SHUFFLE),
+            "capture.joints.joint6",
+        ),
+        (
+            "acceleration = 1.0",
+            "acceleration = " + _table(NAMES, [1.0] * 5 + [0.0], SHUFFLE),
+            "limits.acceleration.joint6",
+        ),
+        (
+            "jerk = 10.0",
+            "jerk = " + _table(NAMES, [10.0] * 5 + [True], SHUFFLE),
+            "limits.jerk.joint6",
+        ),
+    ],
+)
+def test_table_values_are_checked_by_name(tmp_path, old, new, key):
+    assert_error(tmp_path, edited(old, new.replace("'x'", '"x"').replace("True", "true")), key)
+
+
+def test_a_table_of_a_robot_that_does_not_load_names_the_key(tmp_path):
+    (tmp_path / "broken.urdf").write_text("<robot name='x'><link name='a'/></robot>")
+    text = edited('urdf = "planar_dual_arm"', 'urdf = "broken.urdf"')
+    message = assert_error(
+        tmp_path,
+        text.replace(
+            "joints = [2.3562, -1.5708, -1.5708, -2.3562, 1.5708, 1.5708]",
+            "joints = { joint1 = 0.0 }",
+        ),
+        "start.joints",
+    )
+    assert "does not load" in message and "no movable joint" in message
+
+
+def test_joints_outside_limits_hint_at_the_order_only_for_lists(tmp_path, robot):
+    start = list(TABLE1_START)
+    start[2] = 4.0  # beyond joint3's +-pi
+    listed = edited(
+        "joints = [2.3562, -1.5708, -1.5708, -2.3562, 1.5708, 1.5708]", f"joints = {start}"
+    )
+    named = edited(
+        "joints = [2.3562, -1.5708, -1.5708, -2.3562, 1.5708, 1.5708]",
+        f"joints = {_table(NAMES, start, SHUFFLE)}",
+    )
+    messages = []
+    for text in (listed, named):
+        with pytest.raises(ScenarioError) as info:
+            validate_against(load_scenario(write(tmp_path, text)), robot)
+        assert info.value.key == "start.joints" and "'joint3'" in str(info.value)
+        messages.append(str(info.value))
+    order = "lists follow the robot's joint order (joint1, joint2, joint3, joint4, joint5, joint6)"
+    assert order in messages[0] and "{ joint1 = ..., joint2 = ... }" in messages[0]
+    assert "joint order" not in messages[1]
+
+
+def _raise(error):
+    raise error
+
+
+@pytest.mark.parametrize(
+    "error, lists",
+    [
+        (lambda: CollisionError("start", ("base", "arm1_link1"), 0.1), ["start.joints"]),
+        (lambda: CollisionError("capture", ("base", "arm1_link1"), 0.1), ["capture.joints"]),
+        (
+            lambda: LimitViolation("capture", "velocity", "joint2", 3.0, -1, 1, "slower"),
+            ["capture.joints", "capture.joint_velocity"],
+        ),
+        (
+            lambda: CaptureUnreachable(0.1, "capture.joint_velocity rotates the base"),
+            ["capture.joints", "capture.joint_velocity"],
+        ),
+    ],
+)
+def test_joint_order_hints_name_the_lists_an_error_depends_on(table1, robot, error, lists):
+    with_velocity = _with(table1, capture__joint_velocity=np.zeros(6), capture__ee_velocity=None)
+    for scenario, by_name in [
+        (with_velocity, frozenset()),
+        (with_velocity, frozenset({"capture.joint_velocity"})),
+        (with_velocity, frozenset(lists)),
+    ]:
+        scenario = dataclasses.replace(scenario, by_name=by_name)
+        raised = error()
+        with pytest.raises(type(raised)) as info, joint_order_hints(scenario, robot):
+            _raise(raised)
+        assert info.value is raised  # the same exception, its fields kept
+        message = str(info.value)
+        named = [key for key in lists if key not in by_name]
+        if named:
+            verb = "is a list" if len(named) == 1 else "are lists"
+            assert (
+                f"; {' and '.join(named)} {verb}, and lists follow the robot's joint order (joint1,"
+                in message
+            )
+        else:
+            assert "joint order" not in message
+
+
+def test_scalar_limits_and_absent_vectors_have_no_order(table1, robot):
+    assert joint_order_hint(table1, robot, ["limits.acceleration", "capture.joint_velocity"]) == ""
+    assert joint_order_hint(table1, robot, ["unknown.key"]) == ""
+    assert "limits.acceleration is a list" in joint_order_hint(
+        _with(table1, limits__acceleration=np.ones(6)), robot, ["limits.acceleration"]
+    )
+
+
+def test_shuffled_tables_plan_the_same_trajectory_bit_for_bit(tmp_path):
+    """planar_table1 (lists and scalars) against the same scenario as shuffled tables."""
+    text = (BUILTIN_SCENARIOS / "planar_table1.toml").read_text()
+    lines = []
+    for line in text.splitlines():
+        if line.startswith("joints = [2.3562"):
+            line = f"joints = {_table(NAMES, TABLE1_START, SHUFFLE)}"
+        elif line.startswith("joints = [0.7854"):
+            line = f"joints = {_table(NAMES, TABLE1_FINAL, SHUFFLE[::-1])}"
+        elif line.startswith("acceleration = 1.0"):
+            line = f"acceleration = {_table(NAMES, [1.0] * 6, SHUFFLE)}"
+        lines.append(line)
+    named = load_scenario(write(tmp_path, "\n".join(lines) + "\n"))
+    assert named.by_name == {"start.joints", "capture.joints", "limits.acceleration"}
+    digests = []
+    for scenario in (load_scenario("planar_table1"), named):
+        traj = plan_scenario(scenario).trajectory
+        digest = hashlib.sha256()
+        for array in (traj.t, traj.q, traj.qd, traj.qdd):
+            digest.update(np.ascontiguousarray(array).tobytes())
+        digests.append(digest.hexdigest())
+    assert digests[0] == digests[1]
