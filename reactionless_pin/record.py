@@ -325,18 +325,42 @@ class PlanRecord(_Table):
             robot = SpaceRobot.from_urdf(source, planar=self.planar)
         return robot
 
-    def limits(self, robot: SpaceRobot) -> Limits:
-        """The recorded limits, with the robot's position limits.
+    def limits(
+        self,
+        robot: SpaceRobot,
+        *,
+        acceleration: float | Sequence[float] | None = None,
+        jerk: float | Sequence[float] | None = None,
+        velocity: float | Sequence[float] | None = None,
+    ) -> Limits:
+        """The recorded limits, each overridden by a given one, with the robot's position limits.
+
+        Args:
+            robot: The robot.
+            acceleration: [rad/s²], one value or one per joint; wins over the recorded one.
+            jerk: [rad/s³], likewise.
+            velocity: [rad/s], likewise; if neither given nor recorded, the URDF's
+                (a record with limits but no velocity means unbounded).
 
         Raises:
-            InputError: The record has no limits, or they do not fit the robot.
+            InputError: The acceleration or jerk limit is neither given nor recorded
+                (the message names the command-line flags), or the limits do not fit
+                the robot.
         """
-        if self.bounds is None:
-            raise InputError(
-                "the trajectory file carries no limits in its metadata; pass limits to check()"
-            )
         b = self.bounds
-        return Limits.build(robot.n, b.acceleration, b.jerk, b.velocity, robot.lower, robot.upper)
+        recorded = b is not None
+        acc = acceleration if acceleration is not None or not recorded else b.acceleration
+        jrk = jerk if jerk is not None or not recorded else b.jerk
+        missing = [name for name, value in (("acceleration", acc), ("jerk", jrk)) if value is None]
+        if missing:
+            flags = " ".join(f"--{name} VALUE" for name in missing)
+            raise InputError(
+                f"the trajectory file carries no limits in its metadata ({' and '.join(missing)} "
+                f"unknown); give them: {flags} on the command line, limits= to check() in Python"
+            )
+        if velocity is None:
+            velocity = b.velocity if recorded else robot.velocity_limit
+        return Limits.build(robot.n, acc, jrk, velocity, robot.lower, robot.upper)
 
     def scenario(self) -> Scenario | None:
         """The recorded scenario, validated (None if there is none).

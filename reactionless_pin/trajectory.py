@@ -7,6 +7,12 @@ spacing ≤ 0.01 s; ``q``, ``qd``, ``qdd`` (N, n) in ``joint_names`` order;
 (``Trajectory.record``). Time runs forward: rest at ``t[0]``, capture at
 ``t[-1]``.
 
+A file written by another program needs only ``t``, ``q`` and ``joint_names``
+(:data:`REQUIRED_KEYS`): a missing ``qd`` or ``qdd`` is computed by finite
+differences, a missing ``base`` from the fixed COM, and a missing ``meta`` is an
+empty record; :attr:`Trajectory.notes` says what was computed and which metadata
+keys were ignored, and :meth:`Trajectory.check` reports it.
+
 :meth:`Trajectory.check` verifies a trajectory *independently of the code that
 planned it*: the base twist is recomputed from the full momentum equations
 (the 6×6 base block of the CRBA mass matrix), not from
@@ -30,7 +36,20 @@ from .record import PlanRecord, check_joints
 
 #: Largest sample spacing the contract allows [s].
 MAX_SPACING = 0.01
+#: Keys every trajectory file has; the others (``qd``, ``qdd``, ``base``, ``meta``) may
+#: be missing in a file another program wrote.
+REQUIRED_KEYS = ("t", "q", "joint_names")
 _KEYS = ("t", "q", "qd", "qdd", "base", "joint_names", "meta")
+
+#: What :attr:`Trajectory.notes` says of a key that a file lacked and that was computed.
+DERIVED = {
+    "qd": "qd is not in the file: computed from q by finite differences (second-order "
+    "central, one-sided at the ends; numpy.gradient)",
+    "qdd": "qdd is not in the file: computed from qd by finite differences (second-order "
+    "central, one-sided at the ends; numpy.gradient)",
+    "base": "base is not in the file: recomputed from the fixed centre of mass (eq. 4; the "
+    "recorded COM, else the base at the origin at t = 0), the base attitude held",
+}
 
 
 @dataclass
@@ -46,6 +65,7 @@ class Trajectory:
         joint_names: Joint names, column order of q.
         record: Where the trajectory comes from (robot, limits, start, capture,
             scenario, settings, ...); stored as ``meta``.
+        derived: Keys of :data:`DERIVED` the file lacked, computed on loading.
     """
 
     t: np.ndarray
@@ -55,6 +75,7 @@ class Trajectory:
     base: np.ndarray
     joint_names: list[str]
     record: PlanRecord = field(default_factory=PlanRecord)
+    derived: tuple[str, ...] = ()
 
     def __post_init__(self):
         if not isinstance(self.record, PlanRecord):
@@ -62,6 +83,17 @@ class Trajectory:
                 f"record must be a PlanRecord, got {type(self.record).__name__} "
                 f"(PlanRecord.from_json reads the dict layout)"
             )
+
+    @property
+    def notes(self) -> list[str]:
+        """What the file did not say: the keys computed on loading, the metadata ignored."""
+        notes = [DERIVED[key] for key in self.derived]
+        if self.record.unknown_keys:
+            notes.append(
+                f"metadata keys this toolkit does not read are ignored: "
+                f"{', '.join(self.record.unknown_keys)}"
+            )
+        return notes
 
     @property
     def duration(self) -> float:
@@ -96,10 +128,7 @@ class Trajectory:
         """
         if not isinstance(record, PlanRecord):
             record = PlanRecord.from_json(record or {})
-        base = np.zeros((len(t), 7))
-        base[:, 6] = 1.0
-        for j, th in enumerate(theta):
-            base[j, :3] = robot.base_position(th, com)
+        base = base_poses(robot, theta, com)
         return cls(
             np.asarray(t, float),
             np.asarray(theta, float),
@@ -141,52 +170,98 @@ class Trajectory:
         return atomic_write(path, lambda handle: np.savez(handle, **arrays))
 
     @classmethod
-    def load(cls, path: str | Path) -> Trajectory:
+    def load(cls, path: str | Path, robot=None) -> Trajectory:
         """Read and validate a trajectory file.
+
+        Args:
+            path: The ``.npz`` file.
+            robot: The robot; needed only when the file has no ``base``, which is
+                then recomputed from the COM (see :func:`open_trajectory`, which
+                finds the robot itself).
 
         Raises:
             TrajectoryFileError: The file is missing, unreadable, or violates the
-                contract (the message names the key and the rule).
+                contract (the message names the key and the rule), or has no
+                ``base`` and no robot is given.
+            InputError: The robot's joints are not the file's.
         """
-        path = Path(path)
-        if not path.is_file():
+        arrays, record = _read(Path(path))
+        return cls.from_samples(
+            arrays["t"],
+            arrays["q"],
+            [str(s) for s in arrays["joint_names"]],
+            qd=arrays.get("qd"),
+            qdd=arrays.get("qdd"),
+            base=arrays.get("base"),
+            record=record,
+            robot=robot,
+            where=str(path),
+        )
+
+    @classmethod
+    def from_samples(
+        cls,
+        t: np.ndarray,
+        q: np.ndarray,
+        joint_names: list[str],
+        *,
+        qd: np.ndarray | None = None,
+        qdd: np.ndarray | None = None,
+        base: np.ndarray | None = None,
+        record: PlanRecord | None = None,
+        robot=None,
+        where: str = "<memory>",
+    ) -> Trajectory:
+        """A validated trajectory from samples, computing what is missing (:data:`DERIVED`).
+
+        Args:
+            t: Times (N,) [s].
+            q: Joint positions (N, n) [rad], columns in ``joint_names`` order.
+            joint_names: The n joint names.
+            qd: Joint velocities (N, n) [rad/s]; None: finite differences of q.
+            qdd: Joint accelerations (N, n) [rad/s²]; None: finite differences of qd.
+            base: Base poses (N, 7); None: from the fixed COM, which needs ``robot``.
+            record: The plan record; an empty one if None.
+            robot: The robot (its joints must be ``joint_names``, in order).
+            where: The source, for messages.
+
+        Raises:
+            TrajectoryFileError: A contract rule is broken (named), or ``base`` is
+                None and no robot is given.
+            InputError: The robot's joints are not ``joint_names``.
+        """
+        record = record if record is not None else PlanRecord()
+        t, q = np.asarray(t, dtype=float), np.asarray(q, dtype=float)
+        given = {"qd": qd, "qdd": qdd, "base": base}
+        derived = tuple(key for key, value in given.items() if value is None)
+        # Placeholders of the right shape, so that validating names q's own faults first.
+        placeholder = {"qd": np.zeros_like(q), "qdd": np.zeros_like(q)}
+        placeholder["base"] = np.tile([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], (t.size, 1))
+        arrays = {
+            key: placeholder[key] if value is None else np.asarray(value, dtype=float)
+            for key, value in given.items()
+        }
+        traj = cls(t, q, arrays["qd"], arrays["qdd"], arrays["base"], joint_names, record, derived)
+        traj.validate(where)
+        if not derived:
+            return traj
+        if "base" in derived and robot is None:
             raise TrajectoryFileError(
-                path, "", "does not exist; give the path of a trajectory file"
+                where,
+                "base",
+                "is missing, and no robot is given to recompute it from the COM; "
+                "pass the robot (--robot URDF)",
             )
-        try:
-            # Our own handle: numpy leaves the file open when the zip is corrupt.
-            with path.open("rb") as handle, np.load(handle, allow_pickle=False) as data:
-                missing = [k for k in _KEYS if k not in data.files]
-                if missing:
-                    raise TrajectoryFileError(
-                        path, "", f"missing keys {missing}; a trajectory file has {list(_KEYS)}"
-                    )
-                arrays = {k: data[k] for k in _KEYS}
-        except TrajectoryFileError:
-            raise
-        except Exception as exc:
-            raise TrajectoryFileError(path, "", f"is not a readable .npz file: {exc}") from exc
-        for key, value in arrays.items():
-            # numpy hands back the raw bytes of a member that is not a .npy array.
-            if not isinstance(value, np.ndarray):
-                raise TrajectoryFileError(path, key, "is not a .npy array")
-            if key not in ("joint_names", "meta") and value.dtype.kind not in "biuf":
-                raise TrajectoryFileError(
-                    path, key, f"must be a real numeric array, got dtype {value.dtype}"
-                )
-        record = PlanRecord.from_json(str(arrays["meta"][()]), where=str(path))
-        names = arrays["joint_names"]
-        if names.dtype.kind not in "US" or names.ndim != 1:
-            raise TrajectoryFileError(path, "joint_names", "must be a 1-D array of strings")
-        try:
-            traj = cls(
-                *(np.asarray(arrays[k], dtype=float) for k in ("t", "q", "qd", "qdd", "base")),
-                [str(s) for s in names],
-                record,
-            )
-        except (TypeError, ValueError) as exc:
-            raise TrajectoryFileError(path, "", f"arrays must be numeric: {exc}") from exc
-        traj.validate(str(path))
+        edge = 2 if t.size >= 3 else 1
+        if "qd" in derived:
+            traj.qd = np.gradient(q, t, axis=0, edge_order=edge)
+        if "qdd" in derived:
+            traj.qdd = np.gradient(traj.qd, t, axis=0, edge_order=edge)
+        if "base" in derived:
+            check_joints(robot, joint_names)
+            com = record.com if record.com is not None else robot.com_offset(q[0])
+            traj.base = base_poses(robot, q, np.asarray(com, dtype=float))
+        traj.validate(where)
         return traj
 
     def validate(self, where: str) -> None:
@@ -255,6 +330,7 @@ class Trajectory:
         self.match_robot(robot)
         limits = limits or self.record.limits(robot)
         report = CheckReport(**self._motion_fields(robot), **self._limit_fields(limits))
+        report.notes = self.notes
         report.start_error, report.capture_error = self._end_errors(start, capture)
         if collision is not None:
             worst = self._worst_clearance(robot, collision)
@@ -352,6 +428,90 @@ class Trajectory:
         check_joints(robot, self.joint_names)
 
 
+def base_poses(robot, theta: np.ndarray, com: np.ndarray) -> np.ndarray:
+    """Base poses (N, 7) with the COM fixed at ``com`` [m] (eq. 4), the attitude the identity."""
+    base = np.zeros((len(theta), 7))
+    base[:, 6] = 1.0
+    for j, th in enumerate(theta):
+        base[j, :3] = robot.base_position(th, com)
+    return base
+
+
+def open_trajectory(path: str | Path, urdf: str | Path | None = None):
+    """A trajectory file and its robot: ``urdf`` if given, else the one the file records.
+
+    The robot is found before the samples are completed, so that a file without
+    ``base`` (another program's) gets it recomputed from the COM.
+
+    Args:
+        path: The ``.npz`` file.
+        urdf: URDF path or built-in robot name overriding the record.
+
+    Returns:
+        ``(trajectory, robot)``; the robot has the recorded planar flag.
+
+    Raises:
+        TrajectoryFileError: The file violates the contract.
+        InputError: No URDF is given or recorded, or the robot's joints are not the file's.
+        RobotError: The URDF does not load.
+    """
+    arrays, record = _read(Path(path))
+    names = [str(s) for s in arrays["joint_names"]]
+    robot = record.robot(urdf, joints=names, where=str(path))
+    traj = Trajectory.from_samples(
+        arrays["t"],
+        arrays["q"],
+        names,
+        qd=arrays.get("qd"),
+        qdd=arrays.get("qdd"),
+        base=arrays.get("base"),
+        record=record,
+        robot=robot,
+        where=str(path),
+    )
+    return traj, robot
+
+
+def _read(path: Path) -> tuple[dict[str, np.ndarray], PlanRecord]:
+    """The arrays of a trajectory file (optional keys absent) and its record.
+
+    Raises:
+        TrajectoryFileError: The file is missing or unreadable, lacks a required key,
+            holds a member that is not a numeric array, or malformed metadata.
+    """
+    if not path.is_file():
+        raise TrajectoryFileError(path, "", "does not exist; give the path of a trajectory file")
+    try:
+        # Our own handle: numpy leaves the file open when the zip is corrupt.
+        with path.open("rb") as handle, np.load(handle, allow_pickle=False) as data:
+            missing = [k for k in REQUIRED_KEYS if k not in data.files]
+            if missing:
+                raise TrajectoryFileError(
+                    path,
+                    "",
+                    f"missing keys {missing}; a trajectory file has {list(REQUIRED_KEYS)} "
+                    f"(and optionally qd, qdd, base, meta)",
+                )
+            arrays = {k: data[k] for k in _KEYS if k in data.files}
+    except TrajectoryFileError:
+        raise
+    except Exception as exc:
+        raise TrajectoryFileError(path, "", f"is not a readable .npz file: {exc}") from exc
+    for key, value in arrays.items():
+        # numpy hands back the raw bytes of a member that is not a .npy array.
+        if not isinstance(value, np.ndarray):
+            raise TrajectoryFileError(path, key, "is not a .npy array")
+        if key not in ("joint_names", "meta") and value.dtype.kind not in "biuf":
+            raise TrajectoryFileError(
+                path, key, f"must be a real numeric array, got dtype {value.dtype}"
+            )
+    names = arrays["joint_names"]
+    if names.dtype.kind not in "US" or names.ndim != 1:
+        raise TrajectoryFileError(path, "joint_names", "must be a 1-D array of strings")
+    meta = str(arrays.pop("meta")[()]) if "meta" in arrays else "{}"
+    return arrays, PlanRecord.from_json(meta, where=str(path))
+
+
 @dataclass
 class CheckReport:
     """Result of :meth:`Trajectory.check`. Ratios are |value| / limit (≤ 1 is within)."""
@@ -376,6 +536,7 @@ class CheckReport:
     min_clearance: float | None = None  # m
     clearance_pair: tuple[str, str] | None = None
     collision_free: bool | None = None  # clearance ≥ margin at every sample
+    notes: list[str] = field(default_factory=list)  # Trajectory.notes: what the file lacked
 
     @property
     def ok(self) -> bool:
@@ -409,6 +570,7 @@ class CheckReport:
             pair = " / ".join(self.clearance_pair or ("?", "?"))
             verdict = "" if self.collision_free else "  BELOW MARGIN"
             lines.append(f"min clearance     {self.min_clearance:.4f} m ({pair}){verdict}")
+        lines += [f"note              {note}" for note in self.notes]
         lines.append(f"limits            {'ok' if self.limits_ok else 'VIOLATED'}")
         return "\n".join(lines)
 

@@ -267,6 +267,24 @@ def test_limits_accessor(planar_robot):
     assert np.all(np.isinf(limits.velocity))  # no recorded velocity: unbounded, as before
 
 
+def test_given_limits_win_and_the_urdf_gives_the_velocity(planar_robot):
+    recorded = PlanRecord(bounds=LimitsRecord(1.0, 10.0, 0.5))
+    limits = recorded.limits(planar_robot, jerk=[20.0] * 6)
+    np.testing.assert_array_equal(limits.acceleration, np.full(6, 1.0))
+    np.testing.assert_array_equal(limits.jerk, np.full(6, 20.0))
+    np.testing.assert_array_equal(limits.velocity, np.full(6, 0.5))
+    # Nothing recorded (a file of another program): the given ones, the URDF's velocity.
+    bare = PlanRecord().limits(planar_robot, acceleration=2.0, jerk=30.0)
+    np.testing.assert_array_equal(bare.acceleration, np.full(6, 2.0))
+    np.testing.assert_array_equal(bare.velocity, planar_robot.velocity_limit)
+    given = PlanRecord().limits(planar_robot, acceleration=2.0, jerk=30.0, velocity=0.1)
+    np.testing.assert_array_equal(given.velocity, np.full(6, 0.1))
+    with pytest.raises(InputError, match=r"\(jerk unknown\); give them: --jerk VALUE"):
+        PlanRecord().limits(planar_robot, acceleration=2.0)
+    with pytest.raises(InputError, match="--acceleration VALUE --jerk VALUE on the command line"):
+        PlanRecord().limits(planar_robot, velocity=1.0)
+
+
 def test_scenario_collision_model_and_obstacles(planar_robot):
     assert PlanRecord().scenario() is None and PlanRecord().collision_model(planar_robot) is None
     assert PlanRecord().obstacles() == []

@@ -11,7 +11,7 @@ from reactionless_pin.capture import start_com
 from reactionless_pin.errors import InputError, TrajectoryFileError
 from reactionless_pin.extend import Extender, KnotState
 from reactionless_pin.record import PlanRecord
-from reactionless_pin.trajectory import Trajectory
+from reactionless_pin.trajectory import DERIVED, Trajectory, open_trajectory
 
 from .conftest import TABLE1_CAPTURE, TABLE1_START
 
@@ -104,7 +104,8 @@ def _write(path, **overrides):
 @pytest.mark.parametrize(
     "overrides, match",
     [
-        ({"qd": None}, "missing keys"),
+        ({"t": None}, "missing keys \\['t'\\]"),
+        ({"q": None, "joint_names": None}, "missing keys \\['q', 'joint_names'\\]"),
         ({"t": np.array([0.0, 0.01, 0.03, 0.04, 0.05])}, "spacing"),
         ({"t": np.array([0.0, 0.01, 0.01, 0.02, 0.03])}, "strictly increasing"),
         ({"t": np.arange(5) * 0.01 + 1.0}, "start at 0"),
@@ -149,3 +150,92 @@ def test_check_report_format_is_unchanged(descent, planar_robot):
         "jerk (fin. diff.)", "start at rest", "start error", "limits",
     ]  # fmt: skip
     assert lines[-1] == "limits            ok"
+
+
+# ---------------------------------------------------------------- files of other programs
+#: Metadata of another program: nothing this toolkit reads, so every key is ignored.
+FOREIGN_META = {"generator": "other-planner 2.1", "robot": "planar", "dt": 0.01}
+
+
+def _foreign(path, traj, *, meta=FOREIGN_META, **keys):
+    """A file with t, q and joint_names of ``traj``, the given extra keys and metadata."""
+    arrays = {"t": traj.t, "q": traj.q, "joint_names": np.array(traj.joint_names), **keys}
+    if meta is not None:
+        arrays["meta"] = np.array(json.dumps(meta))
+    np.savez(path, **arrays)
+    return path
+
+
+def test_a_file_with_t_q_and_names_only_is_completed(descent, planar_robot, tmp_path):
+    path = _foreign(tmp_path / "foreign.npz", descent)
+    with pytest.raises(TrajectoryFileError, match="'base' is missing, and no robot is given"):
+        Trajectory.load(path)
+    traj, robot = open_trajectory(path, "planar_dual_arm")
+    assert traj.derived == ("qd", "qdd", "base") and robot.joint_names == traj.joint_names
+    h, jerk = 0.01, 10.0
+    # Second-order differences of q, whose third derivative is bounded by the jerk limit:
+    # off by at most h^2 jerk / 3 (the one-sided end formula; h^2 jerk / 6 inside).
+    assert np.abs(traj.qd - descent.qd).max() <= h**2 * jerk / 3 * (1 + 1e-9)
+    # qdd differentiates again across jumps of the jerk (up to 2 x 10 rad/s^3 between
+    # knots): off by O(h x jump) inside, 5 % of the 1 rad/s^2 limit.
+    assert np.abs(traj.qdd[1:-1] - descent.qdd[1:-1]).max() <= 0.05
+    # No recorded COM: the base at the origin at t = 0; then it moves as the COM demands.
+    np.testing.assert_allclose(traj.base[0], [0, 0, 0, 0, 0, 0, 1], atol=1e-15)
+    np.testing.assert_allclose(
+        traj.base[:, :3] - traj.base[0, :3], descent.base[:, :3] - descent.base[0, :3], atol=1e-12
+    )
+    assert traj.notes == [
+        DERIVED["qd"],
+        DERIVED["qdd"],
+        DERIVED["base"],
+        "metadata keys this toolkit does not read are ignored: dt, generator, robot",
+    ]
+    assert Trajectory.load(path, robot=planar_robot).base.tobytes() == traj.base.tobytes()
+
+
+def test_check_of_a_foreign_file_states_what_it_computed(descent, planar_robot, tmp_path):
+    path = _foreign(tmp_path / "foreign.npz", descent, qd=descent.qd, base=descent.base)
+    traj, robot = open_trajectory(path, "planar_dual_arm")
+    assert traj.derived == ("qdd",)
+    with pytest.raises(InputError, match="carries no limits"):
+        traj.check(robot)
+    report = traj.check(robot, limits=traj.record.limits(robot, acceleration=1.0, jerk=10.0))
+    assert report.max_base_rate < 1e-12  # qd is the planned one: reactionless to round-off
+    assert report.notes == traj.notes and report.to_dict()["notes"] == traj.notes
+    lines = report.format().splitlines()
+    assert lines[-3:] == [
+        f"note              {DERIVED['qdd']}",
+        f"note              {traj.notes[1]}",
+        f"limits            {'ok' if report.limits_ok else 'VIOLATED'}",
+    ]
+
+
+def test_a_file_without_meta_has_an_empty_record(descent, tmp_path):
+    path = _foreign(tmp_path / "bare.npz", descent, meta=None, qd=descent.qd, qdd=descent.qdd,
+                    base=descent.base)  # fmt: skip
+    traj = Trajectory.load(path)
+    assert traj.record == PlanRecord() and traj.derived == () and traj.notes == []
+    with pytest.raises(InputError, match="names no URDF in its metadata; pass --robot URDF"):
+        open_trajectory(path)
+
+
+@pytest.mark.parametrize(
+    "meta, key",
+    [
+        ({"limits": {"max_velocity": 1.0}}, "meta.limits.acceleration"),
+        ({"start": "rest"}, "meta.start"),
+        ({"urdf": ["a.urdf"]}, "meta.urdf"),
+    ],
+)
+def test_a_malformed_contracted_field_is_named(descent, tmp_path, meta, key):
+    path = _foreign(tmp_path / "foreign.npz", descent, meta=meta)
+    with pytest.raises(TrajectoryFileError) as info:
+        open_trajectory(path, "planar_dual_arm")
+    assert info.value.key == key
+
+
+def test_q_is_validated_before_anything_is_computed_from_it(tmp_path):
+    path = _write(tmp_path / "bad.npz", qd=None, qdd=None, q=np.zeros((5, 3)))
+    with pytest.raises(TrajectoryFileError) as info:
+        Trajectory.load(path)
+    assert info.value.key == "q" and "shape (5, 3)" in str(info.value)
