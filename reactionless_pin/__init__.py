@@ -14,12 +14,12 @@ layer          modules
 =============  ===============================================================
 foundation     errors, files, ipopt, knots, limits, obstacles
 model          robot, robot_data, symbolic, compose, collision, freefloating
-record         record, trajectory
+record         record, trajectory, exchange
 planning       capture, extend, steer, collocation, refine, optimize, planner
 timing         timescale, retime
 simulation     dynamics, simulate
 scenario       scenario
-orchestration  pipeline, problems, batch
+orchestration  pipeline, problems, batch, template
 views          viz
 entry          cli
 =============  ===============================================================

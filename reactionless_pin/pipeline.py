@@ -18,6 +18,7 @@ from .robot import SpaceRobot
 from .scenario import (
     Scenario,
     collision_model,
+    joint_order_hints,
     limits_for,
     load_scenario,
     scenario_to_dict,
@@ -142,14 +143,18 @@ def prepare(sc: Scenario) -> Prepared:
         CaptureUnreachable: The capture state cannot be attained.
         LimitViolation: The start or capture state lies outside the joint limits.
         CollisionError: The start or capture configuration is in collision.
+
+    An error that a per-joint list in the wrong order can cause says so
+    (:func:`~reactionless_pin.scenario.joint_order_hints`).
     """
     robot = SpaceRobot.from_urdf(sc.robot.urdf, planar=sc.robot.planar)
-    validate_against(sc, robot)
-    limits = limits_for(sc, robot)
-    capture = capture_state(sc, robot)
-    collision = collision_model(sc, robot)
-    collision.check_state(sc.start, capture.com, "start")
-    collision.check_state(capture.theta, capture.com, "capture")
+    with joint_order_hints(sc, robot):
+        validate_against(sc, robot)
+        limits = limits_for(sc, robot)
+        capture = capture_state(sc, robot)
+        collision = collision_model(sc, robot)
+        collision.check_state(sc.start, capture.com, "start")
+        collision.check_state(capture.theta, capture.com, "capture")
     return Prepared(robot, limits, capture, collision)
 
 

@@ -34,9 +34,11 @@ import tomllib
 from .capture import SINGULARITY_WARNING, stacked_singular_values, start_com
 from .collision import CollisionModel
 from .errors import InputError
+from .pipeline import prepare
 from .planner import PlannerSettings
 from .robot import SpaceRobot, builtin_robots, resolve_urdf
 from .robot_data import package_dirs
+from .scenario import scenario_from_dict
 
 
 @dataclass(frozen=True)
@@ -436,15 +438,5 @@ def _key(name: str) -> str:
 
 
 def _verify(text: str, where: str | Path, folder: Path) -> None:
-    """Read the template back as a scenario and check it against its robot."""
-    from .pipeline import capture_state
-    from .scenario import collision_model, limits_for, scenario_from_dict, validate_against
-
-    scenario = scenario_from_dict(tomllib.loads(text), path=where, folder=folder)
-    robot = SpaceRobot.from_urdf(scenario.robot.urdf, planar=scenario.robot.planar)
-    validate_against(scenario, robot)
-    limits_for(scenario, robot)
-    capture = capture_state(scenario, robot)
-    collision = collision_model(scenario, robot)
-    collision.check_state(scenario.start, capture.com, "start")
-    collision.check_state(capture.theta, capture.com, "capture")
+    """Read the template back as a scenario and prepare it: it fits, its states are free."""
+    prepare(scenario_from_dict(tomllib.loads(text), path=where, folder=folder))

@@ -594,3 +594,19 @@ def test_shuffled_tables_plan_the_same_trajectory_bit_for_bit(tmp_path):
             digest.update(np.ascontiguousarray(array).tobytes())
         digests.append(digest.hexdigest())
     assert digests[0] == digests[1]
+
+
+def test_a_start_in_collision_hints_at_the_order_of_its_list(tmp_path):
+    # The arms' values swapped (the order of a file listing arm 2 first): arm 1 folds
+    # into the bus.
+    swapped = [TABLE1_START[i] for i in (3, 4, 5, 0, 1, 2)]
+    start_line = "joints = [2.3562, -1.5708, -1.5708, -2.3562, 1.5708, 1.5708]"
+    messages = []
+    for joints in (f"{swapped}", _table(NAMES, swapped, SHUFFLE)):
+        text = edited(start_line, f"joints = {joints}").replace("[timing]\nduration = 4.0\n", "")
+        with pytest.raises(CollisionError) as info:
+            plan_scenario(write(tmp_path, text))
+        assert info.value.what == "start"
+        messages.append(str(info.value))
+    assert "; start.joints is a list, and lists follow the robot's joint order" in messages[0]
+    assert "joint order" not in messages[1]
