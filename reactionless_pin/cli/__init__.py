@@ -1,6 +1,6 @@
 """The ``reactionless`` command: one module per verb, one registration convention.
 
-Every verb module in :data:`VERBS` has ``register(subparsers)``, which adds its
+Every verb module of :data:`VERBS` has ``register(subparsers)``, which adds its
 parser with ``set_defaults(func=run)`` (``run(args)`` returns the exit code), its
 shared flags through :func:`~reactionless_pin.cli.common.add_flags`, and nothing
 else. This module holds :func:`main`, the mapping of errors to exit codes and
@@ -15,6 +15,7 @@ verb. Output files are written atomically, so a failed command leaves none behin
 from __future__ import annotations
 
 import argparse
+import keyword
 import signal
 import sys
 import traceback
@@ -23,7 +24,8 @@ from importlib import import_module
 from .. import __version__
 from ..errors import ReactionlessError, SolverError
 
-#: The verb modules of ``reactionless``, in the order ``--help`` lists them.
+#: The verbs of ``reactionless``, in the order ``--help`` lists them; each is the module of
+#: its name (a Python keyword with a trailing underscore: ``import_``).
 VERBS = (
     "plan",
     "check",
@@ -35,6 +37,9 @@ VERBS = (
     "batch",
     "generate",
     "info",
+    "init",
+    "export",
+    "import",
 )
 
 #: Flags every verb may take after its name, and :func:`main` also before it:
@@ -58,7 +63,8 @@ def build_parser() -> argparse.ArgumentParser:
         parser.add_argument(f"--{flag}", dest=f"{flag}_before_verb", action="store_true", help=text)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for verb in VERBS:
-        import_module(f".{verb}", __name__).register(sub)
+        module = f"{verb}_" if keyword.iskeyword(verb) else verb
+        import_module(f".{module}", __name__).register(sub)
     return parser
 
 

@@ -35,18 +35,47 @@ def add_trajectory(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def load_trajectory(args: argparse.Namespace):
+def add_limits(parser: argparse.ArgumentParser) -> None:
+    """``--acceleration``/``--jerk``/``--velocity``: limits of a file that records none."""
+    for name, unit in (("acceleration", "rad/s^2"), ("jerk", "rad/s^3"), ("velocity", "rad/s")):
+        parser.add_argument(
+            f"--{name}",
+            type=float,
+            metavar="VALUE",
+            help=f"{name} limit of every joint [{unit}], over the recorded one"
+            + ("; default: the URDF's if none is recorded" if name == "velocity" else ""),
+        )
+
+
+def given_limits(args: argparse.Namespace, traj, robot):
+    """The limits of the file, each overridden by its flag (:func:`add_limits`).
+
+    Raises:
+        InputError: The acceleration or jerk limit is neither recorded nor given.
+    """
+    return traj.record.limits(
+        robot, acceleration=args.acceleration, jerk=args.jerk, velocity=args.velocity
+    )
+
+
+def load_trajectory(args: argparse.Namespace, *, notes: bool = True):
     """The trajectory of ``args.trajectory`` and its robot (``--robot``, else the recorded one).
+
+    A file of another program may lack qd, qdd, base or meta
+    (:func:`~reactionless_pin.trajectory.open_trajectory`); what was computed and
+    which metadata was ignored go to stderr as notes, unless ``notes`` is False
+    (a verb that reports them itself).
 
     Raises:
         TrajectoryFileError: The file violates the contract.
         InputError: No URDF given or recorded; the robot's joints are not the file's.
         RobotError: The URDF does not load.
     """
-    from ..trajectory import Trajectory
+    from ..trajectory import open_trajectory
 
-    traj = Trajectory.load(args.trajectory)
-    robot = traj.record.robot(args.robot, joints=traj.joint_names, where=args.trajectory)
+    traj, robot = open_trajectory(args.trajectory, args.robot)
+    for note in traj.notes if notes else ():
+        print(f"reactionless: note: {args.trajectory}: {note}", file=sys.stderr)
     return traj, robot
 
 

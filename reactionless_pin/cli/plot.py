@@ -11,7 +11,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .common import add_flags, add_trajectory, load_trajectory
+from .common import add_flags, add_limits, add_trajectory, given_limits, load_trajectory
 
 
 def register(subparsers) -> None:
@@ -24,6 +24,7 @@ def register(subparsers) -> None:
         type=Path,
         help="trajectory before retiming (default: meta['original'] of a retimed file)",
     )
+    add_limits(p)
     add_flags(p)
     p.set_defaults(func=run)
 
@@ -34,9 +35,17 @@ def run(args: argparse.Namespace) -> int:
 
     traj, robot = load_trajectory(args)
     original = _original(traj, args.trajectory, args.original)
-    out = save_figures(robot, traj, args.out, original=original)
+    limits = _limits(args, traj, robot)
+    out = save_figures(robot, traj, args.out, original=original, limits=limits)
     print(f"wrote {out}")
     return 0
+
+
+def _limits(args: argparse.Namespace, traj, robot):
+    """The limits to draw: recorded or given (flags win); None if neither says them all."""
+    if traj.record.bounds is None and (args.acceleration is None or args.jerk is None):
+        return None
+    return given_limits(args, traj, robot)
 
 
 def _original(traj, path: Path, given: Path | None):
