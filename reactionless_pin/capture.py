@@ -20,6 +20,8 @@ from .robot import SpaceRobot
 #: a least-squares solution of a consistent system is exact to round-off, so
 #: anything larger than a few thousand ulps means the system has no solution.
 _VELOCITY_RTOL = 1e-9
+#: Singular values of the task rows in the null space dropped by the least squares.
+_LSTSQ_RCOND = 1e-10
 #: Position accuracy of the capture configuration solve [m].
 _POSITION_TOL = 1e-10
 
@@ -58,8 +60,11 @@ def capture_velocity(
     """Least-norm reactionless joint velocity producing the end-effector velocities.
 
     Solves the stacked system ``[J; R] θ̇ = [v; 0]`` (J: reactionless Jacobians
-    of the end effectors, R: reaction matrix, eq. 2-3) in the least-norm sense.
-    Unlike the GJM pseudo-inverse alone, the result never rotates the base.
+    of the end effectors, R: reaction matrix, eq. 2-3) in the least-norm sense,
+    as least squares over a basis of the null space of R. Unlike the GJM
+    pseudo-inverse alone, the result never rotates the base. Directions whose
+    singular value is under 1e-10 of the largest count as unattainable (a
+    request through them needs joint velocities ~1e10 times the end effectors').
 
     Args:
         robot: The robot.
@@ -89,7 +94,15 @@ def capture_velocity(
             )
     A = np.vstack([rows @ J for J in Js] + [R])
     b = np.concatenate([rows @ v for v in ee_velocity] + [np.zeros(R.shape[0])])
-    theta_dot = np.linalg.lstsq(A, b, rcond=None)[0]
+    # Least squares inside the null space, θ̇ = N z: R θ̇ vanishes to round-off of
+    # R, and no projection afterwards moves θ̇ off the end-effector rows (near a
+    # rank loss of R, projecting a least-squares θ̇ amplifies its round-off by cond R).
+    # Singular values under _LSTSQ_RCOND σ_max are dropped: inverting round-off
+    # sized ones gives huge garbage θ̇, and dropping them misses an attainable
+    # request by at most _LSTSQ_RCOND |A| |θ̇|, ten times under _VELOCITY_RTOL.
+    N = robot.null_space_basis(theta)
+    task = A[: -R.shape[0]] @ N
+    theta_dot = N @ np.linalg.lstsq(task, b[: -R.shape[0]], rcond=_LSTSQ_RCOND)[0]
     residual = A @ theta_dot - b
     scale = max(np.linalg.norm(b), 1e-300) + np.linalg.norm(A, 2) * np.linalg.norm(theta_dot)
     if np.linalg.norm(residual) > _VELOCITY_RTOL * scale and np.linalg.norm(b) > 0:
@@ -105,8 +118,7 @@ def capture_velocity(
             "ask for a smaller or different end-effector velocity, or a capture configuration "
             "with more redundancy",
         )
-    theta_dot = robot.project(theta, theta_dot)
-    return theta_dot, float(np.linalg.norm(A @ theta_dot - b))
+    return theta_dot, float(np.linalg.norm(residual))
 
 
 def check_reactionless_velocity(robot: SpaceRobot, theta: np.ndarray, theta_dot: np.ndarray):

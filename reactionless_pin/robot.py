@@ -45,6 +45,9 @@ BUILTIN_ROBOTS = builtin_robots_dir()
 
 #: Relative size under which an out-of-plane reaction row counts as zero.
 _PLANAR_ROW_TOL = 1e-10
+# Singular values of R below this fraction of the largest are its null space
+# (numpy's pinv default: P = N Nᵀ is then the same projector as I - R⁺R).
+_RANK_RTOL = 1e-15
 
 
 def resolve_urdf(name_or_path: str | Path, relative_to: Path | None = None) -> Path:
@@ -338,13 +341,27 @@ class SpaceRobot:
             return (self.plane_normal @ R)[None, :]
         return R
 
-    def null_space_projector(self, theta: np.ndarray) -> np.ndarray:
-        """Continuous projector ``P = I - R⁺R`` onto reactionless velocities (n, n).
+    def null_space_basis(self, theta: np.ndarray) -> np.ndarray:
+        """Orthonormal basis N (n, n - rank R) of the reactionless velocities at θ.
 
-        P depends smoothly on θ (no basis whose sign or order can flip).
+        From the SVD of the reaction matrix (eq. 3), keeping singular values
+        above ``1e-15 σ_max`` as numpy's pseudo-inverse does. ``R N`` vanishes to
+        round-off of R (``~eps |R|``) even where R nearly loses rank, unlike
+        ``I - R⁺R``, whose error grows with cond(R).
         """
         R = self.reaction_matrix(theta)
-        return np.eye(self.n) - np.linalg.pinv(R) @ R
+        _, s, vt = np.linalg.svd(R)
+        rank = int(np.sum(s > _RANK_RTOL * s[0])) if s.size and s[0] > 0 else 0
+        return vt[rank:].T.copy()
+
+    def null_space_projector(self, theta: np.ndarray) -> np.ndarray:
+        """Orthogonal projector ``P = N Nᵀ = I - R⁺R`` onto reactionless velocities (n, n).
+
+        P depends smoothly on θ away from rank changes of R (no basis whose sign
+        or order can flip).
+        """
+        N = self.null_space_basis(theta)
+        return N @ N.T
 
     def project(self, theta: np.ndarray, theta_dot: np.ndarray) -> np.ndarray:
         """Nearest reactionless velocity ``P(θ) θ̇`` (least-norm correction)."""
@@ -354,7 +371,8 @@ class SpaceRobot:
         # singular: fall back to the pseudo-inverse, the same projector.
         if np.linalg.cond(gram) < 1e12:
             return theta_dot - R.T @ np.linalg.solve(gram, R @ theta_dot)
-        return theta_dot - np.linalg.pinv(R) @ (R @ theta_dot)
+        N = self.null_space_basis(theta)
+        return N @ (N.T @ theta_dot)
 
     def null_space_dimension(self, theta: np.ndarray | None = None) -> int:
         """Dimension of the reactionless null space at θ (neutral if None)."""

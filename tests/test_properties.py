@@ -309,21 +309,31 @@ def test_capture_velocity_of_any_in_plane_request_on_a_redundant_planar_robot(ca
 @PROPERTY
 @given(robot_states(), st.data())
 def test_capture_velocity_raises_exactly_when_unattainable(case, data):
-    """A random v: solved if the least-squares residual vanishes, else CaptureUnreachable."""
+    """A random v: solved if the least-squares residual vanishes, else CaptureUnreachable.
+
+    The verdict is taken twice, through every direction of [J; R] and without
+    those whose singular value is under 1e-8 σ_max (a "solution" through them
+    needs |θ̇| ~ 1e8 |v| and meets the rows only by its size). Inconsistent even
+    through every direction: must raise; consistent without the weak ones: must
+    be solved; otherwise the configuration is near-singular and either outcome
+    holds, but a result must solve the system.
+    """
     robot, spec, theta, _ = case
     frames = ee_frames(spec)
     v = data.draw(hnp.arrays(np.float64, (2, 3), elements=_floats(-0.1, 0.1)))
     if robot.planar:
         v[:, 2] = 0.0
     A, b = stacked(robot, theta, frames, v)
-    x = np.linalg.lstsq(A, b, rcond=None)[0]
-    relative = np.linalg.norm(A @ x - b) / (
-        np.linalg.norm(b) + np.linalg.norm(A, 2) * np.linalg.norm(x) + 1e-300
-    )
-    if relative > 1e-6:  # inconsistent: more independent rows than joints
+
+    def relative_residual(rcond: float | None) -> float:
+        x = np.linalg.lstsq(A, b, rcond=rcond)[0]
+        scale = np.linalg.norm(b) + np.linalg.norm(A, 2) * np.linalg.norm(x) + 1e-300
+        return float(np.linalg.norm(A @ x - b) / scale)
+
+    if relative_residual(None) > 1e-6:  # inconsistent: more independent rows than joints
         with pytest.raises(CaptureUnreachable):
             capture_velocity(robot, theta, frames, v)
-    elif relative <= 1e-12:  # consistent to round-off (~1e-16): must be solved
+    elif relative_residual(1e-8) <= 1e-12:  # consistent to round-off (~1e-16): solved
         theta_dot, residual = capture_velocity(robot, theta, frames, v)
         assert_solves(robot, theta, frames, v, theta_dot, residual)
     else:  # near a singular configuration: either outcome, but a result is a solution
