@@ -16,6 +16,15 @@ Exactness: R is re-evaluated at the knot the solution reaches and the QP re-solv
 projected exactly onto the null space (a correction of the size of the QP
 tolerance), so every knot satisfies ``R(θ_k) w_k = 0`` to round-off.
 
+Trust: ProxQP's status is not the verdict. Its point is verified against the
+constraints; if it fails, the QP is solved
+exactly through its m-dimensional dual (:func:`reactionless_pin.boxqp.project`,
+the QP being the projection of -g onto {A x = b} ∩ box), and only if that fails
+too is a Farkas certificate of emptiness sought
+(:func:`reactionless_pin.boxqp.certify_empty`). A step is *infeasible* only with
+such a proof (or crossing bounds); without one it is *unresolved*.
+:class:`QPStats` counts each outcome.
+
 The edge runs in whatever time direction the caller integrates (the model is
 time-reversible); the planner integrates in reverse time.
 """
@@ -28,14 +37,51 @@ from dataclasses import dataclass
 import numpy as np
 import proxsuite
 
+from . import boxqp
 from .knots import KnotState, Step
 from .limits import SOLVER_TIGHTENING, Limits
 from .robot import SpaceRobot
 
-__all__ = ["Edge", "ExtendSettings", "Extender", "KnotState"]
+__all__ = ["Edge", "ExtendSettings", "Extender", "KnotState", "QPStats"]
 
 #: Most passes of the QP with R re-evaluated at the knot reached.
 _RELINEARISATIONS = 4
+#: Verification of a QP point: box violation allowed before clipping, and the
+#: equality residual relative to 1 + |b|∞ (rows of unit norm) [rad/s²].
+_BOX_TOL = 1e-9
+_EQ_TOL = 1e-9
+#: Why an edge stopped early (:attr:`Edge.stopped`).
+INFEASIBLE, UNRESOLVED, COLLISION = "infeasible", "unresolved", "collision"
+
+
+@dataclass
+class QPStats:
+    """How the extend QPs of an :class:`Extender` were resolved (counts).
+
+    Attributes:
+        solves: QPs solved (one per pass of the relinearisation).
+        rejected: ProxQP points that failed the verification.
+        fallbacks: QPs whose verified point came from the exact dual solver
+            after ProxQP's point was rejected.
+        proven_infeasible: Steps proven to have no admissible acceleration
+            (crossing bounds, or a verified Farkas certificate).
+        unresolved: Steps with neither a verified point nor a proof (including
+            an exact null-space projection that left a limit).
+    """
+
+    solves: int = 0
+    rejected: int = 0
+    fallbacks: int = 0
+    proven_infeasible: int = 0
+    unresolved: int = 0
+
+
+class _NoStep(Exception):
+    """No admissible acceleration was found; ``reason`` is INFEASIBLE or UNRESOLVED."""
+
+    def __init__(self, reason: str):
+        super().__init__(reason)
+        self.reason = reason
 
 
 @dataclass(frozen=True)
@@ -64,8 +110,9 @@ class Edge:
     Attributes:
         theta, w, a: Arrays (m, n) of the knots reached.
         stopped: Why integration ended early ("" if all steps were taken):
-            "infeasible" (no acceleration keeps the velocity reactionless within
-            the limits) or "collision".
+            "infeasible" (proven: no acceleration keeps the velocity reactionless
+            within the limits), "unresolved" (no admissible acceleration found,
+            none proven absent) or "collision".
     """
 
     theta: np.ndarray
@@ -92,6 +139,7 @@ class Extender:
     Attributes:
         h: Knot spacing [s] (``settings.h``).
         steps: Knots per edge (``settings.steps``).
+        stats: How the QPs were resolved so far (:class:`QPStats`).
     """
 
     def __init__(
@@ -119,6 +167,7 @@ class Extender:
         self._qp_ready = False
         self._H = np.eye(self.n)
         self._empty = np.zeros((0, self.n))
+        self.stats = QPStats()
 
     def required_velocity(self, theta: np.ndarray, target: np.ndarray) -> np.ndarray:
         """θ̇_req of eq. (8) [rad/s], scaled down uniformly to respect ``speed_fraction``.
@@ -136,8 +185,9 @@ class Extender:
         cap_dn = np.sqrt(self._acc * room_dn)
         return np.clip(w, -cap_dn, cap_up)
 
-    def _solve(self, R, c, w_req, lo, hi):
-        """The QP for a_{k+1} with R frozen; None if no verified solution (see :meth:`step`)."""
+    def _solve(self, R, c, w_req, lo, hi) -> np.ndarray:
+        """The QP for a_{k+1} [rad/s²] with R frozen: a verified point, or raises _NoStep."""
+        self.stats.solves += 1
         beta = 0.5 * self.h + float(self.settings.lookahead)
         g = (c - w_req) / beta
         # Rows of R scaled to unit norm: the equality keeps its meaning and the
@@ -145,30 +195,68 @@ class Extender:
         scale = np.linalg.norm(R, axis=1, keepdims=True)
         A = R / scale
         b = -(2.0 / self.h) * (A @ c)
-        for fresh in (False, True):
-            if fresh or not self._qp_ready:
-                # (Re-)initialise: after a failed solve the warm start and the
-                # preconditioner of the previous problem are worth nothing.
-                self._qp.init(self._H, g, A, b, self._empty, None, None, lo, hi)
-                self._qp_ready = True
-            else:
-                self._qp.update(g=g, A=A, b=b, l_box=lo, u_box=hi, update_preconditioner=True)
-            self._qp.solve()
-            x = self._qp.results.x
-            # Any point that verifiably satisfies the constraints is admissible
-            # physics; ProxQP's status is not trusted alone: it returned false
-            # infeasibility certificates (with the correct point) when θ̇_req lay
-            # in the row space of R, e.g. for symmetric motions of a spatial robot.
-            feasible = (
-                np.all(np.isfinite(x))
-                and np.all(x >= lo - 1e-9)
-                and np.all(x <= hi + 1e-9)
-                and np.abs(A @ x - b).max() <= 1e-9 * (1.0 + np.abs(b).max())
-            )
-            if feasible:
-                return np.clip(x, lo, hi)
-            self._qp_ready = False
-        return None
+        tol = _tolerance(b)
+        x = self._proxqp(g, A, b, lo, hi)
+        # Any point that verifiably satisfies the constraints is admissible
+        # physics; ProxQP's status is not trusted alone: it returned false
+        # infeasibility certificates, with the correct point (θ̇_req in the row
+        # space of R) and without one (feasible boxes a few jerk steps wide;
+        # re-initialising and solving again did not help).
+        if (
+            np.all(np.isfinite(x))
+            and np.all(x >= lo - _BOX_TOL)
+            and np.all(x <= hi + _BOX_TOL)
+            and np.abs(A @ x - b).max() <= tol
+        ):
+            return np.clip(x, lo, hi)
+        self.stats.rejected += 1
+        # the warm start and the preconditioner of a failed solve are worth nothing
+        self._qp_ready = False
+        x = boxqp.project(-g, A, b, lo, hi, tol)
+        if x is not None:
+            self.stats.fallbacks += 1
+            return x
+        if boxqp.certify_empty(A, b, lo, hi, tol, slack=_BOX_TOL) is not None:
+            self.stats.proven_infeasible += 1
+            raise _NoStep(INFEASIBLE)
+        self.stats.unresolved += 1
+        raise _NoStep(UNRESOLVED)
+
+    def _proxqp(self, g, A, b, lo, hi) -> np.ndarray:
+        """ProxQP's point for min ½|x|² + gᵀx s.t. A x = b, lo ≤ x ≤ hi (status not checked)."""
+        if not self._qp_ready:
+            self._qp.init(self._H, g, A, b, self._empty, None, None, lo, hi)
+            self._qp_ready = True
+        else:
+            self._qp.update(g=g, A=A, b=b, l_box=lo, u_box=hi, update_preconditioner=True)
+        self._qp.solve()
+        return self._qp.results.x
+
+    def departure_acceleration(self, theta: np.ndarray, w: np.ndarray) -> np.ndarray | None:
+        """An acceleration [rad/s²] that keeps a motion through (θ [rad], w [rad/s]) reactionless.
+
+        The least-norm a within the (tightened) acceleration limit with
+        R(θ₁)(w + h a) = 0 at θ₁ = θ + h w + h²/2 a: the knot after one interval
+        of constant acceleration (zero jerk) is reactionless. A knot with this
+        acceleration can be followed within the jerk limit where a knot at rest
+        acceleration (a = 0) cannot: reactionless motion needs R a = -Ṙ w.
+
+        Returns:
+            The acceleration, or None if none within the limit was found.
+        """
+        a = np.zeros(self.n)
+        for _ in range(_RELINEARISATIONS):
+            R = self.robot.reaction_matrix(theta + self.h * w + 0.5 * self.h**2 * a)
+            A = R / np.linalg.norm(R, axis=1, keepdims=True)
+            b = -(A @ w) / self.h
+            a_new = boxqp.project(np.zeros(self.n), A, b, -self._acc, self._acc, _tolerance(b))
+            if a_new is None:
+                return None
+            converged = np.abs(a_new - a).max() <= 1e-12 * (1.0 + np.abs(a).max())
+            a = a_new
+            if converged:
+                break
+        return a
 
     def _bounds(self, step: Step, a: np.ndarray):
         """Bounds [rad/s²] on a_{k+1}: acceleration (eq. 9), jerk (eq. 10), velocity, position."""
@@ -181,16 +269,25 @@ class Extender:
         return lo, hi
 
     def step(self, state: KnotState, target: np.ndarray) -> KnotState | None:
-        """One knot of the edge toward ``target`` [rad]; None if no admissible acceleration exists.
+        """One knot of the edge toward ``target`` [rad]; None if no admissible acceleration
+        was found (:attr:`stats` tells whether its absence was proven).
 
         The returned knot is reactionless to round-off and within the acceleration
         and jerk limits, untightened.
         """
+        try:
+            return self._step(state, target)
+        except _NoStep:
+            return None
+
+    def _step(self, state: KnotState, target: np.ndarray) -> KnotState:
+        """:meth:`step`, raising _NoStep with the reason instead of returning None."""
         step = Step.from_knot(state.theta, state.w, state.a, self.h)
         w_req = self.required_velocity(state.theta, target)
         lo, hi = self._bounds(step, state.a)
         if np.any(lo > hi):
-            return None
+            self.stats.proven_infeasible += 1
+            raise _NoStep(INFEASIBLE)
         x = np.clip(state.a, lo, hi)
         # R is evaluated at the knot the solution reaches, which depends on the
         # solution only through h²/6 x: a fixed point that contracts by ~h²|∂R|
@@ -198,8 +295,6 @@ class Extender:
         for _ in range(_RELINEARISATIONS):
             R = self.robot.reaction_matrix(step.position(x))
             x_new = self._solve(R, step.w, w_req, lo, hi)
-            if x_new is None:
-                return None
             converged = np.abs(x_new - x).max() <= 1e-12 * (1.0 + np.abs(x).max())
             x = x_new
             if converged:
@@ -209,7 +304,8 @@ class Extender:
         if np.any(np.abs(x) > self.limits.acceleration) or np.any(
             np.abs(x - state.a) > self.limits.jerk * self.h
         ):
-            return None
+            self.stats.unresolved += 1
+            raise _NoStep(UNRESOLVED)
         return KnotState(step.position(x), w_next, x)
 
     def _stack(self, knots: list[KnotState], key: str) -> np.ndarray:
@@ -237,20 +333,26 @@ class Extender:
             The edge (possibly empty when the very first knot is inadmissible).
         """
         steps = self.steps if steps is None else steps
-        knots = []
+        knots, stopped = [], ""
         current = state
         for _ in range(steps):
-            current = self.step(current, target)
-            if current is None:
+            try:
+                current = self._step(current, target)
+            except _NoStep as exc:
+                stopped = exc.reason
                 break
             knots.append(current)
-        stopped = "infeasible" if len(knots) < steps else ""
         edge = Edge(*(self._stack(knots, key) for key in ("theta", "w", "a")), stopped)
         if valid is not None and len(edge):
             bad = valid(edge.theta)
             if bad is not None:
-                edge = Edge(edge.theta[:bad], edge.w[:bad], edge.a[:bad], "collision")
+                edge = Edge(edge.theta[:bad], edge.w[:bad], edge.a[:bad], COLLISION)
         return edge
+
+
+def _tolerance(b: np.ndarray) -> float:
+    """Accepted equality residual [rad/s²] of a QP point, for rows of unit norm."""
+    return _EQ_TOL * (1.0 + float(np.abs(b).max()))
 
 
 def _qp(n: int, m: int):

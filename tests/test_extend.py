@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from reactionless_pin.extend import Extender, ExtendSettings, KnotState
 from reactionless_pin.knots import advance
@@ -77,7 +78,100 @@ def test_collision_hook_sees_every_knot_and_cuts_the_edge(planar_robot, planar_l
     assert np.all(edge.theta[:, 0] >= wall)
 
 
+def test_deterministic(planar_robot, planar_limits):
+    a = run(Extender(planar_robot, planar_limits), rest_at(TABLE1_CAPTURE), TABLE1_START, 5)
+    b = run(Extender(planar_robot, planar_limits), rest_at(TABLE1_CAPTURE), TABLE1_START, 5)
+    for x, y in zip(a, b, strict=True):
+        assert np.array_equal(x.theta, y.theta) and np.array_equal(x.w, y.w)
+
+
+# ------------------------------------------------------------ trusting the QP
+#: A generated robot (the problem 012-spatial-1arm of the suite of seed 100): a
+#: 7-joint spatial arm whose very first extend QP from the capture state (at
+#: rest acceleration) ProxQP declares PRIMAL_INFEASIBLE although it is feasible.
+FALSE_CERTIFICATE_PROBLEM = dict(seed=2303174609, arms=1, planar=False, obstacle=False)
+
+
+@pytest.fixture(scope="module")
+def generated(tmp_path_factory):
+    """(robot, limits, start [rad], capture) of FALSE_CERTIFICATE_PROBLEM."""
+    from reactionless_pin.capture import solve_capture
+    from reactionless_pin.problems import Family, generate_problem, write_problem
+    from reactionless_pin.robot import SpaceRobot
+    from reactionless_pin.scenario import limits_for, load_scenario
+
+    spec = dict(FALSE_CERTIFICATE_PROBLEM)
+    problem = generate_problem(spec.pop("seed"), family=Family(**spec))
+    folder = write_problem(problem, tmp_path_factory.mktemp("generated") / "problem")
+    sc = load_scenario(folder / "scenario.toml")
+    robot = SpaceRobot.from_urdf(sc.robot.urdf, planar=sc.robot.planar)
+    limits = limits_for(sc, robot)
+    cap = sc.capture
+    capture = solve_capture(
+        robot,
+        sc.start,
+        list(sc.robot.end_effectors),
+        joints=cap.joints,
+        joint_velocity=cap.joint_velocity,
+    )
+    return robot, limits, sc.start, capture
+
+
+def test_false_infeasibility_certificate_is_overruled(generated, monkeypatch):
+    """ProxQP says infeasible, HiGHS finds a point, the exact fallback returns a verified knot."""
+    import proxsuite
+    from scipy.optimize import linprog
+
+    import reactionless_pin.boxqp as boxqp
+
+    robot, limits, start, capture = generated
+    ext = Extender(robot, limits)
+    seen = []
+    original = boxqp.project
+
+    def spy(v, A, b, lo, hi, tol):
+        seen.append((A, b, lo, hi, ext._qp.results.info.status))
+        return original(v, A, b, lo, hi, tol)
+
+    monkeypatch.setattr(boxqp, "project", spy)
+    root = KnotState(capture.theta, -capture.theta_dot, np.zeros(robot.n))
+    knot = ext.step(root, start)
+    assert seen, "ProxQP's point was accepted: the false certificate is not reproduced"
+    A, b, lo, hi, status = seen[0]
+    assert status == proxsuite.proxqp.QPSolverOutput.PROXQP_PRIMAL_INFEASIBLE
+    assert A.shape[0] == 3  # spatial: three reaction rows
+    # An independent solver finds a point of the same set: the certificate is false.
+    lp = linprog(
+        np.zeros(lo.size), A_eq=A, b_eq=b, bounds=list(zip(lo, hi, strict=True)), method="highs"
+    )
+    assert lp.status == 0 and np.abs(A @ lp.x - b).max() <= 1e-12
+    assert ext.stats.fallbacks >= 1 and ext.stats.rejected == ext.stats.fallbacks
+    assert ext.stats.proven_infeasible == 0 and ext.stats.unresolved == 0
+    # The knot is verified independently: model, null space, limits.
+    theta1, w1 = advance(root.theta, root.w, root.a, knot.a, ext.h)
+    np.testing.assert_allclose(knot.theta, theta1, atol=1e-14)
+    np.testing.assert_allclose(knot.w, w1, atol=1e-14)
+    R = robot.reaction_matrix(knot.theta)
+    assert np.abs(R @ knot.w).max() <= 1e-13 * np.abs(R).max() * np.abs(knot.w).max()
+    assert np.all(np.abs(knot.a) <= limits.acceleration)
+    assert np.all(np.abs(knot.a - root.a) <= limits.jerk * ext.h)
+
+
+def test_departure_acceleration_keeps_the_first_interval_reactionless(generated):
+    """R(θ₁)(w + h a) = 0 after one interval of constant acceleration, within the limit."""
+    robot, limits, _, capture = generated
+    ext = Extender(robot, limits)
+    w = -capture.theta_dot
+    a = ext.departure_acceleration(capture.theta, w)
+    assert a is not None and np.all(np.abs(a) <= limits.acceleration)
+    assert np.abs(a).max() > 0  # at this speed rest acceleration is not consistent
+    R = robot.reaction_matrix(capture.theta + ext.h * w + 0.5 * ext.h**2 * a)
+    # relinearised to round-off: |R w₁| at the QP's tolerance, relative to |R| |w|
+    assert np.abs(R @ (w + ext.h * a)).max() <= 1e-9 * np.abs(R).max() * np.abs(w).max()
+
+
 def test_infeasible_when_no_acceleration_can_stop_before_the_limit(planar_robot):
+    """Crossing bounds (no stop possible before the limit) is a proof: 'infeasible'."""
     limits = Limits.build(6, 0.01, 0.1, 1.0, planar_robot.lower, planar_robot.upper)
     ext = Extender(planar_robot, limits)
     theta = TABLE1_START.copy()
@@ -86,10 +180,4 @@ def test_infeasible_when_no_acceleration_can_stop_before_the_limit(planar_robot)
     edge = ext.extend(KnotState(theta, w, np.zeros(6)), theta + 1.0)
     assert edge.stopped == "infeasible"
     assert np.all(edge.theta <= planar_robot.upper)
-
-
-def test_deterministic(planar_robot, planar_limits):
-    a = run(Extender(planar_robot, planar_limits), rest_at(TABLE1_CAPTURE), TABLE1_START, 5)
-    b = run(Extender(planar_robot, planar_limits), rest_at(TABLE1_CAPTURE), TABLE1_START, 5)
-    for x, y in zip(a, b, strict=True):
-        assert np.array_equal(x.theta, y.theta) and np.array_equal(x.w, y.w)
+    assert ext.stats.proven_infeasible == 1 and ext.stats.unresolved == 0
