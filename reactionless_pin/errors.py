@@ -188,17 +188,20 @@ class PlanningFailed(SolverError):
         nodes: Number of tree nodes.
         elapsed: Planning time [s].
         reason: Why it stopped.
+        advice: What to change, for this reason.
     """
 
-    def __init__(self, best_distance: float, nodes: int, elapsed: float, reason: str):
+    def __init__(
+        self, best_distance: float, nodes: int, elapsed: float, reason: str, advice: str = ""
+    ):
         self.best_distance = float(best_distance)
         self.nodes = int(nodes)
         self.elapsed = float(elapsed)
         self.reason = reason
+        self.advice = advice or "raise planner.time_limit, lower goal_bias, or move obstacles"
         super().__init__(
             f"planning failed ({reason}): best distance to the start {self.best_distance:.4g} rad "
-            f"after {self.nodes} nodes in {self.elapsed:.2f} s; raise planner.time_limit, lower "
-            f"goal_bias, or move obstacles"
+            f"after {self.nodes} nodes in {self.elapsed:.2f} s; {self.advice}"
         )
 
 

@@ -1,19 +1,49 @@
-"""Algorithm 1: a reverse-time, goal-biased RRT of reactionless edges.
+"""Algorithm 1: a reverse-time RRT of reactionless edges that uses its whole budget.
 
 The tree is rooted at the capture state and grown backward in time toward the
-start configuration. A fraction ``goal_bias`` of the extensions targets the
-start (eq. 8 with θ_desired = θ_start, the paper's bias); the others target a
-uniformly random configuration. Nodes are chosen by Euclidean joint distance,
-vectorised over the tree. Every knot of every edge passes the collision check.
+start configuration θ_s, with two kinds of extension (eq. 7-10, :mod:`.extend`):
+
+* *goal-directed* (the paper's bias, eq. 8 with θ_desired = θ_s), from the node
+  nearest to the start whose descent has not stalled; it is deterministic, so each
+  node is extended toward the start once;
+* *exploring*, toward a uniform sample of the box spanned by the start and
+  capture configurations, from the node nearest to the sample.
+
+A fraction ``goal_bias`` of the extensions is goal-directed while the descent
+improves the best connection score (below); every goal-directed extension that
+does not improve it lowers the fraction by the factor :data:`BIAS_DECAY` (down to
+:data:`MIN_BIAS`), the next one that does restores it, and when every node's
+descent has stalled the search explores. With ``goal_bias = 1`` (the paper's
+setting) there is no exploration: the search stops with "goal-biased descent
+stalled" once every descent has stalled and steering has failed from the
+closest nodes.
 
 Because null-space descent alone stalls at some distance from the start (the
-reactionless constraint is non-holonomic), the planner finishes with the
-optimisation-based steering of :mod:`reactionless_pin.steer`: from promising
-nodes it solves for a reactionless motion that reaches the start *exactly*, at
-rest. With ``exact_start=False`` the paper's behaviour is kept instead: the
-plan starts at rest anywhere within ``goal_tolerance`` of the start.
+reactionless constraint is non-holonomic), the planner connects with the exact
+steering of :mod:`reactionless_pin.steer`: from promising nodes, moving ones
+included, it solves for a reactionless motion that reaches the start *exactly*,
+at rest. A node's promise is its *connection score* [rad],
+``|F d| + ALLOWED_WEIGHT |d - F d|`` for the displacement d = θ - θ_s, where F
+projects onto the forbidden directions at the start (the row space of R(θ_s)):
+only closed loops reach those, and the loops grow with the forbidden part, while
+the allowed part is what descent and steering cover easily. Steering is rationed
+(it costs seconds): an attempt when a descent stalls and otherwise at most every
+``connect_every`` extensions, from the best-scoring node that improves on the
+failed attempts or lies away from them. With ``exact_start=False`` the paper's
+behaviour is kept instead: the plan starts at rest anywhere within
+``goal_tolerance`` of the start.
 
-The returned trajectory runs in forward time: rest at t = 0, capture at the end.
+The capture state fixes θ and θ̇; the root's acceleration is the least-norm one
+that keeps the first interval reactionless
+(:meth:`~reactionless_pin.extend.Extender.departure_acceleration`): at rest
+acceleration the reactionless constraint at the capture speed can need more than
+the jerk limit allows, and the tree could not even start.
+
+The search stops only with a plan, when the time or node budget is spent, when
+no node of the tree admits a step (proven by the extend step), or in the paper's
+setting as above. The returned trajectory runs in forward time: rest at t = 0,
+capture at the end. Same seed, same trajectory: no decision depends on the clock
+except the budget itself.
 """
 
 from __future__ import annotations
@@ -27,7 +57,7 @@ import numpy as np
 
 from .capture import CaptureState
 from .errors import InputError, PlanningFailed, SteeringFailed
-from .extend import Edge, Extender, ExtendSettings, KnotState
+from .extend import INFEASIBLE, Edge, Extender, ExtendSettings, KnotState, QPStats
 from .limits import Limits
 from .robot import SpaceRobot
 from .trajectory import Trajectory
@@ -39,6 +69,30 @@ if TYPE_CHECKING:
 _MIN_PROGRESS = 1e-5
 #: Speed [rad/s] under which a node that makes no progress counts as stalled.
 _REST_SPEED = 1e-3
+#: Factor on the share of goal-directed extensions per one that does not improve
+#: the best connection score, and the smallest share.
+BIAS_DECAY = 0.8
+MIN_BIAS = 0.05
+#: Weight of the allowed (null-space) part of the displacement in the connection score.
+ALLOWED_WEIGHT = 0.1
+#: A node within DIVERSITY times a failed attempt's score of that attempt's
+#: node [rad, 2-norm] is only tried if it improves the best failed score by
+#: the factor IMPROVEMENT.
+DIVERSITY = 1.0
+IMPROVEMENT = 0.7
+#: Closest nodes steered from once every descent has stalled (goal_bias = 1).
+_STALLED_TRIES = 5
+
+#: Advice of PlanningFailed for each reason the search stops.
+ADVICE = {
+    "time limit": "raise planner.time_limit",
+    "node limit": "raise planner.max_nodes",
+    "goal-biased descent stalled": (
+        "lower planner.goal_bias below 1 so that the search explores when the descent stalls"
+    ),
+    "dead end": "no tree node admits a step within the limits: relax the jerk or acceleration "
+    "limits, or check the capture velocity",
+}
 
 
 @dataclass(frozen=True)
@@ -47,7 +101,8 @@ class PlannerSettings:
 
     Attributes:
         seed: Seed of the random sampler (same seed → same trajectory, bit for bit).
-        goal_bias: Fraction of extensions that target the start, in (0, 1].
+        goal_bias: Fraction of extensions that target the start while the descent
+            improves, in (0, 1]; 1 is the paper's setting (no exploration).
         goal_tolerance: Distance [rad, max-norm] at which a node counts as
             arrived when ``exact_start`` is False.
         time_limit: Planning time budget [s], wall clock. It bounds the whole
@@ -60,15 +115,20 @@ class PlannerSettings:
         edge_steps: Knots per edge.
         gain: λ of eq. (8) [1/s].
         lookahead: Horizon of the extend tracking cost [s].
-        connect_radius: Largest distance [rad, 2-norm] from which steering to
-            the start is attempted.
+        connect_radius: Largest connection score [rad] (module docstring) from
+            which steering to the start is attempted.
+        connect_every: Fewest extensions between two steering attempts, unless
+            a goal-directed descent stalls in between.
+        steer_time_limit: Wall time [s] after which one steering attempt is
+            abandoned (also bounded by the budget). Like the budget, a cap that
+            is reached makes the plan depend on the machine's speed.
         sample_margin: Random targets are drawn uniformly from the box spanned by
             the start and capture configurations, grown by this much [rad] on
             every side and clipped to the joint limits.
     """
 
     seed: int = 0
-    goal_bias: float = 1.0
+    goal_bias: float = 0.5
     goal_tolerance: float = 0.01
     time_limit: float = 60.0
     max_nodes: int = 200_000
@@ -78,18 +138,22 @@ class PlannerSettings:
     gain: float = 1.0
     lookahead: float = 0.25
     connect_radius: float = 1.0
+    connect_every: int = 200
+    steer_time_limit: float = 10.0
     sample_margin: float = 0.5
 
     def validate(self) -> None:
         """Raise :class:`InputError` for settings out of range."""
         if not 0.0 < self.goal_bias <= 1.0:
-            raise InputError(f"planner.goal_bias must be in (0, 1], got {self.goal_bias}")
-        if not self.goal_tolerance > 0.0:
-            raise InputError(f"planner.goal_tolerance must be > 0 rad, got {self.goal_tolerance}")
-        if not self.time_limit > 0.0:
-            raise InputError(f"planner.time_limit must be > 0 s, got {self.time_limit}")
+            raise InputError(f"goal_bias must be in (0, 1], got {self.goal_bias}")
+        if self.goal_tolerance <= 0.0:
+            raise InputError(f"goal_tolerance must be positive, got {self.goal_tolerance}")
         if not 0.0 < self.h <= 0.01:
             raise InputError(f"knot spacing h must be in (0, 0.01] s, got {self.h}")
+        if self.connect_every < 1:
+            raise InputError(f"connect_every must be a positive integer, got {self.connect_every}")
+        if not self.steer_time_limit > 0.0:
+            raise InputError(f"steer_time_limit must be positive [s], got {self.steer_time_limit}")
 
 
 @dataclass
@@ -100,24 +164,34 @@ class PlanResult:
         trajectory: The trajectory, forward in time.
         nodes: Tree nodes (the root included).
         iterations: Extensions attempted.
+        explorations: Extensions toward a random target.
         rejected: Extensions cut short by a collision.
-        infeasible: Extensions stopped because no admissible acceleration existed.
+        infeasible: Extensions stopped because no admissible acceleration
+            existed (proven by the extend step).
+        unresolved: Extensions stopped without an admissible acceleration or a
+            proof that none exists.
         steer_attempts: Steering solves attempted.
+        steer_time: Wall time spent steering [s].
         elapsed: Planning time [s].
         best_distance: Closest the tree came to the start [rad, max-norm].
         start_error: Distance of the trajectory's first sample to the start [rad, max-norm].
+        qp: How the extend QPs were resolved (:class:`~reactionless_pin.extend.QPStats`).
         steer: Summary of the successful steering solve, if any.
     """
 
     trajectory: Trajectory
     nodes: int
     iterations: int
+    explorations: int
     rejected: int
     infeasible: int
+    unresolved: int
     steer_attempts: int
+    steer_time: float
     elapsed: float
     best_distance: float
     start_error: float
+    qp: QPStats = field(default_factory=QPStats)
     steer: dict = field(default_factory=dict)
 
     def summary(self) -> dict:
@@ -128,36 +202,48 @@ class PlanResult:
 
 
 class _Tree:
-    """Nodes with their incoming edges; positions kept in one array for nearest queries."""
+    """Nodes with their incoming edges; positions kept in one array for nearest queries.
 
-    def __init__(self, root: KnotState, capacity: int = 1024):
+    ``open_goal[i]``: the goal-directed descent from node i is still to be tried;
+    ``alive[i]``: node i admits a step (not proven a dead end); ``score[i]``: its
+    connection score [rad]; ``tried[i]``: steering was attempted from it.
+    """
+
+    def __init__(self, root: KnotState, score: float, capacity: int = 1024):
         self.n = root.theta.size
         self.theta = np.empty((capacity, self.n))
+        self.open_goal = np.zeros(capacity, bool)
+        self.alive = np.zeros(capacity, bool)
+        self.score = np.zeros(capacity)
+        self.tried = np.zeros(capacity, bool)
         self.size = 0
         self.states: list[KnotState] = []
         self.parent: list[int] = []
         self.edges: list[Edge | None] = []
-        self.blocked: list[bool] = []
-        self.add(root, -1, None)
+        self.add(root, -1, None, score)
 
-    def add(self, state: KnotState, parent: int, edge: Edge | None) -> int:
+    def add(self, state: KnotState, parent: int, edge: Edge | None, score: float) -> int:
+        """Append a node with its connection score [rad]; its index."""
         if self.size == self.theta.shape[0]:
-            self.theta = np.concatenate([self.theta, np.empty_like(self.theta)])
-        self.theta[self.size] = state.theta
+            for key in ("theta", "open_goal", "alive", "score", "tried"):
+                old = getattr(self, key)
+                setattr(self, key, np.concatenate([old, np.zeros_like(old)]))
+        i = self.size
+        self.theta[i] = state.theta
+        self.open_goal[i] = self.alive[i] = True
+        self.score[i], self.tried[i] = score, False
         self.states.append(state)
         self.parent.append(parent)
         self.edges.append(edge)
-        self.blocked.append(False)
         self.size += 1
-        return self.size - 1
+        return i
 
-    def nearest(self, target: np.ndarray, skip_blocked: bool) -> int | None:
+    def nearest(self, target: np.ndarray, mask: np.ndarray) -> int | None:
+        """The node nearest to ``target`` [rad, 2-norm] among those where ``mask`` holds."""
         d = np.sum((self.theta[: self.size] - target) ** 2, axis=1)
-        if skip_blocked:
-            d[np.array(self.blocked)] = np.inf
-            if not np.isfinite(d).any():
-                return None
-        return int(np.argmin(d))
+        d[~mask[: self.size]] = np.inf
+        i = int(np.argmin(d))
+        return i if np.isfinite(d[i]) else None
 
     def path_knots(self, node: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Knots from the root to ``node`` in the tree's (reverse) time."""
@@ -176,13 +262,83 @@ class _Tree:
         return np.vstack(thetas), np.vstack(ws), np.vstack(accs)
 
 
+class _Bias:
+    """The share of goal-directed extensions: ``goal_bias`` while the descent improves,
+    decaying by BIAS_DECAY per goal-directed extension that does not (to MIN_BIAS);
+    constant 1 in the paper's setting."""
+
+    def __init__(self, goal_bias: float):
+        self.base = float(goal_bias)
+        self.misses = 0
+
+    @property
+    def share(self) -> float:
+        """Probability that the next extension targets the start."""
+        if self.base >= 1.0:
+            return 1.0
+        return max(MIN_BIAS, self.base * BIAS_DECAY**self.misses)
+
+    def record(self, improved: bool) -> None:
+        """Note whether a goal-directed extension improved the best connection score."""
+        self.misses = 0 if improved else self.misses + 1
+
+
+class _Connector:
+    """Connection scores of the nodes and the choice of the next steering attempt."""
+
+    def __init__(self, robot: SpaceRobot, start: np.ndarray, settings: PlannerSettings):
+        R = robot.reaction_matrix(start)
+        # F = R⁺R: the forbidden directions at the start (row space of R)
+        self.forbidden = np.linalg.pinv(R) @ R
+        self.start, self.settings = start, settings
+        self.failed: list[tuple[np.ndarray, float]] = []  # (θ [rad], score [rad])
+        # iteration of the last attempt: the first waits for a stalled descent or
+        # connect_every extensions (a node straight from the capture state is
+        # rarely worth seconds of steering)
+        self.last = 0
+
+    def score(self, theta: np.ndarray) -> float:
+        """Connection score [rad]: |F d| + ALLOWED_WEIGHT |d - F d|, d = θ - θ_s."""
+        d = theta - self.start
+        f = self.forbidden @ d
+        return float(np.linalg.norm(f) + ALLOWED_WEIGHT * np.linalg.norm(d - f))
+
+    def choose(self, tree: _Tree, iteration: int, stalled: bool) -> int | None:
+        """The node to steer from now, or None (rationed, or no eligible node).
+
+        Eligible: not tried, score ≤ connect_radius, and away from every failed
+        attempt (farther than DIVERSITY times its score) unless it improves the
+        best failed score by the factor IMPROVEMENT. Chosen: the best score.
+        """
+        if not stalled and iteration - self.last < self.settings.connect_every:
+            return None
+        scores = tree.score[: tree.size]
+        ok = ~tree.tried[: tree.size] & (scores <= self.settings.connect_radius)
+        if self.failed:
+            best_failed = min(score for _, score in self.failed)
+            near = np.zeros_like(ok)
+            for theta, score in self.failed:
+                near |= np.linalg.norm(tree.theta[: tree.size] - theta, axis=1) < DIVERSITY * score
+            ok &= ~near | (scores < IMPROVEMENT * best_failed)
+        if not ok.any():
+            return None
+        node = int(np.argmin(np.where(ok, scores, np.inf)))
+        tree.tried[node] = True
+        self.last = iteration
+        return node
+
+    def record_failure(self, tree: _Tree, node: int) -> None:
+        """Note a failed attempt from ``node``."""
+        self.failed.append((tree.theta[node].copy(), float(tree.score[node])))
+
+
 class _Search:
     """The reverse-time search of one plan: the tree, its counters, the random stream.
 
-    Each :meth:`iterate` chooses a target, extends the tree toward it and decides
-    whether to connect the new node to the start; :meth:`run` iterates until a
-    connection is found (:attr:`connection`) and raises :class:`PlanningFailed`
-    when a budget is spent or the search stalled.
+    Each :meth:`iterate` chooses a target, extends the tree toward it and may
+    attempt a connection; :meth:`run` iterates until a connection is found
+    (:attr:`connection`) and raises :class:`PlanningFailed` when a budget is
+    spent, no node admits a step, or (``goal_bias`` 1) every descent stalled.
     """
 
     def __init__(self, robot, start, capture, limits, settings: PlannerSettings, collision):
@@ -206,16 +362,25 @@ class _Search:
         self.valid = (
             None if collision is None else (lambda thetas: collision.first_collision(thetas, com))
         )
-        # Reverse time: the velocity flips sign, the acceleration does not.
-        root = KnotState(capture.theta.copy(), -capture.theta_dot, np.zeros(robot.n))
-        self.tree = _Tree(root)
+        self.connector = _Connector(robot, start, settings)
+        self.bias = _Bias(settings.goal_bias)
+        root = self.root(capture)
+        self.tree = _Tree(root, self.connector.score(root.theta))
         self.box = _sample_box(start, capture.theta, limits, settings.sample_margin)
         self.best = self.distance(root.theta)
-        self.iterations = self.rejected = self.infeasible = self.steer_attempts = 0
-        self.steered: set[int] = set()
+        self.best_norm = float(np.linalg.norm(root.theta - start))
+        self.iterations = self.explorations = self.steer_attempts = 0
+        self.rejected = self.infeasible = self.unresolved = 0
+        self.steer_time = 0.0
         self.solvers: SteeringSolvers | None = None  # built at the first steering attempt
         #: (node, steering result) once the tree is connected to the start.
         self.connection: tuple[int, SteerResult] | None = None
+
+    def root(self, capture: CaptureState) -> KnotState:
+        """The capture state in reverse time (w = -θ̇), with its departure acceleration."""
+        w = -capture.theta_dot
+        a = self.extender.departure_acceleration(capture.theta, w)
+        return KnotState(capture.theta.copy(), w, np.zeros(self.robot.n) if a is None else a)
 
     def distance(self, theta: np.ndarray) -> float:
         """Distance to the start [rad, max-norm]."""
@@ -234,92 +399,121 @@ class _Search:
 
     def check_budget(self) -> None:
         """Raise PlanningFailed once the time or node budget is spent."""
-        elapsed = self.elapsed()
-        if elapsed > self.settings.time_limit:
-            raise self.failed("time limit", elapsed)
+        if self.elapsed() > self.settings.time_limit:
+            raise self.failed("time limit")
         if self.tree.size >= self.settings.max_nodes:
-            raise self.failed("node limit", elapsed)
+            raise self.failed("node limit")
 
-    def failed(self, reason: str, elapsed: float) -> PlanningFailed:
+    def failed(self, reason: str) -> PlanningFailed:
         """The error of a search that stops unconnected, with the best distance reached."""
-        return PlanningFailed(self.best, self.tree.size, elapsed, reason)
+        return PlanningFailed(self.best, self.tree.size, self.elapsed(), reason, ADVICE[reason])
 
     def iterate(self, progress) -> None:
         """One extension toward a chosen target, then maybe a connection attempt."""
         self.iterations += 1
-        to_goal, target = self.choose_target()
-        node = self.tree.nearest(target, skip_blocked=to_goal)
+        node, target, to_goal = self.choose_target()
         if node is None:
-            self.connect_stalled()
             return
-        new = self.extend(node, target, to_goal)
-        if new is None:
-            return
-        if progress is not None:
+        new, stalled = self.extend(node, target, to_goal)
+        if new is not None and progress is not None:
             progress(self.tree.size, self.best, self.elapsed())
-        self.decide_connection(new)
+        if not self.settings.exact_start:
+            if (
+                new is not None
+                and self.distance(self.tree.theta[new]) <= self.settings.goal_tolerance
+            ):
+                self.connect(new, radius=self.settings.goal_tolerance)
+            return
+        chosen = self.connector.choose(self.tree, self.iterations, stalled)
+        if chosen is not None:
+            self.connect_exactly(chosen)
 
-    def choose_target(self) -> tuple[bool, np.ndarray]:
-        """(toward the start?, target [rad]): the start with probability goal_bias,
-        else a uniform sample of the box."""
-        to_goal = self.rng.random() < self.settings.goal_bias
-        return to_goal, self.start if to_goal else self.rng.uniform(*self.box)
+    def choose_target(self) -> tuple[int | None, np.ndarray, bool]:
+        """(node to extend, target [rad], toward the start?): the start, from the nearest
+        node whose descent is open, with probability ``bias.share``; else a uniform sample
+        of the box, from its nearest node. Node None after steering from the best nodes
+        when every descent stalled in the paper's setting."""
+        tree = self.tree
+        if self.rng.random() < self.bias.share:
+            node = tree.nearest(self.start, tree.open_goal & tree.alive)
+            if node is not None:
+                return node, self.start, True
+            if self.settings.goal_bias >= 1.0:
+                self.connect_stalled()  # raises unless connected
+                return None, self.start, True
+            self.bias.record(improved=False)
+        self.explorations += 1
+        target = self.rng.uniform(*self.box)
+        node = tree.nearest(target, tree.alive)
+        if node is None:
+            raise self.failed("dead end")
+        return node, target, False
 
-    def extend(self, node: int, target: np.ndarray, to_goal: bool) -> int | None:
-        """Extend ``node`` toward ``target``; the new node, or None if the edge is empty."""
+    def extend(self, node: int, target: np.ndarray, to_goal: bool) -> tuple[int | None, bool]:
+        """Extend ``node`` toward ``target``: (new node or None, whether a descent stalled)."""
         source = self.tree.states[node]
         edge = self.extender.extend(source, target, valid=self.valid)
         if to_goal:
             # The goal-directed extension is deterministic: from this node it
             # would only be repeated. The descent continues from the new node.
-            self.tree.blocked[node] = True
-        if edge.stopped == "collision":
-            self.rejected += 1
-        elif edge.stopped == "infeasible":
-            self.infeasible += 1
+            self.tree.open_goal[node] = False
+        self.count(edge)
         if len(edge) == 0:
-            return None
-        new = self.tree.add(edge.last(), node, edge)
+            # no first knot: the step's feasible set does not depend on the target
+            if edge.stopped == INFEASIBLE:
+                self.tree.alive[node] = False
+            if to_goal:
+                self.bias.record(improved=False)
+            return None, False
+        end = edge.theta[-1]
+        new = self.tree.add(edge.last(), node, edge, self.connector.score(end))
+        norm = float(np.linalg.norm(end - self.start))
         # Progress in the metric the QP descends (Euclidean, eq. 7-8); the
         # max-norm can grow while the Euclidean distance shrinks.
-        progress_made = np.linalg.norm(source.theta - self.start) - np.linalg.norm(
-            edge.theta[-1] - self.start
-        )
+        progress_made = np.linalg.norm(source.theta - self.start) - norm
         # Stalled: no progress although nearly at rest. (A moving node may first
         # have to brake and turn: no progress then is not a stall.)
-        if to_goal and progress_made < _MIN_PROGRESS and np.abs(edge.w[-1]).max() < _REST_SPEED:
-            self.tree.blocked[new] = True
-        self.best = min(self.best, self.distance(edge.theta[-1]))
-        return new
+        stalled = (
+            to_goal and progress_made < _MIN_PROGRESS and np.abs(edge.w[-1]).max() < _REST_SPEED
+        )
+        if stalled:
+            self.tree.open_goal[new] = False
+        if to_goal:
+            self.bias.record(improved=norm < self.best_norm - _MIN_PROGRESS)
+        self.best_norm = min(self.best_norm, norm)
+        self.best = min(self.best, self.distance(end))
+        return new, stalled
 
-    def decide_connection(self, new: int) -> None:
-        """Connect a new node: within goal_tolerance (``exact_start`` False), or once its
-        goal-directed descent has stalled (exactly, within connect_radius)."""
-        if not self.settings.exact_start:
-            if self.distance(self.tree.theta[new]) <= self.settings.goal_tolerance:
-                self.connect(new, radius=self.settings.goal_tolerance)
-        elif self.tree.blocked[new] and new not in self.steered:
-            self.connect_exactly(new)
+    def count(self, edge: Edge) -> None:
+        """Count why an edge stopped early."""
+        if edge.stopped == "collision":
+            self.rejected += 1
+        elif edge.stopped == INFEASIBLE:
+            self.infeasible += 1
+        elif edge.stopped:
+            self.unresolved += 1
 
     def connect_stalled(self) -> None:
-        """Every node's biased descent has stalled: steer from the closest ones."""
-        order = np.argsort(np.abs(self.tree.theta[: self.tree.size] - self.start).max(axis=1))
-        for candidate in order[:5]:
-            if int(candidate) not in self.steered:
+        """Every node's biased descent has stalled (paper's setting): steer from the
+        best-scoring untried nodes, then raise PlanningFailed unless connected."""
+        tree = self.tree
+        scores = np.where(tree.tried[: tree.size], np.inf, tree.score[: tree.size])
+        for candidate in np.argsort(scores, kind="stable")[:_STALLED_TRIES]:
+            if scores[candidate] <= self.settings.connect_radius:
+                tree.tried[candidate] = True
                 self.connect_exactly(int(candidate))
                 if self.connection is not None:
                     return
-        if self.settings.goal_bias >= 1.0:
-            raise self.failed("goal-biased descent stalled", self.elapsed())
+        raise self.failed("goal-biased descent stalled")
 
     def connect_exactly(self, node: int) -> None:
-        """Steer ``node`` to rest exactly at the start if it is within connect_radius."""
-        self.steered.add(node)
-        theta = self.tree.states[node].theta
-        if np.linalg.norm(theta - self.start) > self.settings.connect_radius:
-            return
+        """Steer ``node`` to rest exactly at the start; on failure the connector notes it."""
         self.steer_attempts += 1
+        t = time.perf_counter()
         self.connect(node, radius=0.0)
+        self.steer_time += time.perf_counter() - t
+        if self.connection is None:
+            self.connector.record_failure(self.tree, node)
 
     def connect(self, node: int, radius: float) -> None:
         """Steer ``node`` to rest at the start (within ``radius`` [rad, max-norm]) before
@@ -336,7 +530,7 @@ class _Search:
                 self.start,
                 settings=steer.SteerSettings(h=self.settings.h, target_radius=radius),
                 collision=self.valid,
-                deadline=self.deadline,
+                deadline=min(self.deadline, time.perf_counter() + self.settings.steer_time_limit),
                 solvers=self.solvers,
             )
         except SteeringFailed:
@@ -374,8 +568,9 @@ def plan(
 
     Raises:
         InputError: Settings out of range.
-        PlanningFailed: Time or node budget exhausted, or (with ``goal_bias`` 1)
-            the biased descent stalled everywhere; with the best distance.
+        PlanningFailed: Time or node budget exhausted, no node of the tree
+            admits a step, or (with ``goal_bias`` 1) the biased descent stalled
+            everywhere; with the best distance and advice for the reason.
     """
     settings.validate()
     start = np.asarray(start, float)
@@ -392,12 +587,16 @@ def plan(
         trajectory=trajectory,
         nodes=search.tree.size,
         iterations=search.iterations,
+        explorations=search.explorations,
         rejected=search.rejected,
         infeasible=search.infeasible,
+        unresolved=search.unresolved,
         steer_attempts=search.steer_attempts,
+        steer_time=search.steer_time,
         elapsed=elapsed,
         best_distance=min(search.best, start_error),
         start_error=start_error,
+        qp=search.extender.stats,
         steer=_steer_summary(steer_result),
     )
 

@@ -130,25 +130,28 @@ def test_budget_exhausted_raises_with_context(planar_robot, planar_limits, captu
 def test_steering_is_bounded_by_the_planning_budget(
     planar_robot, planar_limits, capture, table1_plan, monkeypatch
 ):
-    """time_limit bounds steering too: every steering call gets the deadline
-    t0 + time_limit (steer's own tests show IPOPT stops there)."""
+    """time_limit bounds steering too: every steering call gets a deadline no later than
+    t0 + time_limit, nor than steer_time_limit after the call (steer's own tests show
+    IPOPT stops there)."""
     import reactionless_pin.steer as steer_module
 
-    deadlines = []
+    calls = []
     original = steer_module.steer
 
     def spy(*args, **kwargs):
-        deadlines.append(kwargs["deadline"])
+        calls.append((time.perf_counter(), kwargs["deadline"]))
         return original(*args, **kwargs)
 
     monkeypatch.setattr(steer_module, "steer", spy)
+    settings = PlannerSettings(seed=0)
     before = time.perf_counter()
-    result = plan(
-        planar_robot, TABLE1_START, capture, planar_limits, settings=PlannerSettings(seed=0)
-    )
-    after = time.perf_counter()
-    assert deadlines and len(set(deadlines)) == 1
-    assert before + 60.0 <= deadlines[0] <= after + 60.0  # PlannerSettings().time_limit = 60 s
+    result = plan(planar_robot, TABLE1_START, capture, planar_limits, settings=settings)
+    assert calls
+    first = calls[0][0]  # the search's clock started between `before` and the first call
+    for called, deadline in calls:
+        assert deadline <= first + settings.time_limit
+        assert deadline <= called + settings.steer_time_limit
+        assert deadline >= before + min(settings.time_limit, settings.steer_time_limit)
     # a plan that ends within its budget does not depend on it
     assert np.array_equal(result.trajectory.q, table1_plan.trajectory.q)
 
@@ -164,3 +167,157 @@ def test_steering_is_bounded_by_the_planning_budget(
 def test_bad_settings(planar_robot, planar_limits, capture, settings, match):
     with pytest.raises(InputError, match=match):
         plan(planar_robot, TABLE1_START, capture, planar_limits, settings=settings)
+
+
+# ------------------------------------------------- the search stops only for a reason
+#: A joint-space ball around the start: descent is cut at its surface and every
+#: steering result ends inside it, so no plan exists for this "obstacle".
+def blocked_start(radius=0.3):
+    return FakeBall(TABLE1_START, radius)
+
+
+def test_paper_setting_may_stop_when_the_descent_stalls(planar_robot, planar_limits, capture):
+    """goal_bias = 1 (explicit): the paper's behaviour, the stall error with its advice."""
+    settings = PlannerSettings(goal_bias=1.0, connect_radius=1e-6)  # no steering
+    with pytest.raises(PlanningFailed) as info:
+        plan(
+            planar_robot,
+            TABLE1_START,
+            capture,
+            planar_limits,
+            settings=settings,
+            collision=blocked_start(),
+        )
+    err = info.value
+    assert err.reason == "goal-biased descent stalled"
+    assert "goal_bias" in err.advice and err.advice in str(err)
+    # never inside the ball: max-norm ≥ 2-norm / √n
+    assert err.best_distance >= 0.3 / np.sqrt(6)
+
+
+def test_default_search_explores_until_the_budget(planar_robot, planar_limits, capture):
+    """Same problem with the defaults: no stall error, the tree grows until the budget."""
+    settings = PlannerSettings(time_limit=2.0, connect_radius=1e-6)
+    with pytest.raises(PlanningFailed) as info:
+        plan(
+            planar_robot,
+            TABLE1_START,
+            capture,
+            planar_limits,
+            settings=settings,
+            collision=blocked_start(),
+        )
+    err = info.value
+    assert err.reason == "time limit" and "planner.time_limit" in err.advice
+    assert err.elapsed >= settings.time_limit
+
+
+def test_node_budget_has_its_own_advice(planar_robot, planar_limits, capture):
+    settings = PlannerSettings(max_nodes=5)
+    with pytest.raises(PlanningFailed) as info:
+        plan(planar_robot, TABLE1_START, capture, planar_limits, settings=settings)
+    assert info.value.reason == "node limit" and info.value.nodes == 5
+    assert "planner.max_nodes" in str(info.value)
+
+
+def test_a_tree_that_cannot_grow_is_a_dead_end(planar_robot, capture):
+    """Limits that no step from the capture state can meet: proven, not a budget failure."""
+    from reactionless_pin.limits import Limits
+
+    tiny = Limits.for_robot(planar_robot, 1e-9, 1e-9)  # rad/s², rad/s³
+    settings = PlannerSettings(connect_radius=1e-6)
+    with pytest.raises(PlanningFailed) as info:
+        plan(planar_robot, TABLE1_START, capture, tiny, settings=settings)
+    assert info.value.reason == "dead end" and info.value.nodes == 1
+    assert "limits" in info.value.advice
+
+
+def test_counters_are_reported(table1_plan):
+    summary = table1_plan.summary()
+    qp = summary["qp"]
+    assert set(qp) == {"solves", "rejected", "fallbacks", "proven_infeasible", "unresolved"}
+    assert qp["solves"] >= table1_plan.nodes - 1  # at least one QP per knot of the tree
+    assert qp["fallbacks"] <= qp["rejected"]
+    assert summary["steer_attempts"] >= 1 and summary["steer_time"] > 0
+    assert 0 <= summary["explorations"] <= summary["iterations"]
+
+
+# --------------------------------------- proofs of impossibility stop before the search
+TABLE1_TOML = """
+name = "t"
+[robot]
+urdf = "planar_dual_arm"
+end_effectors = ["arm1_ee", "arm2_ee"]
+[start]
+joints = [2.3562, -1.5708, -1.5708, -2.3562, 1.5708, 1.5708]
+[capture]
+joints = [0.7854, -0.7854, 0.5236, -0.7854, 1.0472, 0.5236]
+ee_velocity = [[0.01, -0.02, 0.0], [0.0, 0.015, 0.0]]
+[limits]
+acceleration = 1.0
+jerk = 10.0
+"""
+
+
+@pytest.fixture
+def never_plan(monkeypatch):
+    """The pipeline's planner, replaced by one that fails the test if it is called."""
+    import reactionless_pin.pipeline as pipeline
+
+    def planner(*args, **kwargs):
+        raise AssertionError("the search ran although the problem is proven impossible")
+
+    monkeypatch.setattr(pipeline, "plan", planner)
+    return pipeline.plan_scenario
+
+
+def test_start_in_collision_is_raised_before_planning(tmp_path, never_plan):
+    from reactionless_pin.errors import CollisionError
+
+    text = TABLE1_TOML + '[[obstacles]]\nshape = "sphere"\nsize = 0.3\nposition = [0, 0, 0]\n'
+    (tmp_path / "s.toml").write_text(text)
+    with pytest.raises(CollisionError) as info:
+        never_plan(tmp_path / "s.toml")
+    assert info.value.what == "start"
+
+
+def test_capture_in_collision_is_raised_before_planning(tmp_path, never_plan, capture):
+    from reactionless_pin.errors import CollisionError
+    from reactionless_pin.robot import SpaceRobot
+
+    robot = SpaceRobot.from_urdf("planar_dual_arm")
+    tip = robot.frame_positions(capture.theta, ["arm1_ee"], capture.com)[0]
+    obstacle = f'[[obstacles]]\nshape = "sphere"\nsize = 0.05\nposition = {tip.tolist()}\n'
+    (tmp_path / "s.toml").write_text(TABLE1_TOML + obstacle)
+    with pytest.raises(CollisionError) as info:
+        never_plan(tmp_path / "s.toml")
+    assert info.value.what == "capture"
+
+
+def test_unreachable_capture_is_raised_before_planning(tmp_path, never_plan):
+    from reactionless_pin.errors import CaptureUnreachable
+
+    text = TABLE1_TOML.replace(
+        "ee_velocity = [[0.01, -0.02, 0.0], [0.0, 0.015, 0.0]]",
+        "ee_velocity = [[0.01, -0.02, 0.5], [0.0, 0.015, 0.0]]",  # out of the plane
+    )
+    (tmp_path / "s.toml").write_text(text)
+    with pytest.raises(CaptureUnreachable):
+        never_plan(tmp_path / "s.toml")
+
+
+def test_no_null_space_is_raised_before_planning(tmp_path, never_plan):
+    from reactionless_pin.errors import NoNullSpace
+
+    from .urdf_factory import dual_arm_urdf
+
+    arm = dict(prefix="a_", mount=(0, 0.5, 0), lengths=[1.0], masses=[5.0], ee="a_ee")
+    (tmp_path / "one.urdf").write_text(dual_arm_urdf(arms=[arm]))
+    text = (
+        'name = "one"\n[robot]\nurdf = "one.urdf"\nend_effectors = ["a_ee"]\n'
+        "[start]\njoints = [0.1]\n[capture]\njoints = [0.5]\n[limits]\n"
+        "acceleration = 1.0\njerk = 10.0\n"
+    )
+    (tmp_path / "s.toml").write_text(text)
+    with pytest.raises(NoNullSpace):
+        never_plan(tmp_path / "s.toml")

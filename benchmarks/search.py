@@ -1,0 +1,171 @@
+"""Search benchmark: the planner alone (tree + exact steering) on a problem suite.
+
+Usage:
+    .venv/bin/python benchmarks/search.py SUITE_OR_SCENARIO... [--set goal_bias=0.5 ...]
+        [--workers 2] [--only 004 012] [--out runs.csv]
+
+Each problem is planned with :class:`~reactionless_pin.planner.PlannerSettings`
+(its defaults, overridden by ``--set``; a scenario's own ``[planner]`` section is
+ignored, so that every problem sees the same settings) on the pipeline's path:
+scenario, robot, capture, collision model, :func:`~reactionless_pin.planner.plan`,
+then the independent check of the trajectory. A run succeeds when the plan
+passes the check (limits, base rate ≤ 1e-9 rad/s, start error ≤ 1e-9 rad,
+collision-free). Prints one line per problem and a summary (success, planning
+time, failure reasons); ``--out`` writes the rows as CSV. One process per
+problem (a pool of ``--workers``), so that problems do not share solver caches.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import statistics
+import sys
+import time
+from collections import Counter
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+#: Acceptance of a plan [rad/s], [rad] (DESIGN.md's guarantees, with room for round-off).
+BASE_RATE_TOL = 1e-9
+START_TOL = 1e-9
+
+
+def scenarios(paths: list[str], only: list[str]) -> list[Path]:
+    """Scenario files: the given files, and every ``*/scenario.toml`` of the given folders."""
+    found = []
+    for p in map(Path, paths):
+        found += sorted(p.glob("*/scenario.toml")) if p.is_dir() else [p]
+    return [f for f in found if not only or any(f.parent.name.startswith(o) for o in only)]
+
+
+def parse_settings(pairs: list[str]) -> dict:
+    """``key=value`` pairs as PlannerSettings keyword arguments, typed like the defaults."""
+    from reactionless_pin.planner import PlannerSettings
+
+    fields = {f.name: f for f in dataclasses.fields(PlannerSettings)}
+    out = {}
+    for pair in pairs:
+        key, _, text = pair.partition("=")
+        if key not in fields:
+            sys.exit(f"--set {pair}: PlannerSettings has no field {key!r}; known: {sorted(fields)}")
+        kind = type(getattr(PlannerSettings(), key))
+        out[key] = text.lower() in ("1", "true", "yes") if kind is bool else kind(text)
+    return out
+
+
+def run_one(path: Path, overrides: dict) -> dict:
+    """Plan one scenario with the given settings; a flat row of results."""
+    from reactionless_pin.capture import solve_capture
+    from reactionless_pin.errors import ReactionlessError
+    from reactionless_pin.pipeline import collision_model
+    from reactionless_pin.planner import PlannerSettings, plan
+    from reactionless_pin.robot import SpaceRobot
+    from reactionless_pin.scenario import limits_for, load_scenario, validate_against
+
+    row = {"problem": path.parent.name, "ok": False, "time": None, "reason": ""}
+    t0 = time.perf_counter()
+    try:
+        sc = load_scenario(path)
+        robot = SpaceRobot.from_urdf(sc.robot.urdf, planar=sc.robot.planar)
+        validate_against(sc, robot)
+        limits = limits_for(sc, robot)
+        cap = sc.capture
+        capture = solve_capture(
+            robot,
+            sc.start,
+            list(sc.robot.end_effectors),
+            joints=cap.joints,
+            ee_position=cap.ee_position,
+            ee_orientation=cap.ee_orientation,
+            ee_velocity=cap.ee_velocity,
+            joint_velocity=cap.joint_velocity,
+        )
+        collision = collision_model(sc, robot)
+        result = plan(
+            robot,
+            sc.start,
+            capture,
+            limits,
+            settings=PlannerSettings(**overrides),
+            collision=collision,
+        )
+    except ReactionlessError as exc:
+        row.update(reason=" ".join(str(exc).split())[:160], time=getattr(exc, "elapsed", None))
+        row.update(nodes=getattr(exc, "nodes", None), best=getattr(exc, "best_distance", None))
+        return row
+    report = result.trajectory.check(robot, limits, collision=collision)
+    ok = (
+        report.limits_ok
+        and report.max_base_rate <= BASE_RATE_TOL
+        and report.start_error <= START_TOL
+        and report.collision_free is not False
+    )
+    summary = result.summary()
+    row.update(
+        ok=bool(ok),
+        reason="" if ok else "check failed: " + " ".join(report.format().split())[:160],
+        time=result.elapsed,
+        nodes=result.nodes,
+        best=result.best_distance,
+        duration=float(result.trajectory.duration),
+        steer_attempts=summary.get("steer_attempts"),
+        steer_time=summary.get("steer_time"),
+        **{f"qp_{k}": v for k, v in (summary.get("qp") or {}).items()},
+    )
+    row["job_time"] = time.perf_counter() - t0
+    return row
+
+
+def _line(row: dict) -> str:
+    t = "-" if row["time"] is None else f"{row['time']:7.2f} s"
+    status = "ok  " if row["ok"] else "FAIL"
+    return f"{row['problem']:28s} {status} {t} nodes {row.get('nodes')}  {row['reason'][:110]}"
+
+
+def report(rows: list[dict]) -> str:
+    """Success, planning-time distribution (successes) and failure reasons."""
+    ok = [r for r in rows if r["ok"]]
+    times = sorted(r["time"] for r in ok)
+    lines = [f"success {len(ok)}/{len(rows)}"]
+    if times:
+        q = statistics.quantiles(times, n=4) if len(times) > 1 else [times[0]] * 3
+        lines.append(
+            f"planning time of successes [s]: median {statistics.median(times):.2f}, "
+            f"quartiles {q[0]:.2f}-{q[2]:.2f}, max {times[-1]:.2f}"
+        )
+    reasons = Counter(r["reason"].split(":")[0].split(";")[0] for r in rows if not r["ok"])
+    lines += [f"  {n} x {why}" for why, n in reasons.most_common()]
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("paths", nargs="+", help="suite folders or scenario files")
+    ap.add_argument("--set", nargs="*", default=[], help="PlannerSettings overrides key=value")
+    ap.add_argument("--only", nargs="*", default=[], help="problem name prefixes, e.g. 004 012")
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--out", help="CSV of the rows")
+    args = ap.parse_args(argv)
+    overrides = parse_settings(args.set)
+    files = scenarios(args.paths, args.only)
+    print(f"{len(files)} problems, settings {overrides or 'defaults'}", flush=True)
+    rows = []
+    # one fresh process per problem: no solver cache or warm import is shared
+    with ProcessPoolExecutor(max_workers=args.workers, max_tasks_per_child=1) as pool:
+        for row in pool.map(run_one, files, [overrides] * len(files)):
+            rows.append(row)
+            print(_line(row), flush=True)
+    print(report(rows))
+    if args.out:
+        keys = sorted({k for r in rows for k in r}, key=lambda k: (k not in rows[0], k))
+        with open(args.out, "w", newline="") as handle:
+            writer = csv.DictWriter(handle, fieldnames=keys)
+            writer.writeheader()
+            writer.writerows(rows)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
