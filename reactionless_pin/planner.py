@@ -9,27 +9,32 @@ start configuration θ_s, with two kinds of extension (eq. 7-10, :mod:`.extend`)
 * *exploring*, toward a uniform sample of the box spanned by the start and
   capture configurations, from the node nearest to the sample.
 
-A fraction ``goal_bias`` of the extensions is goal-directed while the descent
-improves the best connection score (below); every goal-directed extension that
-does not improve it lowers the fraction by the factor :data:`BIAS_DECAY` (down to
-:data:`MIN_BIAS`), the next one that does restores it, and when every node's
-descent has stalled the search explores. With ``goal_bias = 1`` (the paper's
-setting) there is no exploration: the search stops with "goal-biased descent
-stalled" once every descent has stalled and steering has failed from the
-closest nodes.
+A fraction ``goal_bias`` of the extensions is goal-directed while they bring the
+tree closer to the start (in the Euclidean distance that the descent reduces);
+every goal-directed extension that does not lowers the fraction by the factor
+:data:`BIAS_DECAY` (down to :data:`MIN_BIAS`), the next one that does restores
+it, and when every node's descent has stalled the search explores. With
+``goal_bias = 1`` (the paper's setting) there is no exploration: the search
+stops with "goal-biased descent stalled" once every descent has stalled and
+steering has failed from the best nodes.
 
 Because null-space descent alone stalls at some distance from the start (the
 reactionless constraint is non-holonomic), the planner connects with the exact
 steering of :mod:`reactionless_pin.steer`: from promising nodes, moving ones
 included, it solves for a reactionless motion that reaches the start *exactly*,
-at rest. A node's promise is its *connection score* [rad],
-``|F d| + ALLOWED_WEIGHT |d - F d|`` for the displacement d = θ - θ_s, where F
-projects onto the forbidden directions at the start (the row space of R(θ_s)):
-only closed loops reach those, and the loops grow with the forbidden part, while
-the allowed part is what descent and steering cover easily. Steering is rationed
-(it costs seconds): an attempt when a descent stalls and otherwise at most every
-``connect_every`` extensions, from the best-scoring node that improves on the
-failed attempts or lies away from them. With ``exact_start=False`` the paper's
+at rest. A node's promise is its *connection score* [rad]: the radius of the closed
+null-space loop at the start that produces, to first order, the forbidden part
+of its displacement d = θ - θ_s (the part in the row space of R(θ_s), which only
+loops reach), plus ALLOWED_WEIGHT times the allowed part, which descent and
+steering cover easily (:class:`_Connector`). Steering is rationed
+(an attempt costs seconds), by counts so that plans stay reproducible: the first
+attempt when a descent first stalls (or after ``connect_every`` extensions), then
+one every ``connect_every`` extensions, an interval that grows by the factor
+:data:`BACKOFF` with every failure; each from the best-scoring untried node that
+lies away from the failed attempts, or at once (a descent stalled) from a node
+that clearly improves on them. Each attempt is capped in wall time
+(``steer_time_limit``, doubled whenever an attempt reaches it) so that one hard
+solve cannot eat the budget. With ``exact_start=False`` the paper's
 behaviour is kept instead: the plan starts at rest anywhere within
 ``goal_tolerance`` of the start.
 
@@ -43,7 +48,8 @@ The search stops only with a plan, when the time or node budget is spent, when
 no node of the tree admits a step (proven by the extend step), or in the paper's
 setting as above. The returned trajectory runs in forward time: rest at t = 0,
 capture at the end. Same seed, same trajectory: no decision depends on the clock
-except the budget itself.
+except the budget and the steering caps, so a plan found without reaching either
+is the same on any machine.
 """
 
 from __future__ import annotations
@@ -75,11 +81,18 @@ BIAS_DECAY = 0.8
 MIN_BIAS = 0.05
 #: Weight of the allowed (null-space) part of the displacement in the connection score.
 ALLOWED_WEIGHT = 0.1
+#: Factor on the loop radius of a forbidden direction that no Lie bracket at the
+#: start reaches (far beyond any connect_radius).
+UNREACHABLE = 1e3
 #: A node within DIVERSITY times a failed attempt's score of that attempt's
 #: node [rad, 2-norm] is only tried if it improves the best failed score by
 #: the factor IMPROVEMENT.
 DIVERSITY = 1.0
 IMPROVEMENT = 0.7
+#: Factor on the extensions between scheduled steering attempts per failed attempt.
+BACKOFF = 1.5
+#: Factor on the wall-time cap of a steering attempt after an attempt that reached it.
+CAP_GROWTH = 2.0
 #: Closest nodes steered from once every descent has stalled (goal_bias = 1).
 _STALLED_TRIES = 5
 
@@ -119,9 +132,10 @@ class PlannerSettings:
             which steering to the start is attempted.
         connect_every: Fewest extensions between two steering attempts, unless
             a goal-directed descent stalls in between.
-        steer_time_limit: Wall time [s] after which one steering attempt is
-            abandoned (also bounded by the budget). Like the budget, a cap that
-            is reached makes the plan depend on the machine's speed.
+        steer_time_limit: Wall time [s] after which the first steering attempt
+            is abandoned (all are bounded by the budget); each attempt that
+            reaches its cap doubles it for the next ones. Like the budget, a
+            cap that is reached makes the plan depend on the machine's speed.
         sample_margin: Random targets are drawn uniformly from the box spanned by
             the start and capture configurations, grown by this much [rad] on
             every side and clipped to the joint limits.
@@ -137,7 +151,7 @@ class PlannerSettings:
     edge_steps: int = 10
     gain: float = 1.0
     lookahead: float = 0.25
-    connect_radius: float = 1.0
+    connect_radius: float = 3.0
     connect_every: int = 200
     steer_time_limit: float = 10.0
     sample_margin: float = 0.5
@@ -284,12 +298,30 @@ class _Bias:
 
 
 class _Connector:
-    """Connection scores of the nodes and the choice of the next steering attempt."""
+    """Connection scores of the nodes and the choice of the next steering attempt.
 
-    def __init__(self, robot: SpaceRobot, start: np.ndarray, settings: PlannerSettings):
+    The score [rad] of θ is ``r(b) + ALLOWED_WEIGHT |d - F d|`` for d = θ - θ_s:
+    r is the radius of the closed null-space loop at θ_s that produces the
+    forbidden part b = R(θ_s) d to first order, the joint amplitude a
+    connection needs. With K_r = Vᵀ Ω_r V the curvature of reaction row r on a
+    null-space basis V (:meth:`SymbolicRobot.curvature`) and G_rs = <K_r, K_s>,
+    the least-norm loop bivector has the area ``A = 2 sqrt(bᵀ G⁻¹ b)`` [rad²]
+    and r = sqrt(A / π). Weak Lie brackets (small G) make even a small forbidden
+    part expensive; a forbidden direction no bracket reaches (G singular) gets
+    a radius about :data:`UNREACHABLE` times larger than a reachable one.
+    """
+
+    def __init__(self, robot: SpaceRobot, start: np.ndarray, settings: PlannerSettings, symbolic):
         R = robot.reaction_matrix(start)
+        m = R.shape[0]
         # F = R⁺R: the forbidden directions at the start (row space of R)
-        self.forbidden = np.linalg.pinv(R) @ R
+        self.R, self.forbidden = R, np.linalg.pinv(R) @ R
+        V = np.linalg.svd(R)[2][m:].T
+        K = np.einsum("ia,rij,jb->rab", V, symbolic.curvature(start), V)
+        G = np.einsum("rab,sab->rs", K, K)
+        # regularised inverse: a part of b outside the brackets' span gets a huge area
+        scale = max(float(np.trace(G)) / m, 1e-300)
+        self.G_inv = np.linalg.inv(G + UNREACHABLE**-4 * scale * np.eye(m))
         self.start, self.settings = start, settings
         self.failed: list[tuple[np.ndarray, float]] = []  # (θ [rad], score [rad])
         # iteration of the last attempt: the first waits for a stalled descent or
@@ -298,28 +330,38 @@ class _Connector:
         self.last = 0
 
     def score(self, theta: np.ndarray) -> float:
-        """Connection score [rad]: |F d| + ALLOWED_WEIGHT |d - F d|, d = θ - θ_s."""
+        """Connection score [rad] of a node at θ (class docstring)."""
         d = theta - self.start
-        f = self.forbidden @ d
-        return float(np.linalg.norm(f) + ALLOWED_WEIGHT * np.linalg.norm(d - f))
+        b = self.R @ d
+        area = 2.0 * np.sqrt(max(float(b @ self.G_inv @ b), 0.0))
+        allowed = d - self.forbidden @ d
+        return float(np.sqrt(area / np.pi) + ALLOWED_WEIGHT * np.linalg.norm(allowed))
+
+    def interval(self) -> float:
+        """Extensions between scheduled attempts: connect_every, times BACKOFF per failure."""
+        return self.settings.connect_every * BACKOFF ** len(self.failed)
 
     def choose(self, tree: _Tree, iteration: int, stalled: bool) -> int | None:
         """The node to steer from now, or None (rationed, or no eligible node).
 
-        Eligible: not tried, score ≤ connect_radius, and away from every failed
-        attempt (farther than DIVERSITY times its score) unless it improves the
-        best failed score by the factor IMPROVEMENT. Chosen: the best score.
+        An attempt is due every :meth:`interval` extensions, and when a descent
+        stalls if no attempt failed yet. Eligible: not tried, score ≤
+        connect_radius, and away from every failed attempt (farther than
+        DIVERSITY times its score). A node that improves the best failed score
+        by the factor IMPROVEMENT is eligible anyway, and is tried at once when a
+        descent stalls. Chosen: the best score.
         """
-        if not stalled and iteration - self.last < self.settings.connect_every:
+        due = iteration - self.last >= self.interval()
+        if not (due or stalled):
             return None
         scores = tree.score[: tree.size]
         ok = ~tree.tried[: tree.size] & (scores <= self.settings.connect_radius)
         if self.failed:
-            best_failed = min(score for _, score in self.failed)
+            better = scores < IMPROVEMENT * min(score for _, score in self.failed)
             near = np.zeros_like(ok)
             for theta, score in self.failed:
                 near |= np.linalg.norm(tree.theta[: tree.size] - theta, axis=1) < DIVERSITY * score
-            ok &= ~near | (scores < IMPROVEMENT * best_failed)
+            ok &= (~near & due) | better
         if not ok.any():
             return None
         node = int(np.argmin(np.where(ok, scores, np.inf)))
@@ -362,7 +404,10 @@ class _Search:
         self.valid = (
             None if collision is None else (lambda thetas: collision.first_collision(thetas, com))
         )
-        self.connector = _Connector(robot, start, settings)
+        from . import steer  # CasADi: the symbolic model scores and connects the nodes
+
+        self.solvers: SteeringSolvers = steer.SteeringSolvers(robot)
+        self.connector = _Connector(robot, start, settings, self.solvers.symbolic)
         self.bias = _Bias(settings.goal_bias)
         root = self.root(capture)
         self.tree = _Tree(root, self.connector.score(root.theta))
@@ -372,7 +417,7 @@ class _Search:
         self.iterations = self.explorations = self.steer_attempts = 0
         self.rejected = self.infeasible = self.unresolved = 0
         self.steer_time = 0.0
-        self.solvers: SteeringSolvers | None = None  # built at the first steering attempt
+        self.steer_cap = settings.steer_time_limit  # [s], grows when reached
         #: (node, steering result) once the tree is connected to the start.
         self.connection: tuple[int, SteerResult] | None = None
 
@@ -518,10 +563,9 @@ class _Search:
     def connect(self, node: int, radius: float) -> None:
         """Steer ``node`` to rest at the start (within ``radius`` [rad, max-norm]) before
         the deadline; on success the search is connected."""
-        from . import steer  # CasADi is only needed once a node is close
+        from . import steer
 
-        if self.solvers is None:
-            self.solvers = steer.SteeringSolvers(self.robot)
+        deadline = min(self.deadline, time.perf_counter() + self.steer_cap)
         try:
             result = steer.steer(
                 self.robot,
@@ -530,10 +574,13 @@ class _Search:
                 self.start,
                 settings=steer.SteerSettings(h=self.settings.h, target_radius=radius),
                 collision=self.valid,
-                deadline=min(self.deadline, time.perf_counter() + self.settings.steer_time_limit),
+                deadline=deadline,
                 solvers=self.solvers,
             )
-        except SteeringFailed:
+        except SteeringFailed as exc:
+            if exc.status.startswith("deadline") and deadline < self.deadline:
+                # cut short by its cap, not by the budget: the next one gets longer
+                self.steer_cap *= CAP_GROWTH
             return
         self.connection = (node, result)
 
