@@ -44,8 +44,12 @@ from .robot import SpaceRobot
 
 __all__ = ["Edge", "ExtendSettings", "Extender", "KnotState", "QPStats"]
 
-#: Most passes of the QP with R re-evaluated at the knot reached.
-_RELINEARISATIONS = 4
+#: Most passes of the QP with R re-evaluated at the knot reached. Two or three
+#: reach round-off where R is well conditioned; near a dynamic singularity
+#: (σ_min(R) ≪ |R|) a pass contracts the change only ~10 times, and a fixed point
+#: left unconverged makes the exact projection push the knot past the tightened
+#: limits.
+_RELINEARISATIONS = 12
 #: Verification of a QP point: box violation allowed before clipping, and the
 #: equality residual relative to 1 + |b|∞ (rows of unit norm) [rad/s²].
 _BOX_TOL = 1e-9

@@ -84,10 +84,10 @@ ALLOWED_WEIGHT = 0.1
 #: Factor on the loop radius of a forbidden direction that no Lie bracket at the
 #: start reaches (far beyond any connect_radius).
 UNREACHABLE = 1e3
-#: A node within DIVERSITY times a failed attempt's score of that attempt's
-#: node [rad, 2-norm] is only tried if it improves the best failed score by
-#: the factor IMPROVEMENT.
-DIVERSITY = 1.0
+#: A node closer to the node of a failed attempt than DIVERSITY times that node's
+#: distance to the start [rad, 2-norm] poses nearly the same steering problem: it
+#: is only tried if it improves the best failed score by the factor IMPROVEMENT.
+DIVERSITY = 0.5
 IMPROVEMENT = 0.7
 #: Factor on the extensions between scheduled steering attempts per failed attempt.
 BACKOFF = 1.5
@@ -151,7 +151,7 @@ class PlannerSettings:
     edge_steps: int = 10
     gain: float = 1.0
     lookahead: float = 0.25
-    connect_radius: float = 3.0
+    connect_radius: float = 10.0
     connect_every: int = 200
     steer_time_limit: float = 10.0
     sample_margin: float = 0.5
@@ -323,7 +323,8 @@ class _Connector:
         scale = max(float(np.trace(G)) / m, 1e-300)
         self.G_inv = np.linalg.inv(G + UNREACHABLE**-4 * scale * np.eye(m))
         self.start, self.settings = start, settings
-        self.failed: list[tuple[np.ndarray, float]] = []  # (θ [rad], score [rad])
+        #: failed attempts: (θ [rad], exclusion radius [rad], score [rad])
+        self.failed: list[tuple[np.ndarray, float, float]] = []
         # iteration of the last attempt: the first waits for a stalled descent or
         # connect_every extensions (a node straight from the capture state is
         # rarely worth seconds of steering)
@@ -346,10 +347,10 @@ class _Connector:
 
         An attempt is due every :meth:`interval` extensions, and when a descent
         stalls if no attempt failed yet. Eligible: not tried, score ≤
-        connect_radius, and away from every failed attempt (farther than
-        DIVERSITY times its score). A node that improves the best failed score
-        by the factor IMPROVEMENT is eligible anyway, and is tried at once when a
-        descent stalls. Chosen: the best score.
+        connect_radius, and away from every failed attempt (DIVERSITY). A node
+        that improves the best failed score by the factor IMPROVEMENT is
+        eligible anyway, and is tried at once when a descent stalls. Chosen: the
+        best score.
         """
         due = iteration - self.last >= self.interval()
         if not (due or stalled):
@@ -357,10 +358,10 @@ class _Connector:
         scores = tree.score[: tree.size]
         ok = ~tree.tried[: tree.size] & (scores <= self.settings.connect_radius)
         if self.failed:
-            better = scores < IMPROVEMENT * min(score for _, score in self.failed)
+            better = scores < IMPROVEMENT * min(score for _, _, score in self.failed)
             near = np.zeros_like(ok)
-            for theta, score in self.failed:
-                near |= np.linalg.norm(tree.theta[: tree.size] - theta, axis=1) < DIVERSITY * score
+            for theta, radius, _ in self.failed:
+                near |= np.linalg.norm(tree.theta[: tree.size] - theta, axis=1) < radius
             ok &= (~near & due) | better
         if not ok.any():
             return None
@@ -371,7 +372,9 @@ class _Connector:
 
     def record_failure(self, tree: _Tree, node: int) -> None:
         """Note a failed attempt from ``node``."""
-        self.failed.append((tree.theta[node].copy(), float(tree.score[node])))
+        theta = tree.theta[node].copy()
+        radius = DIVERSITY * float(np.linalg.norm(theta - self.start))
+        self.failed.append((theta, radius, float(tree.score[node])))
 
 
 class _Search:
