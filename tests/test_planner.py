@@ -321,3 +321,63 @@ def test_no_null_space_is_raised_before_planning(tmp_path, never_plan):
     (tmp_path / "s.toml").write_text(text)
     with pytest.raises(NoNullSpace):
         never_plan(tmp_path / "s.toml")
+
+
+# ------------------------------------------------------------------ parts of the search
+def test_goal_share_decays_while_the_descent_stalls_and_recovers():
+    from reactionless_pin.planner import BIAS_DECAY, MIN_BIAS, _Bias
+
+    bias = _Bias(0.5)
+    assert bias.share == 0.5
+    bias.record(improved=False)
+    bias.record(improved=False)
+    assert bias.share == pytest.approx(0.5 * BIAS_DECAY**2)
+    for _ in range(200):
+        bias.record(improved=False)
+    assert bias.share == MIN_BIAS
+    bias.record(improved=True)
+    assert bias.share == 0.5
+    paper = _Bias(1.0)  # the paper's setting never explores
+    for _ in range(10):
+        paper.record(improved=False)
+    assert paper.share == 1.0
+
+
+def test_connection_score_separates_allowed_and_forbidden_displacements(planar_robot):
+    """Allowed (null-space) displacements cost ALLOWED_WEIGHT per rad; a forbidden one
+    costs the radius of the loop that makes it, which grows like its square root."""
+    from reactionless_pin.planner import ALLOWED_WEIGHT, _Connector
+    from reactionless_pin.symbolic import SymbolicRobot
+
+    start = TABLE1_START
+    connector = _Connector(planar_robot, start, PlannerSettings(), SymbolicRobot(planar_robot))
+    assert connector.score(start) == 0.0
+    R = planar_robot.reaction_matrix(start)
+    allowed = planar_robot.project(start, np.array([0.3, -0.2, 0.1, 0.0, 0.2, -0.1]))
+    # R d of a null-space d is round-off, ≤ 1e-14 |R| |d| here, and the loop radius
+    # grows like its square root: that much loop is allowed on top
+    b_max = 1e-14 * np.abs(R).max() * np.linalg.norm(allowed)
+    roundoff = np.sqrt(2 * np.sqrt(b_max**2 * connector.G_inv[0, 0]) / np.pi)
+    assert roundoff < 1e-6
+    assert abs(connector.score(start + allowed) - ALLOWED_WEIGHT * np.linalg.norm(allowed)) <= (
+        roundoff + 1e-15
+    )
+    forbidden = np.linalg.pinv(R) @ np.array([1.0])  # a pure row-space displacement
+    small, large = (
+        connector.score(start + 1e-3 * forbidden),
+        connector.score(start + 4e-3 * forbidden),
+    )
+    assert small > 0 and large == pytest.approx(2 * small, rel=1e-9)  # √4 = 2
+    # a forbidden part needs a loop much wider than itself
+    assert small > 10 * np.linalg.norm(1e-3 * forbidden)
+
+
+def test_the_tree_starts_with_the_departure_acceleration(
+    table1_plan, planar_robot, planar_limits, capture
+):
+    """The plan ends at the capture state with the acceleration that keeps it reactionless."""
+    from reactionless_pin.extend import Extender
+
+    ext = Extender(planar_robot, planar_limits)
+    expected = ext.departure_acceleration(capture.theta, -capture.theta_dot)
+    np.testing.assert_array_equal(table1_plan.trajectory.qdd[-1], expected)
