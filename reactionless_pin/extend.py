@@ -17,13 +17,12 @@ projected exactly onto the null space (a correction of the size of the QP
 tolerance), so every knot satisfies ``R(θ_k) w_k = 0`` to round-off.
 
 Trust: ProxQP's status is not the verdict. Its point is verified against the
-constraints; if it fails, the QP is solved
-exactly through its m-dimensional dual (:func:`reactionless_pin.boxqp.project`,
-the QP being the projection of -g onto {A x = b} ∩ box), and only if that fails
-too is a Farkas certificate of emptiness sought
-(:func:`reactionless_pin.boxqp.certify_empty`). A step is *infeasible* only with
-such a proof (or crossing bounds); without one it is *unresolved*.
-:class:`QPStats` counts each outcome.
+constraints; if it fails, the QP is solved exactly through its m-dimensional
+dual (:func:`reactionless_pin.boxqp.project`, the QP being the projection of -g
+onto {A x = b} ∩ box), and only if that fails too is a Farkas certificate of
+emptiness sought (:func:`reactionless_pin.boxqp.certify_empty`). A step is
+*infeasible* only with such a proof (or crossing bounds); without one it is
+*unresolved*. :class:`QPStats` counts each outcome.
 
 The edge runs in whatever time direction the caller integrates (the model is
 time-reversible); the planner integrates in reverse time.
