@@ -12,7 +12,7 @@ subpackages: ``notes/layout.md``.
 =============  ===============================================================
 layer          modules
 =============  ===============================================================
-foundation     errors, files, ipopt, knots, limits, obstacles
+foundation     errors, files, boxqp, ipopt, knots, limits, obstacles
 model          robot, robot_data, symbolic, compose, collision, freefloating
 record         record, trajectory, exchange
 planning       capture, extend, steer, collocation, refine, optimize, planner
