@@ -27,7 +27,8 @@ from pathlib import Path
 import numpy as np
 
 from .files import atomic_write
-from .freefloating import FreeFloatingModel, effort_limits
+from .freefloating import FreeFloatingModel
+from .limits import urdf_effort
 from .robot import SpaceRobot
 from .trajectory import Trajectory
 
@@ -165,7 +166,7 @@ def joint_torques(robot: SpaceRobot, traj: Trajectory, warn: bool = True) -> Tor
         traj.t.copy(),
         states.tau,
         list(traj.joint_names),
-        effort_limits(robot),
+        urdf_effort(robot),
         float(np.abs(states.base_wrench).max()),
     )
     if warn and profile.exceeded:

@@ -12,13 +12,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from .limits import urdf_effort
 from .robot import SpaceRobot
-
-
-def effort_limits(robot: SpaceRobot) -> np.ndarray:
-    """URDF effort limits (n,) [N m or N]; ``inf`` where none is given (missing, 0, not finite)."""
-    limit = np.asarray(robot.effort_limit, dtype=float)
-    return np.where(np.isfinite(limit) & (limit > 0), limit, np.inf)
 
 
 class FreeFloatingModel:
@@ -35,7 +30,8 @@ class FreeFloatingModel:
         model: Pinocchio model, gravity zero.
         data: Pinocchio data of :attr:`model`.
         idx_v: Indices of the joint coordinates θ in Pinocchio's v, in θ order (n,).
-        effort_limit: |τ| bounds from the URDF (n,), see :func:`effort_limits`.
+        effort_limit: |τ| bounds from the URDF (n,) [N m]
+            (:func:`~reactionless_pin.limits.urdf_effort`).
     """
 
     def __init__(self, robot: SpaceRobot):
@@ -46,7 +42,7 @@ class FreeFloatingModel:
         self.idx_v = np.array(
             [self.model.joints[self.model.getJointId(n)].idx_v for n in robot.joint_names]
         )
-        self.effort_limit = effort_limits(robot)
+        self.effort_limit = urdf_effort(robot)
 
     def configuration(self, theta: np.ndarray, base_pose: np.ndarray) -> np.ndarray:
         """Pinocchio q from joint coordinates and a base pose.

@@ -29,9 +29,9 @@ import numpy as np
 
 from .collocation import CLEARANCE_EXTRA, TORQUE_EXTRA, MotionNLP
 from .errors import InputError, SolverError, SteeringFailed
-from .freefloating import FreeFloatingModel, effort_limits, torque_terms
+from .freefloating import FreeFloatingModel, torque_terms
 from .knots import KnotState, defects, sample
-from .limits import Limits
+from .limits import Limits, urdf_effort
 from .refine import FineRefiner, fine_grid
 from .robot import SpaceRobot
 from .steer import SteeringSolvers, initial_motion, polish
@@ -73,9 +73,9 @@ class OptimizeSettings:
         rounds: Most linearise-and-solve rounds.
         trust_radius: Largest change of a knot position per round [rad] after the first.
         clearance_band: Pairs closer than the margin plus this [m] at the reference get
-            linearised clearance rows.
+            linearised clearance rows; every miss with rows doubles it.
         clearance_safety: Extra clearance [m] the linearised rows ask for, against the
-            error of the linearisation.
+            error of the linearisation; every miss with rows adds its deficit.
         rows_per_segment: Clearance rows per coarse segment.
         settle: The rounds stop at a verified motion whose duration changed by less than
             this fraction from the round before.
@@ -90,7 +90,7 @@ class OptimizeSettings:
     max_segments: int = 120
     margin: float = 0.03
     smoothness: float = 1e-3
-    rounds: int = 8
+    rounds: int = 12
     trust_radius: float = 0.25
     clearance_band: float = 0.05
     clearance_safety: float = 0.002
@@ -214,9 +214,12 @@ class _Problem:
     solvers: MotionSolvers
     deadline: float
     margin: float = 0.0
+    jerk_keep: float = 1.0
     torque_keep: float = 1.0
     fix_first: bool = True
     clearance_rows: bool = False
+    clearance_safety: float = 0.0
+    clearance_band: float = 0.0
     trust: float = 0.25
     loaded: set = field(default_factory=set)
     iterations: int = 0
@@ -276,15 +279,18 @@ def optimize_motion(
         np.asarray(capture_theta, float),
         np.asarray(capture_velocity, float),
         np.asarray(com, float),
-        effort_limits(robot) if effort is None else np.asarray(effort, dtype=float),
+        urdf_effort(robot) if effort is None else np.asarray(effort, dtype=float),
         collision,
         settings,
         solvers,
         math.inf if deadline is None else float(deadline),
         margin=settings.margin,
+        jerk_keep=1.0 - settings.jerk_margin,
         torque_keep=1.0 - settings.margin,
         trust=settings.trust_radius,
         fix_first=not feasible,
+        clearance_safety=settings.clearance_safety,
+        clearance_band=settings.clearance_band,
     )
     t0, built0 = time.perf_counter(), solvers.build_time
     reference = _initial_motion(initial, settings)
@@ -357,7 +363,8 @@ def _rounds(problem: _Problem, reference: _Motion) -> MotionResult:
             result = _refine_and_check(problem, candidate)
         except _Retry as retry:
             failure = OptimizationFailed(retry.reason, candidate.T)
-            reference, problem.trust = retry.next_reference, problem.trust * 0.7
+            reference = retry.next_reference or reference
+            problem.trust *= 0.7
             continue
         problem.trust = min(problem.trust * 1.5, problem.settings.trust_radius)
         if best is None or result.duration < best.duration:
@@ -376,9 +383,10 @@ class _RoundFailed(OptimizationFailed):
 
 
 class _Retry(Exception):
-    """A round's motion failed a check: why, and the motion the next round starts from."""
+    """A round's motion failed a check: why, and the motion the next round starts from
+    (None: the round's own reference again)."""
 
-    def __init__(self, reason: str, next_reference: _Motion):
+    def __init__(self, reason: str, next_reference: _Motion | None):
         self.reason = reason
         self.next_reference = next_reference
         super().__init__(reason)
@@ -406,7 +414,7 @@ def _solve_round(problem: _Problem, reference: _Motion) -> _Motion:
         "w_end": problem.w_end,
         "t_ref": [T],
         "spacing": ds,
-        "jerk": lim.jerk * (1.0 - problem.settings.jerk_margin),
+        "jerk": lim.jerk * problem.jerk_keep,
         "jerk_weight": np.sqrt(ds)[None, :] / (lim.jerk[:, None] * ds[None, :] * T),
         "smoothness": [problem.settings.smoothness],
         "torque": torque,
@@ -536,7 +544,7 @@ def _segment_rows(problem: _Problem, reference: _Motion, k: int) -> list:
     start, end = reference.knots[k], reference.knots[k + 1]
     theta, w, a = start[:n], start[n : 2 * n], start[2 * n :]
     jerk = (end[2 * n :] - a) / H
-    within = collision.margin + problem.settings.clearance_band
+    within = collision.margin + problem.clearance_band
     out = []
     for sigma in _CLEARANCE_SAMPLES:
         u = sigma * H  # time into the segment [s]
@@ -544,7 +552,7 @@ def _segment_rows(problem: _Problem, reference: _Motion, k: int) -> list:
         weights = [1.0, u, u * u / 2 - u**3 / (6 * H), u**3 / (6 * H)]
         for near in collision.proximities(point, com, within):
             g = collision.distance_gradient(point, com, near)
-            rhs = collision.margin + problem.settings.clearance_safety - near.distance + g @ point
+            rhs = collision.margin + problem.clearance_safety - near.distance + g @ point
             out.append((near.distance, near.pair, np.concatenate([g, weights, [rhs]])))
     return out
 
@@ -571,14 +579,19 @@ def _refine_and_check(problem: _Problem, candidate: _Motion) -> MotionResult:
     t, fine, spacing, _ = fine_grid(candidate.knots, candidate.T * candidate.spacing, FINE_SPACING)
     residual = problem.solvers.refiner.refine(fine, spacing, problem.limits)
     theta, w, a = fine[:, :n], fine[:, n : 2 * n], fine[:, 2 * n :]
-    if residual <= 1e-9 and _within_rates(problem.limits, theta, w, a, spacing):
+    excess = _rate_excess(problem.limits, theta, w, a, spacing) if residual <= 1e-9 else None
+    if excess is not None and max(excess.values()) <= 1.0:
         for j in range(1, len(theta) - 1):
             w[j] = robot.project(theta[j], w[j])
-    else:
+    elif excess is not None and max(excess.values()) <= POLISH_EXCESS:
         t, theta, w, a = _polished(problem, t, fine)
         spacing = np.diff(t)
+    else:
+        _tighten(problem, excess)
+        worst = "refinement" if excess is None else max(excess, key=excess.get)
+        raise _Retry(f"the refined motion leaves the {worst} limit", None)
     effort_ratio = _check_effort(problem, theta, w, a, candidate)
-    _check_clearance(problem, theta, w, a, spacing, candidate)
+    _check_clearance(problem, theta, w, a, spacing)
     e_theta, e_w = defects(theta, w, a, spacing[:, None])
     return MotionResult(
         t=t,
@@ -596,16 +609,31 @@ def _refine_and_check(problem: _Problem, candidate: _Motion) -> MotionResult:
     )
 
 
-def _within_rates(limits: Limits, theta, w, a, spacing) -> bool:
-    """Whether every sample keeps the velocity, acceleration, jerk and position limits."""
+#: Largest excess over a rate limit (ratio) that polishing on the fine grid repairs;
+#: above it the round is solved again with tighter coarse limits (polishing a motion far
+#: outside its limits is a fine-grid IPOPT solve that costs more than many rounds).
+POLISH_EXCESS = 1.2
+
+
+def _rate_excess(limits: Limits, theta, w, a, spacing) -> dict[str, float]:
+    """Largest ratio to its limit of the jerk, velocity and acceleration over the samples
+    (position: 1 inside the limits, 2 outside)."""
     jerk = np.abs(np.diff(a, axis=0)) / (limits.jerk * spacing[:, None])
-    return bool(
-        jerk.max() <= 1.0
-        and np.all(np.abs(w) <= limits.velocity)
-        and np.all(np.abs(a) <= limits.acceleration)
-        and np.all(theta >= limits.lower)
-        and np.all(theta <= limits.upper)
-    )
+    inside = np.all(theta >= limits.lower) and np.all(theta <= limits.upper)
+    return {
+        "jerk": float(jerk.max()),
+        "velocity": float((np.abs(w) / limits.velocity).max()),
+        "acceleration": float((np.abs(a) / limits.acceleration).max()),
+        "position": 1.0 if inside else 2.0,
+    }
+
+
+def _tighten(problem: _Problem, excess: dict[str, float] | None) -> None:
+    """Tighten the coarse rate limits by the refinement's overshoot."""
+    if excess is not None:
+        rates = max(excess["velocity"], excess["acceleration"], 1.0)
+        problem.margin = min(1.0 - (1.0 - problem.margin) / rates, 0.5)
+        problem.jerk_keep /= max(excess["jerk"], 1.0)
 
 
 def _polished(problem: _Problem, t: np.ndarray, fine: np.ndarray):
@@ -659,7 +687,7 @@ def _check_effort(problem: _Problem, theta, w, a, candidate) -> float:
     return ratio
 
 
-def _check_clearance(problem: _Problem, theta, w, a, spacing, candidate) -> None:
+def _check_clearance(problem: _Problem, theta, w, a, spacing) -> None:
     """Raise _Retry if a sample or a sample midpoint comes closer than the margin."""
     if problem.collision is None:
         return
@@ -669,12 +697,18 @@ def _check_clearance(problem: _Problem, theta, w, a, spacing, candidate) -> None
     both[0::2], both[1::2] = theta, mid
     hit = problem.collision.first_collision(both, problem.com)
     if hit is not None:
-        problem.clearance_rows = True
         worst = problem.collision.clearance(both[hit], problem.com)
-        raise _Retry(
-            f"clearance {worst.distance:.4g} m ({' / '.join(worst.pair)}) below the margin",
-            candidate,
-        )
+        reason = f"clearance {worst.distance:.4g} m ({' / '.join(worst.pair)}) below the margin"
+        # Linearised at a colliding motion the rows may not reach a free one: the next
+        # round starts from this round's reference (free unless the guess was not). A
+        # miss with rows means the linearisation (or the fine samples between the rows)
+        # lost more than the safety, or a pair outside the band came near: add the
+        # deficit to the safety and double the band.
+        if problem.clearance_rows:
+            problem.clearance_safety += max(problem.collision.margin - worst.distance, 0.0)
+            problem.clearance_band *= 2.0
+        problem.clearance_rows = True
+        raise _Retry(reason, None)
 
 
 def _reactionless_residual(robot: SpaceRobot, theta, w) -> float:

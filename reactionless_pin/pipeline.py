@@ -64,6 +64,14 @@ class Outcome:
             f"({p.rejected} cut by collisions) in {p.elapsed:.3f} s"
         )
         lines = [head]
+        opt = p.optimization
+        if opt.get("status") in ("optimized", "kept"):
+            lines.append(
+                f"optimized: {opt['search_duration']:.3f} s -> {self.trajectory.duration:.3f} s "
+                f"in {opt['time']:.3f} s ({opt['rounds']} rounds)"
+            )
+        elif opt:
+            lines.append(f"optimization {opt['status']}: {opt['reason']} (the search's plan)")
         if out:
             lines.append(f"wrote {out}")
         return "\n".join(lines + [self.report.format()])
@@ -215,6 +223,7 @@ def verify_trajectory(
             "acceleration": report.max_acceleration_ratio,
             "acceleration (finite differences)": report.max_acceleration_ratio_fd,
             "jerk (finite differences)": report.max_jerk_ratio_fd,
+            "joint torque (effort)": report.max_effort_ratio or 0.0,
         }
         exceeded = {name: ratio for name, ratio in ratios.items() if ratio > 1.0}
         raise LimitsExceeded(exceeded, not report.within_joint_limits)

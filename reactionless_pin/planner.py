@@ -56,7 +56,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -65,6 +65,7 @@ from .capture import CaptureState
 from .errors import InputError, PlanningFailed, SteeringFailed
 from .extend import INFEASIBLE, Edge, Extender, ExtendSettings, KnotState, QPStats
 from .limits import Limits
+from .record import PlanRecord
 from .robot import SpaceRobot
 from .trajectory import Trajectory
 
@@ -139,6 +140,13 @@ class PlannerSettings:
         sample_margin: Random targets are drawn uniformly from the box spanned by
             the start and capture configurations, grown by this much [rad] on
             every side and clipped to the joint limits.
+        optimize: Shorten the search's plan by whole-motion optimization
+            (:func:`~reactionless_pin.optimize.optimize_motion`: shortest duration
+            within every limit, effort and clearance included); False keeps the raw
+            search result (the paper's output).
+        optimize_time_limit: Wall time [s] after which the optimization stops and the
+            best verified motion so far (or the search's plan) is kept. Reaching it
+            makes the plan depend on the machine's speed, like the budget.
     """
 
     seed: int = 0
@@ -155,6 +163,8 @@ class PlannerSettings:
     connect_every: int = 200
     steer_time_limit: float = 10.0
     sample_margin: float = 0.5
+    optimize: bool = True
+    optimize_time_limit: float = 60.0
 
     def validate(self) -> None:
         """Raise :class:`InputError` for settings out of range."""
@@ -168,6 +178,10 @@ class PlannerSettings:
             raise InputError(f"connect_every must be a positive integer, got {self.connect_every}")
         if not self.steer_time_limit > 0.0:
             raise InputError(f"steer_time_limit must be positive [s], got {self.steer_time_limit}")
+        if not self.optimize_time_limit > 0.0:
+            raise InputError(
+                f"optimize_time_limit must be positive [s], got {self.optimize_time_limit}"
+            )
 
 
 @dataclass
@@ -191,6 +205,11 @@ class PlanResult:
         start_error: Distance of the trajectory's first sample to the start [rad, max-norm].
         qp: How the extend QPs were resolved (:class:`~reactionless_pin.extend.QPStats`).
         steer: Summary of the successful steering solve, if any.
+        optimization: What the whole-motion optimization did (empty when
+            ``settings.optimize`` is False): ``status`` (``optimized``, ``kept`` when
+            the search's plan was shorter, ``failed``, ``skipped`` for a collision
+            hook without distances), ``search_duration`` and
+            ``duration`` [s], ``rounds``, ``iterations``, ``time`` [s], ``reason``.
     """
 
     trajectory: Trajectory
@@ -207,6 +226,7 @@ class PlanResult:
     start_error: float
     qp: QPStats = field(default_factory=QPStats)
     steer: dict = field(default_factory=dict)
+    optimization: dict = field(default_factory=dict)
 
     def summary(self) -> dict:
         """JSON-serialisable statistics (no arrays)."""
@@ -608,7 +628,10 @@ def plan(
         limits: Joint limits.
         settings: Planner settings.
         collision: Optional collision model with ``first_collision(thetas, com)``
-            (index of the first invalid knot or None); every knot is checked.
+            (index of the first invalid knot or None); every knot is checked. The
+            whole-motion optimization also needs its distances (a
+            :class:`~reactionless_pin.collision.CollisionModel`); without them the
+            search's plan is kept.
         progress: Called as ``progress(nodes, best_distance [rad], elapsed [s])``
             after every extension that adds a node.
         meta: Metadata stored in the trajectory (scenario, settings, ...).
@@ -630,6 +653,10 @@ def plan(
     trajectory = _assemble(
         robot, search.tree, node, steer_result, settings.h, capture.com, capture, start, limits
     )
+    optimization = {}
+    if settings.optimize:
+        trajectory, optimization = _optimized(search, trajectory, capture, collision)
+        elapsed = search.elapsed()
     trajectory.meta.update(meta or {})
     trajectory.meta["planning_time"] = elapsed
     start_error = search.distance(trajectory.q[0])
@@ -648,7 +675,60 @@ def plan(
         start_error=start_error,
         qp=search.extender.stats,
         steer=_steer_summary(steer_result),
+        optimization=optimization,
     )
+
+
+def _optimized(search: _Search, plan: Trajectory, capture: CaptureState, collision):
+    """The whole-motion optimization from the search's plan: (trajectory, summary).
+
+    The optimized motion replaces the plan when it is shorter, or when the plan
+    breaks an effort limit (which the search does not model); on failure the plan is
+    kept and the summary says why.
+    """
+    from . import optimize  # CasADi
+
+    robot, limits, settings = search.robot, search.limits, search.settings
+    t0 = time.perf_counter()
+    effort = plan.effort_ratio(robot, limits) or 0.0
+    summary = {"search_duration": float(plan.t[-1]), "search_effort_ratio": effort}
+    if collision is not None and not hasattr(collision, "proximities"):
+        reason = "the collision hook gives no distances (a CollisionModel does)"
+        return plan, summary | {"status": "skipped", "reason": reason, "time": 0.0}
+    try:
+        motion = optimize.optimize_motion(
+            robot,
+            limits,
+            search.start,
+            capture.theta,
+            capture.theta_dot,
+            capture.com,
+            initial=(plan.t, plan.q, plan.qd, plan.qdd),
+            effort=limits.effort,
+            collision=collision,
+            solvers=optimize.MotionSolvers(robot, search.solvers.symbolic),
+            deadline=t0 + settings.optimize_time_limit,
+            feasible=effort <= 1.0,
+        )
+    except optimize.OptimizationFailed as exc:
+        return plan, summary | {"status": "failed", "reason": str(exc), "time": _since(t0)}
+    summary |= {
+        "duration": float(motion.t[-1]),
+        "rounds": motion.rounds,
+        "iterations": motion.iterations,
+        "time": _since(t0),
+    }
+    if motion.t[-1] >= plan.t[-1] and effort <= 1.0:
+        return plan, summary | {"status": "kept"}
+    record = replace(plan.record, knot_spacing=float(np.max(np.diff(motion.t))))
+    trajectory = Trajectory.from_knots(
+        robot, motion.t, motion.theta, motion.w, motion.a, capture.com, record
+    )
+    return trajectory, summary | {"status": "optimized"}
+
+
+def _since(t0: float) -> float:
+    return time.perf_counter() - t0
 
 
 def _sample_box(start, capture_theta, limits: Limits, margin: float):
@@ -690,15 +770,5 @@ def _assemble(robot, tree, node, steer_result, h, com, capture, start, limits) -
         w = np.vstack([steer_result.w[:-1], w])
         a = np.vstack([steer_result.a[:-1], a])
     t = h * np.arange(theta.shape[0])
-    meta = {
-        "start": start.tolist(),
-        "capture": {"theta": capture.theta.tolist(), "theta_dot": capture.theta_dot.tolist()},
-        "com": com.tolist(),
-        "limits": {
-            "acceleration": limits.acceleration.tolist(),
-            "jerk": limits.jerk.tolist(),
-            "velocity": limits.velocity.tolist(),
-        },
-        "knot_spacing": h,
-    }
+    meta = PlanRecord.for_plan(start=start, capture=capture, com=com, limits=limits, knot_spacing=h)
     return Trajectory.from_knots(robot, t, theta, w, a, com, meta)

@@ -61,7 +61,7 @@ import numpy as np
 
 from .errors import InputError, TrajectoryFileError
 from .files import json_default
-from .limits import Limits
+from .limits import Limits, urdf_effort
 from .obstacles import ObstacleSpec, obstacle_from_dict
 from .robot import SpaceRobot
 
@@ -114,11 +114,13 @@ class LimitsRecord(_Table):
         acceleration: [rad/s²].
         jerk: [rad/s³].
         velocity: [rad/s]; None for unbounded.
+        effort: Joint torque bounds [N m]; None when not recorded (the URDF's apply).
     """
 
     acceleration: float | tuple[float, ...] = _entry("per_joint", required=True)
     jerk: float | tuple[float, ...] = _entry("per_joint", required=True)
     velocity: float | tuple[float, ...] | None = _entry("per_joint")
+    effort: float | tuple[float, ...] | None = _entry("per_joint")
 
     @classmethod
     def of(cls, limits: Limits) -> LimitsRecord:
@@ -127,6 +129,7 @@ class LimitsRecord(_Table):
             tuple(limits.acceleration.tolist()),
             tuple(limits.jerk.tolist()),
             tuple(limits.velocity.tolist()),
+            tuple(limits.effort.tolist()),
         )
 
 
@@ -360,7 +363,8 @@ class PlanRecord(_Table):
             )
         if velocity is None:
             velocity = b.velocity if recorded else robot.velocity_limit
-        return Limits.build(robot.n, acc, jrk, velocity, robot.lower, robot.upper)
+        effort = b.effort if recorded and b.effort is not None else urdf_effort(robot)
+        return Limits.build(robot.n, acc, jrk, velocity, robot.lower, robot.upper, effort)
 
     def scenario(self) -> Scenario | None:
         """The recorded scenario, validated (None if there is none).

@@ -89,6 +89,7 @@ class LimitsSpec:
     acceleration: np.ndarray  # rad/s^2, scalar or (n,)
     jerk: np.ndarray  # rad/s^3, scalar or (n,)
     velocity: np.ndarray | None = None  # rad/s, scalar or (n,)
+    effort: np.ndarray | None = None  # N m, scalar or (n,); None: the URDF's
 
 
 @dataclass(frozen=True)
@@ -139,10 +140,10 @@ _KEYS: dict[str, tuple[str, ...]] = {
         "robot": "urdf end_effectors planar",
         "start": "joints",
         "capture": "joints ee_position ee_orientation ee_velocity joint_velocity",
-        "limits": "acceleration jerk velocity",
+        "limits": "acceleration jerk velocity effort",
         "obstacles": "shape size position orientation name",
         "collision": "margin ignore_pairs",
-        "planner": "seed goal_bias goal_tolerance time_limit exact_start",
+        "planner": "seed goal_bias goal_tolerance time_limit exact_start optimize",
         "timing": "duration",
     }.items()
 }
@@ -404,6 +405,7 @@ def _planner(r: _Reader, data: Any) -> PlannerSettings:
         goal_tolerance=r.opt(t, "planner.goal_tolerance", r.positive, default=d.goal_tolerance),
         time_limit=r.opt(t, "planner.time_limit", r.positive, default=d.time_limit),
         exact_start=r.opt(t, "planner.exact_start", r.boolean, default=d.exact_start),
+        optimize=r.opt(t, "planner.optimize", r.boolean, default=d.optimize),
     )
 
 
@@ -444,6 +446,7 @@ def scenario_from_dict(
             acceleration=r.per_joint(limits["acceleration"], "limits.acceleration"),
             jerk=r.per_joint(limits["jerk"], "limits.jerk"),
             velocity=r.opt(limits, "limits.velocity", r.per_joint),
+            effort=r.opt(limits, "limits.effort", r.per_joint),
         ),
         obstacles=_obstacles(r, top.get("obstacles", [])),
         collision=_collision(r, top.get("collision", {})),
@@ -528,7 +531,7 @@ def _check_length(
 
 
 def _check_limit_lengths(r: _Reader, limits: LimitsSpec, robot: SpaceRobot) -> None:
-    for name in ("acceleration", "jerk", "velocity"):
+    for name in ("acceleration", "jerk", "velocity", "effort"):
         _check_length(r, getattr(limits, name), f"limits.{name}", robot, scalar_ok=True)
 
 
@@ -640,8 +643,8 @@ def _suspects(exc: ReactionlessError) -> tuple[str, ...]:
 def limits_for(scenario: Scenario, robot: SpaceRobot) -> Limits:
     """Per-joint :class:`~reactionless_pin.limits.Limits` of a scenario on its robot.
 
-    Scalars apply to every joint; with no ``limits.velocity`` the URDF velocity
-    limits apply. Position limits come from the URDF.
+    Scalars apply to every joint; with no ``limits.velocity`` (``limits.effort``) the
+    URDF velocity (effort) limits apply. Position limits come from the URDF.
 
     Raises:
         ScenarioError: A limit list does not have ``robot.n`` entries.
@@ -650,7 +653,7 @@ def limits_for(scenario: Scenario, robot: SpaceRobot) -> Limits:
     _check_limit_lengths(r, scenario.limits, robot)
     lim = scenario.limits
     try:
-        return Limits.for_robot(robot, lim.acceleration, lim.jerk, lim.velocity)
+        return Limits.for_robot(robot, lim.acceleration, lim.jerk, lim.velocity, lim.effort)
     except InputError as exc:
         r.fail("limits", str(exc))
 

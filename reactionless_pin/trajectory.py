@@ -31,11 +31,15 @@ import pinocchio as pin
 
 from .errors import TrajectoryFileError
 from .files import atomic_write
+from .freefloating import FreeFloatingModel, torque_terms
 from .limits import Limits
 from .record import PlanRecord, check_joints
 
 #: Largest sample spacing the contract allows [s].
 MAX_SPACING = 0.01
+#: Relative excess over an effort limit that counts as round-off: the torques are
+#: recomputed by RNEA from the saved samples, so ~1e-12 relative is their noise.
+EFFORT_RTOL = 1e-9
 #: Keys every trajectory file has; the others (``qd``, ``qdd``, ``base``, ``meta``) may
 #: be missing in a file another program wrote.
 REQUIRED_KEYS = ("t", "q", "joint_names")
@@ -330,6 +334,9 @@ class Trajectory:
         self.match_robot(robot)
         limits = limits or self.record.limits(robot)
         report = CheckReport(**self._motion_fields(robot), **self._limit_fields(limits))
+        report.max_effort_ratio = self.effort_ratio(robot, limits)
+        if report.max_effort_ratio is not None and report.max_effort_ratio > 1.0 + EFFORT_RTOL:
+            report.limits_ok = False
         report.notes = self.notes
         report.start_error, report.capture_error = self._end_errors(start, capture)
         if collision is not None:
@@ -383,6 +390,18 @@ class Trajectory:
         within = all(out[f"max_{name}"] <= slack for name in ratios)
         out["limits_ok"] = within and out["within_joint_limits"]
         return out
+
+    def effort_ratio(self, robot, limits: Limits) -> float | None:
+        """Largest |τ|/τ_max over the samples (None without effort limits).
+
+        The joint torques of the free-floating robot at zero momentum: RNEA's joint
+        rows with the base in free fall (:func:`~reactionless_pin.freefloating.torque_terms`).
+        """
+        if not np.isfinite(limits.effort).any():
+            return None
+        A, c = torque_terms(FreeFloatingModel(robot), self.com(robot), self.q, self.qd)
+        torques = np.einsum("kij,kj->ki", A, self.qdd) + c
+        return float(np.max(np.abs(torques) / limits.effort))
 
     def _end_errors(
         self, start: np.ndarray | None, capture: tuple[np.ndarray, np.ndarray] | None
@@ -536,6 +555,7 @@ class CheckReport:
     min_clearance: float | None = None  # m
     clearance_pair: tuple[str, str] | None = None
     collision_free: bool | None = None  # clearance ≥ margin at every sample
+    max_effort_ratio: float | None = None  # |τ| / effort limit over the samples (None: no limit)
     notes: list[str] = field(default_factory=list)  # Trajectory.notes: what the file lacked
 
     @property
@@ -570,6 +590,8 @@ class CheckReport:
             pair = " / ".join(self.clearance_pair or ("?", "?"))
             verdict = "" if self.collision_free else "  BELOW MARGIN"
             lines.append(f"min clearance     {self.min_clearance:.4f} m ({pair}){verdict}")
+        if self.max_effort_ratio is not None:
+            lines.append(f"joint torque      {self.max_effort_ratio:.4f} of the effort limit")
         lines += [f"note              {note}" for note in self.notes]
         lines.append(f"limits            {'ok' if self.limits_ok else 'VIOLATED'}")
         return "\n".join(lines)

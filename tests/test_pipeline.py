@@ -20,11 +20,16 @@ from reactionless_pin.trajectory import Trajectory
 
 from .conftest import TABLE1_CAPTURE, TABLE1_START
 
+#: Joint torque limit of the descents [N m].
+EFFORT = 100.0
+
 
 @pytest.fixture(scope="module")
 def descent(planar_robot):
-    """0.5 s of reactionless knots from rest, within acceleration 1 rad/s², jerk 10 rad/s³."""
-    limits = Limits.for_robot(planar_robot, 1.0, 10.0)
+    """0.5 s of reactionless knots from rest, within acceleration 1 rad/s², jerk 10 rad/s³
+    and 100 N m (at the acceleration limit this descent needs 61 N m: more than the
+    URDF's 60 N m, which would make it a trajectory beyond a limit)."""
+    limits = Limits.for_robot(planar_robot, 1.0, 10.0, effort=EFFORT)
     rest = KnotState(TABLE1_CAPTURE, np.zeros(6), np.zeros(6))
     extender = Extender(planar_robot, limits)
     edge = extender.extend(rest, TABLE1_START, steps=50)
@@ -62,7 +67,7 @@ def test_a_trajectory_within_its_limits_passes(planar_robot, descent):
 
 
 def test_a_trajectory_beyond_a_limit_raises_naming_it(planar_robot, descent):
-    tight = Limits.for_robot(planar_robot, 1.0, 10.0, velocity=1e-3)
+    tight = Limits.for_robot(planar_robot, 1.0, 10.0, velocity=1e-3, effort=EFFORT)
     with pytest.raises(LimitsExceeded) as info:
         verify_trajectory(descent, planar_robot, limits=tight)
     assert list(info.value.ratios) == ["velocity"] and info.value.ratios["velocity"] > 1.0
@@ -71,6 +76,11 @@ def test_a_trajectory_beyond_a_limit_raises_naming_it(planar_robot, descent):
     with pytest.raises(LimitsExceeded) as info:
         verify_trajectory(faster, planar_robot)
     assert "acceleration" in info.value.ratios
+    weak = Limits.for_robot(planar_robot, 1.0, 10.0, effort=1.0)
+    with pytest.raises(LimitsExceeded) as info:
+        verify_trajectory(descent, planar_robot, limits=weak)
+    assert list(info.value.ratios) == ["joint torque (effort)"]
+    assert info.value.ratios["joint torque (effort)"] > 1.0
 
 
 def test_a_sample_below_the_margin_raises_with_the_pair(planar_robot, descent):

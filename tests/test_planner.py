@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -28,6 +29,13 @@ def table1_plan(planar_robot, planar_limits, capture):
     return plan(
         planar_robot, TABLE1_START, capture, planar_limits, settings=PlannerSettings(seed=0)
     )
+
+
+@pytest.fixture(scope="module")
+def search_plan(planar_robot, planar_limits, capture):
+    """The search's own plan, without the whole-motion optimization."""
+    settings = PlannerSettings(seed=0, optimize=False)
+    return plan(planar_robot, TABLE1_START, capture, planar_limits, settings=settings)
 
 
 def test_table1_meets_every_guarantee(table1_plan, planar_robot, planar_limits, capture):
@@ -98,22 +106,24 @@ class FakeBall:
         return int(bad[0]) if bad.size else None
 
 
-def test_collision_hook_is_honoured(planar_robot, planar_limits, capture, table1_plan):
+def test_collision_hook_is_honoured(planar_robot, planar_limits, capture, search_plan):
     """A ball on the unobstructed path: the planner sees every knot and goes around it."""
-    tree_part = table1_plan.trajectory.q[table1_plan.steer["knots"] :]
+    tree_part = search_plan.trajectory.q[search_plan.steer["knots"] :]
     ball = FakeBall(tree_part[len(tree_part) // 2], 0.1)
     result = plan(
         planar_robot,
         TABLE1_START,
         capture,
         planar_limits,
-        settings=PlannerSettings(seed=0, goal_bias=0.5, time_limit=60),
+        settings=PlannerSettings(seed=0, goal_bias=0.5, time_limit=60, optimize=False),
         collision=ball,
     )
     assert ball.seen >= len(result.trajectory.t)  # every knot of the result was checked
     clearance = np.linalg.norm(result.trajectory.q - ball.center, axis=1).min()
     assert clearance >= ball.radius
-    assert result.trajectory.check(planar_robot, limits=planar_limits).limits_ok
+    # the search does not model joint torques (the whole-motion optimization does)
+    rates_only = replace(planar_limits, effort=np.full(planar_robot.n, np.inf))
+    assert result.trajectory.check(planar_robot, limits=rates_only).limits_ok
 
 
 def test_budget_exhausted_raises_with_context(planar_robot, planar_limits, capture):
@@ -376,11 +386,12 @@ def test_connection_score_separates_allowed_and_forbidden_displacements(planar_r
 
 
 def test_the_tree_starts_with_the_departure_acceleration(
-    table1_plan, planar_robot, planar_limits, capture
+    search_plan, planar_robot, planar_limits, capture
 ):
-    """The plan ends at the capture state with the acceleration that keeps it reactionless."""
+    """The search's plan ends at the capture state with the acceleration that keeps it
+    reactionless."""
     from reactionless_pin.extend import Extender
 
     ext = Extender(planar_robot, planar_limits)
     expected = ext.departure_acceleration(capture.theta, -capture.theta_dot)
-    np.testing.assert_array_equal(table1_plan.trajectory.qdd[-1], expected)
+    np.testing.assert_array_equal(search_plan.trajectory.qdd[-1], expected)

@@ -215,7 +215,8 @@ def test_merged_and_the_dict_layout_writer(tmp_path):
 
 
 def test_for_plan_records_what_the_planner_writes():
-    """The layout planner._assemble writes, read by the loader, is what for_plan builds."""
+    """The dict layout of a plan's record (effort included), read by the loader, is what
+    for_plan builds."""
     theta_dot = np.array(AWKWARD)
     capture = CaptureState(TABLE1_CAPTURE, theta_dot, np.zeros(3), np.zeros(3), None, None, 0.0)
     limits = Limits.build(6, 1.0, 10.0, 3.0)
@@ -228,6 +229,7 @@ def test_for_plan_records_what_the_planner_writes():
             "acceleration": limits.acceleration.tolist(),
             "jerk": limits.jerk.tolist(),
             "velocity": limits.velocity.tolist(),
+            "effort": limits.effort.tolist(),
         },
         "knot_spacing": 0.01,
     }

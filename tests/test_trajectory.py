@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -28,8 +29,14 @@ def descent(planar_robot, planar_limits):
     w = np.array([k.w for k in knots])
     a = np.array([k.a for k in knots])
     com = start_com(planar_robot, TABLE1_START)
+    # 100 N m: at the acceleration limit the descent needs 61 N m, the URDF allows 60
     meta = {
-        "limits": {"acceleration": [1.0] * 6, "jerk": [10.0] * 6, "velocity": [1.0] * 6},
+        "limits": {
+            "acceleration": [1.0] * 6,
+            "jerk": [10.0] * 6,
+            "velocity": [1.0] * 6,
+            "effort": [100.0] * 6,
+        },
         "start": TABLE1_CAPTURE.tolist(),
     }
     return Trajectory.from_knots(planar_robot, 0.01 * np.arange(len(knots)), theta, w, a, com, meta)
@@ -137,7 +144,7 @@ def test_check_without_a_recorded_com_or_limits(descent, planar_robot, planar_li
     assert np.allclose(bare.com(planar_robot), start_com(planar_robot, TABLE1_START), atol=1e-12)
     with pytest.raises(InputError, match="carries no limits"):
         bare.check(planar_robot)
-    report = bare.check(planar_robot, limits=planar_limits)
+    report = bare.check(planar_robot, limits=replace(planar_limits, effort=np.full(6, 100.0)))
     assert report.limits_ok and report.start_error is None and report.capture_error is None
 
 
@@ -147,7 +154,7 @@ def test_check_report_format_is_unchanged(descent, planar_robot):
     labels = [line[:18].rstrip() for line in lines]
     assert labels == [
         "samples", "base rate", "attitude change", "velocity", "acceleration",
-        "jerk (fin. diff.)", "start at rest", "start error", "limits",
+        "jerk (fin. diff.)", "start at rest", "start error", "joint torque", "limits",
     ]  # fmt: skip
     assert lines[-1] == "limits            ok"
 

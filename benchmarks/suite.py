@@ -1,7 +1,7 @@
-"""Search benchmark: the planner alone (tree + exact steering) on a problem suite.
+"""Planner benchmark on a problem suite: success, planning time and plan quality.
 
 Usage:
-    .venv/bin/python benchmarks/search.py SUITE_OR_SCENARIO... [--set goal_bias=0.5 ...]
+    .venv/bin/python benchmarks/suite.py SUITE_OR_SCENARIO... [--set optimize=false ...]
         [--workers 2] [--only 004 012] [--out runs.csv]
 
 Each problem is planned with :class:`~reactionless_pin.planner.PlannerSettings`
@@ -9,10 +9,14 @@ Each problem is planned with :class:`~reactionless_pin.planner.PlannerSettings`
 ignored, so that every problem sees the same settings) on the pipeline's path:
 scenario, robot, capture, collision model, :func:`~reactionless_pin.planner.plan`,
 then the independent check of the trajectory. A run succeeds when the plan
-passes the check (limits, base rate ≤ 1e-9 rad/s, start error ≤ 1e-9 rad,
-collision-free). Prints one line per problem and a summary (success, planning
-time, failure reasons); ``--out`` writes the rows as CSV. One process per
-problem (a pool of ``--workers``), so that problems do not share solver caches.
+passes the check (limits with effort, base rate ≤ 1e-9 rad/s, start error ≤ 1e-9
+rad, collision-free at the samples). Per plan it records the quality of the
+motion: duration, duration over the suite's witness duration (``witness.npz`` of
+a generated problem), joint path length, peak |τ|/τ_max, ∫|τ|² dt, and interior
+stops (samples more than 0.3 s from either end where every joint is slower than
+1e-3 rad/s). Prints one line per problem and a summary; ``--out`` writes the rows
+as CSV. One process per problem (a pool of ``--workers``), so that problems do
+not share solver caches.
 """
 
 from __future__ import annotations
@@ -96,6 +100,7 @@ def run_one(path: Path, overrides: dict) -> dict:
         row.update(nodes=getattr(exc, "nodes", None), best=getattr(exc, "best_distance", None))
         return row
     report = result.trajectory.check(robot, limits, collision=collision)
+    row.update(quality(robot, result.trajectory, capture.com, limits, path.parent))
     ok = (
         report.limits_ok
         and report.max_base_rate <= BASE_RATE_TOL
@@ -109,19 +114,53 @@ def run_one(path: Path, overrides: dict) -> dict:
         time=result.elapsed,
         nodes=result.nodes,
         best=result.best_distance,
-        duration=float(result.trajectory.duration),
         steer_attempts=summary.get("steer_attempts"),
         steer_time=summary.get("steer_time"),
         **{f"qp_{k}": v for k, v in (summary.get("qp") or {}).items()},
+        **{f"opt_{k}": v for k, v in (summary.get("optimization") or {}).items()},
     )
     row["job_time"] = time.perf_counter() - t0
     return row
 
 
+#: An interior stop: every joint slower than this [rad/s], farther than STOP_MARGIN [s]
+#: from both ends (issue 14's definition).
+STOP_SPEED, STOP_MARGIN = 1e-3, 0.3
+
+
+def quality(robot, traj, com, limits, folder: Path) -> dict:
+    """Duration [s], duration / witness duration, joint path length [rad], peak
+    |τ|/τ_max, ∫|τ|² dt [N² m² s] and the number of interior-stop samples."""
+    import numpy as np
+
+    from reactionless_pin.freefloating import FreeFloatingModel, torque_terms
+
+    A, c = torque_terms(FreeFloatingModel(robot), com, traj.q, traj.qd)
+    tau = np.einsum("kij,kj->ki", A, traj.qdd) + c
+    tau2 = np.sum(tau**2, axis=1)
+    stopped = np.all(np.abs(traj.qd) < STOP_SPEED, axis=1)
+    interior = (traj.t > STOP_MARGIN) & (traj.t < traj.t[-1] - STOP_MARGIN)
+    witness = folder / "witness.npz"
+    witness_duration = float(np.load(witness)["t"][-1]) if witness.exists() else None
+    return {
+        "duration": float(traj.duration),
+        "witness_ratio": None if witness_duration is None else traj.duration / witness_duration,
+        "path_length": float(np.sum(np.linalg.norm(np.diff(traj.q, axis=0), axis=1))),
+        "peak_effort": float(np.max(np.abs(tau) / limits.effort)),
+        "torque_squared": float(np.sum(0.5 * (tau2[1:] + tau2[:-1]) * np.diff(traj.t))),
+        "interior_stops": int(np.sum(stopped & interior)),
+    }
+
+
 def _line(row: dict) -> str:
     t = "-" if row["time"] is None else f"{row['time']:7.2f} s"
     status = "ok  " if row["ok"] else "FAIL"
-    return f"{row['problem']:28s} {status} {t} nodes {row.get('nodes')}  {row['reason'][:110]}"
+    ratio = row.get("witness_ratio")
+    quality = "" if ratio is None else f"T/witness {ratio:.2f} "
+    return (
+        f"{row['problem']:28s} {status} {t} nodes {row.get('nodes')} {quality} "
+        f"{row['reason'][:110]}"
+    )
 
 
 def report(rows: list[dict]) -> str:
@@ -135,6 +174,15 @@ def report(rows: list[dict]) -> str:
             f"planning time of successes [s]: median {statistics.median(times):.2f}, "
             f"quartiles {q[0]:.2f}-{q[2]:.2f}, max {times[-1]:.2f}"
         )
+    for key, label in (("witness_ratio", "duration / witness"), ("peak_effort", "peak |τ|/τ_max")):
+        values = sorted(r[key] for r in ok if r.get(key) is not None)
+        if values:
+            lines.append(
+                f"{label} of successes: median {statistics.median(values):.3f}, "
+                f"max {values[-1]:.3f}"
+            )
+    stops = sum(1 for r in ok if r.get("interior_stops"))
+    lines.append(f"plans with an interior stop: {stops}/{len(ok)}")
     reasons = Counter(r["reason"].split(":")[0].split(";")[0] for r in rows if not r["ok"])
     lines += [f"  {n} x {why}" for why, n in reasons.most_common()]
     return "\n".join(lines)
