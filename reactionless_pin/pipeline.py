@@ -223,7 +223,7 @@ def verify_trajectory(
             "acceleration": report.max_acceleration_ratio,
             "acceleration (finite differences)": report.max_acceleration_ratio_fd,
             "jerk (finite differences)": report.max_jerk_ratio_fd,
-            "joint torque (effort)": report.max_effort_ratio or 0.0,
+            f"joint torque (effort) of {report.effort_joint}": report.max_effort_ratio or 0.0,
         }
         exceeded = {name: ratio for name, ratio in ratios.items() if ratio > 1.0}
         raise LimitsExceeded(exceeded, not report.within_joint_limits)

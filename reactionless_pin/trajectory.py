@@ -334,7 +334,7 @@ class Trajectory:
         self.match_robot(robot)
         limits = limits or self.record.limits(robot)
         report = CheckReport(**self._motion_fields(robot), **self._limit_fields(limits))
-        report.max_effort_ratio = self.effort_ratio(robot, limits)
+        report.max_effort_ratio, report.effort_joint = self._effort_peak(robot, limits)
         if report.max_effort_ratio is not None and report.max_effort_ratio > 1.0 + EFFORT_RTOL:
             report.limits_ok = False
         report.notes = self.notes
@@ -397,11 +397,16 @@ class Trajectory:
         The joint torques of the free-floating robot at zero momentum: RNEA's joint
         rows with the base in free fall (:func:`~reactionless_pin.freefloating.torque_terms`).
         """
+        return self._effort_peak(robot, limits)[0]
+
+    def _effort_peak(self, robot, limits: Limits) -> tuple[float | None, str | None]:
+        """(largest |τ|/τ_max, the joint where it occurs); (None, None) without limits."""
         if not np.isfinite(limits.effort).any():
-            return None
+            return None, None
         A, c = torque_terms(FreeFloatingModel(robot), self.com(robot), self.q, self.qd)
-        torques = np.einsum("kij,kj->ki", A, self.qdd) + c
-        return float(np.max(np.abs(torques) / limits.effort))
+        ratios = np.abs(np.einsum("kij,kj->ki", A, self.qdd) + c) / limits.effort
+        k, j = np.unravel_index(int(np.argmax(ratios)), ratios.shape)
+        return float(ratios[k, j]), self.joint_names[j]
 
     def _end_errors(
         self, start: np.ndarray | None, capture: tuple[np.ndarray, np.ndarray] | None
@@ -556,6 +561,7 @@ class CheckReport:
     clearance_pair: tuple[str, str] | None = None
     collision_free: bool | None = None  # clearance ≥ margin at every sample
     max_effort_ratio: float | None = None  # |τ| / effort limit over the samples (None: no limit)
+    effort_joint: str | None = None  # the joint of max_effort_ratio
     notes: list[str] = field(default_factory=list)  # Trajectory.notes: what the file lacked
 
     @property
@@ -591,7 +597,10 @@ class CheckReport:
             verdict = "" if self.collision_free else "  BELOW MARGIN"
             lines.append(f"min clearance     {self.min_clearance:.4f} m ({pair}){verdict}")
         if self.max_effort_ratio is not None:
-            lines.append(f"joint torque      {self.max_effort_ratio:.4f} of the effort limit")
+            lines.append(
+                f"joint torque      {self.max_effort_ratio:.4f} of the effort limit "
+                f"({self.effort_joint})"
+            )
         lines += [f"note              {note}" for note in self.notes]
         lines.append(f"limits            {'ok' if self.limits_ok else 'VIOLATED'}")
         return "\n".join(lines)

@@ -79,8 +79,9 @@ def test_a_trajectory_beyond_a_limit_raises_naming_it(planar_robot, descent):
     weak = Limits.for_robot(planar_robot, 1.0, 10.0, effort=1.0)
     with pytest.raises(LimitsExceeded) as info:
         verify_trajectory(descent, planar_robot, limits=weak)
-    assert list(info.value.ratios) == ["joint torque (effort)"]
-    assert info.value.ratios["joint torque (effort)"] > 1.0
+    ((name, ratio),) = info.value.ratios.items()
+    assert name.startswith("joint torque (effort) of joint") and ratio > 1.0
+    assert name.split()[-1] in planar_robot.joint_names
 
 
 def test_a_sample_below_the_margin_raises_with_the_pair(planar_robot, descent):

@@ -39,7 +39,9 @@ import asyncio
 import contextlib
 import io
 import queue
+import socket
 import threading
+import time
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -488,12 +490,30 @@ class LiveReplay:
         bridge.ioloop.add_callback(shutdown)
         self._thread.join(timeout=10)
         self._vis.window.zmq_socket.close(linger=0)
+        # ZeroMQ releases a closed socket's port in its own I/O thread, later: wait
+        # until both ports can be bound again, so that "closed" means "released".
+        ports = (int(self.url.rsplit(":", 1)[1].split("/")[0]), int(self.zmq_url.rsplit(":", 1)[1]))
+        _wait_until_free(ports, timeout=10.0)
 
     def __enter__(self) -> LiveReplay:
         return self
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _wait_until_free(ports: Sequence[int], timeout: float) -> None:
+    """Return once every loopback TCP port can be bound (or after ``timeout`` [s])."""
+    deadline = time.monotonic() + timeout
+    for port in ports:
+        while time.monotonic() < deadline:
+            with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+                probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+                try:
+                    probe.bind((LOOPBACK, port))
+                    break
+                except OSError:
+                    time.sleep(0.01)
 
 
 def _run_server(ready: queue.Queue) -> None:
