@@ -188,6 +188,42 @@ def report(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def write_fragment(path: Path, rows: list[dict], args, overrides: dict) -> None:
+    """A RESULTS.md section: machine, command, summary and one row per problem."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from machine import machine_line
+
+    def cell(value, fmt):
+        return "–" if value is None else format(value, fmt)
+
+    lines = [
+        f"## Planner on a generated suite (`benchmarks/suite.py`, {overrides or 'defaults'})",
+        "",
+        f"Machine: {machine_line()}",
+        "",
+        f"Command: `.venv/bin/python benchmarks/suite.py {' '.join(args.paths)}"
+        + (f" --set {' '.join(args.set)}" if args.set else "")
+        + (f" --only {' '.join(args.only)}" if args.only else "")
+        + f" --workers {args.workers}`",
+        "",
+        "```",
+        report(rows),
+        "```",
+        "",
+        "| problem | ok | planning [s] | duration [s] | duration / witness | peak τ/τ_max "
+        "| interior stops | optimization |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['problem']} | {'yes' if r['ok'] else 'no'} | {cell(r['time'], '.2f')} "
+            f"| {cell(r.get('duration'), '.2f')} | {cell(r.get('witness_ratio'), '.3f')} "
+            f"| {cell(r.get('peak_effort'), '.3f')} | {r.get('interior_stops', '–')} "
+            f"| {r.get('opt_status', '–')} |"
+        )
+    path.write_text("\n".join(lines) + "\n")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("paths", nargs="+", help="suite folders or scenario files")
@@ -195,6 +231,9 @@ def main(argv=None) -> int:
     ap.add_argument("--only", nargs="*", default=[], help="problem name prefixes, e.g. 004 012")
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--out", help="CSV of the rows")
+    ap.add_argument(
+        "--markdown", help="write a RESULTS.md fragment here (e.g. benchmarks/results/suite.md)"
+    )
     args = ap.parse_args(argv)
     overrides = parse_settings(args.set)
     files = scenarios(args.paths, args.only)
@@ -206,6 +245,8 @@ def main(argv=None) -> int:
             rows.append(row)
             print(_line(row), flush=True)
     print(report(rows))
+    if args.markdown:
+        write_fragment(Path(args.markdown), rows, args, overrides)
     if args.out:
         keys = sorted({k for r in rows for k in r}, key=lambda k: (k not in rows[0], k))
         with open(args.out, "w", newline="") as handle:
