@@ -99,7 +99,7 @@ def run_one(path: Path, overrides: dict) -> dict:
         row.update(reason=" ".join(str(exc).split())[:160], time=getattr(exc, "elapsed", None))
         row.update(nodes=getattr(exc, "nodes", None), best=getattr(exc, "best_distance", None))
         return row
-    report = result.trajectory.check(robot, limits, collision=collision)
+    report = result.trajectory.check(robot, limits=limits, collision=collision)
     row.update(quality(robot, result.trajectory, capture.com, limits, path.parent))
     ok = (
         report.limits_ok
