@@ -61,32 +61,18 @@ def parse_settings(pairs: list[str]) -> dict:
 
 def run_one(path: Path, overrides: dict) -> dict:
     """Plan one scenario with the given settings; a flat row of results."""
-    from reactionless_pin.capture import solve_capture
     from reactionless_pin.errors import ReactionlessError
-    from reactionless_pin.pipeline import collision_model
+    from reactionless_pin.pipeline import prepare
     from reactionless_pin.planner import PlannerSettings, plan
-    from reactionless_pin.robot import SpaceRobot
-    from reactionless_pin.scenario import limits_for, load_scenario, validate_against
+    from reactionless_pin.scenario import load_scenario
 
     row = {"problem": path.parent.name, "ok": False, "time": None, "reason": ""}
     t0 = time.perf_counter()
     try:
         sc = load_scenario(path)
-        robot = SpaceRobot.from_urdf(sc.robot.urdf, planar=sc.robot.planar)
-        validate_against(sc, robot)
-        limits = limits_for(sc, robot)
-        cap = sc.capture
-        capture = solve_capture(
-            robot,
-            sc.start,
-            list(sc.robot.end_effectors),
-            joints=cap.joints,
-            ee_position=cap.ee_position,
-            ee_orientation=cap.ee_orientation,
-            ee_velocity=cap.ee_velocity,
-            joint_velocity=cap.joint_velocity,
-        )
-        collision = collision_model(sc, robot)
+        prepared = prepare(sc)
+        robot, limits = prepared.robot, prepared.limits
+        capture, collision = prepared.capture, prepared.collision
         result = plan(
             robot,
             sc.start,
