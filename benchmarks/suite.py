@@ -119,10 +119,9 @@ def quality(robot, traj, com, limits, folder: Path) -> dict:
     |τ|/τ_max, ∫|τ|² dt [N² m² s] and the number of interior-stop samples."""
     import numpy as np
 
-    from reactionless_pin.freefloating import FreeFloatingModel, torque_terms
+    from reactionless_pin.freefloating import FreeFloatingModel, affine_torques
 
-    A, c = torque_terms(FreeFloatingModel(robot), com, traj.q, traj.qd)
-    tau = np.einsum("kij,kj->ki", A, traj.qdd) + c
+    tau = affine_torques(FreeFloatingModel(robot), com, traj.q, traj.qd, traj.qdd)
     tau2 = np.sum(tau**2, axis=1)
     stopped = np.all(np.abs(traj.qd) < STOP_SPEED, axis=1)
     interior = (traj.t > STOP_MARGIN) & (traj.t < traj.t[-1] - STOP_MARGIN)

@@ -151,3 +151,10 @@ def torque_terms(ffm: FreeFloatingModel, com: np.ndarray, theta, w) -> tuple:
         A[k] = M[np.ix_(idx, idx)] - coupling.T @ inverse[:, :-1]
         c[k] = b[idx] - coupling.T @ inverse[:, -1]
     return A, c
+
+
+def affine_torques(ffm: FreeFloatingModel, com: np.ndarray, theta, w, a) -> np.ndarray:
+    """Joint torques τ_k = Ā(θ_k) θ̈_k + c(θ_k, θ̇_k) (K, n) [N m] of the free-floating robot
+    with zero momentum along samples θ, θ̇, θ̈ (K, n) (:func:`torque_terms`)."""
+    A, c = torque_terms(ffm, com, theta, w)
+    return np.einsum("kij,kj->ki", A, np.asarray(a, dtype=float)) + c

@@ -29,7 +29,7 @@ import numpy as np
 
 from .collocation import CLEARANCE_EXTRA, TORQUE_EXTRA, MotionNLP
 from .errors import InputError, SolverError, SteeringFailed
-from .freefloating import FreeFloatingModel, torque_terms
+from .freefloating import FreeFloatingModel, affine_torques, torque_terms
 from .knots import KnotState, defects, sample
 from .limits import Limits, urdf_effort
 from .refine import FineRefiner, fine_grid
@@ -674,8 +674,8 @@ def _check_effort(problem: _Problem, theta, w, a, candidate) -> float:
     """
     if not np.isfinite(problem.effort).any():
         return 0.0
-    A, c = torque_terms(problem.solvers.dynamics, problem.com, theta, w)
-    ratios = (np.abs(np.einsum("kij,kj->ki", A, a) + c) / problem.effort).max(axis=0)
+    tau = affine_torques(problem.solvers.dynamics, problem.com, theta, w, a)
+    ratios = (np.abs(tau) / problem.effort).max(axis=0)
     over = {int(i) for i in np.flatnonzero(ratios > EFFORT_BAND)}
     ratio = float(ratios.max())
     if ratio > 1.0:

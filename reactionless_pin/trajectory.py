@@ -31,7 +31,7 @@ import pinocchio as pin
 
 from .errors import TrajectoryFileError
 from .files import atomic_write
-from .freefloating import FreeFloatingModel, torque_terms
+from .freefloating import FreeFloatingModel, affine_torques
 from .limits import Limits
 from .record import PlanRecord, check_joints
 
@@ -395,7 +395,7 @@ class Trajectory:
         """Largest |τ|/τ_max over the samples (None without effort limits).
 
         The joint torques of the free-floating robot at zero momentum: RNEA's joint
-        rows with the base in free fall (:func:`~reactionless_pin.freefloating.torque_terms`).
+        rows with the base in free fall (:func:`~reactionless_pin.freefloating.affine_torques`).
         """
         return self._effort_peak(robot, limits)[0]
 
@@ -403,8 +403,8 @@ class Trajectory:
         """(largest |τ|/τ_max, the joint where it occurs); (None, None) without limits."""
         if not np.isfinite(limits.effort).any():
             return None, None
-        A, c = torque_terms(FreeFloatingModel(robot), self.com(robot), self.q, self.qd)
-        ratios = np.abs(np.einsum("kij,kj->ki", A, self.qdd) + c) / limits.effort
+        tau = affine_torques(FreeFloatingModel(robot), self.com(robot), self.q, self.qd, self.qdd)
+        ratios = np.abs(tau) / limits.effort
         k, j = np.unravel_index(int(np.argmax(ratios)), ratios.shape)
         return float(ratios[k, j]), self.joint_names[j]
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from reactionless_pin.dynamics import joint_torques
-from reactionless_pin.freefloating import FreeFloatingModel, torque_terms
+from reactionless_pin.freefloating import FreeFloatingModel, affine_torques, torque_terms
 
 from .test_dynamics import smooth_trajectory
 
@@ -14,8 +14,7 @@ def test_affine_torques_are_the_rnea_torques(planar_robot):
     """τ = Ā θ̈ + c holds for any (θ, θ̇, θ̈), reactionless or not: the base is free."""
     traj = smooth_trajectory(planar_robot, np.zeros(planar_robot.n), np.full(6, 0.8), 1.0)
     com = traj.com(planar_robot)
-    A, c = torque_terms(FreeFloatingModel(planar_robot), com, traj.q, traj.qd)
-    affine = np.einsum("kij,kj->ki", A, traj.qdd) + c
+    affine = affine_torques(FreeFloatingModel(planar_robot), com, traj.q, traj.qd, traj.qdd)
     rnea = joint_torques(planar_robot, traj, warn=False).tau
     # two evaluation orders of the same linear algebra: round-off of |τ| ~ 10 N m
     np.testing.assert_allclose(affine, rnea, atol=1e-10 * np.abs(rnea).max())
