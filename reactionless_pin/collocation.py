@@ -11,14 +11,16 @@ is polynomial in τ:
     R(θ_k) w_k = 0                                                      (eq. 2)
     |w_k| ≤ v,  |a_k| ≤ a_max,  lower ≤ θ_k ≤ upper          (variable bounds; eq. 9)
     |a_{k+1} - a_k| ≤ j H_k                                             (eq. 10)
-    ±(Ā_i(θ̄_k) a_k + c_i(θ̄_k, w̄_k)) ≤ τ_i                              (joint torques)
+    ±(Ā_i(θ̄_k) a_k + c_i(θ̄_k, w̄_k) / τ²) ≤ τ_i                         (joint torques)
     ∇d(θ̄)ᵀ θ(σ) ≥ margin - d(θ̄) + ∇d(θ̄)ᵀ θ̄(σ)                         (clearance)
 
 Knot 0 is the start at rest (θ_s, 0, 0) and knot N the capture state (θ_c, θ̇_c, a_N),
 so both ends hold exactly. The torques τ = Ā θ̈ + c of the free-floating robot and
 the signed distances d are linearised at a reference motion θ̄ and passed as
-parameters: E torque rows per knot and K clearance rows per segment, θ(σ) the
-segment's cubic at the fraction σ, linear in the segment's knots for a given τ.
+parameters (the velocity terms c, quadratic in θ̇, scale as 1/τ² when the duration
+changes by τ along the reference's path): E torque rows per knot and K clearance rows
+per segment, θ(σ) the segment's cubic at the fraction σ, linear in the segment's knots
+for a given τ.
 The objective is τ plus a small multiple of the squared jerk.
 
 Only R w is nonlinear in a knot's own variables; its Jacobian and Hessian come from
@@ -211,7 +213,7 @@ def _constraints(Th, W, A, tau, par, N: int):
     bounds.extend([(-np.inf, 0.0, n * N), (0.0, np.inf, n * N)])
     E = par["torque"].shape[1] // N
     if E:
-        rows.append(_torque_rows(A, par["torque"], N, E))
+        rows.append(_torque_rows(A, tau, par["torque"], N, E))
         bounds.append((-np.inf, 0.0, N * E))
     K = par["clearance"].shape[1] // N
     if K:
@@ -222,15 +224,16 @@ def _constraints(Th, W, A, tau, par, N: int):
     return ca.vertcat(*rows), lbg, ubg
 
 
-def _torque_rows(A, C, N: int, E: int):
-    """γᵀ a_k + β - cap (≤ 0), E rows per knot k = 1..N: one side of one joint's torque,
-    linearised at the reference [N m]."""
+def _torque_rows(A, tau, C, N: int, E: int):
+    """γᵀ a_k + β/τ² - cap (≤ 0), E rows per knot k = 1..N: one side of one joint's
+    torque, linearised at the reference [N m]; the velocity term β follows the duration
+    scale τ as along the reference's path (θ̇ = θ̄̇/τ)."""
     n = A.shape[0]
     out = []
     for k in range(N):
         for r in range(E):
             c = C[:, k * E + r]
-            out.append(ca.dot(c[:n], A[:, k + 1]) + c[n] - c[n + 1])
+            out.append(ca.dot(c[:n], A[:, k + 1]) + c[n] / tau**2 - c[n + 1])
     return ca.vertcat(*out)
 
 

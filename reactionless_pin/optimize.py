@@ -13,10 +13,8 @@ rows linearised at the previous round's motion, inside a trust region, refines t
 solution onto the file's grid (:mod:`reactionless_pin.refine`) and checks it with
 Pinocchio and python-fcl, independently of the symbolic model: model defects, R w
 at every sample, every limit, torques at every sample, clearance at every sample
-and every sample midpoint. Where the refinement's correction is large (near a
-dynamic singularity of R the constraint bends fast) the coarse grid is refined
-there for the next round (the segment lengths are equidistributed), so the coarse
-problem sees what the fine motion needs.
+and every sample midpoint. The coarse grid is uniform: N = T/spacing segments of
+the initial motion, within the settings' range.
 """
 
 from __future__ import annotations
@@ -87,7 +85,7 @@ class OptimizeSettings:
 
     spacing: float = 0.08
     min_segments: int = 20
-    max_segments: int = 120
+    max_segments: int = 60
     margin: float = 0.03
     smoothness: float = 1e-3
     rounds: int = 12
@@ -294,6 +292,7 @@ def optimize_motion(
     )
     t0, built0 = time.perf_counter(), solvers.build_time
     reference = _initial_motion(initial, settings)
+    problem.loaded = _loaded(_effort_ratios(problem, *_split(reference.knots, robot.n)))
     if collision is not None:  # a colliding guess needs clearance rows from the first round
         problem.clearance_rows = (
             collision.first_collision(reference.knots[:, : robot.n], com) is not None
@@ -336,13 +335,21 @@ def direct_guess(
     return np.linspace(0.0, T, N + 1), knots[:, :n], knots[:, n : 2 * n], knots[:, 2 * n :]
 
 
+def _segments(T: float, settings: OptimizeSettings) -> int:
+    """Segments N = T/spacing of a motion of duration T [s], within the settings' range."""
+    return int(np.clip(round(T / settings.spacing), settings.min_segments, settings.max_segments))
+
+
 def _initial_motion(initial, settings: OptimizeSettings) -> _Motion:
     """The initial motion on a uniform grid of N = T/spacing segments."""
     t = np.asarray(initial[0], dtype=float)
-    T = float(t[-1] - t[0])
-    N = int(np.clip(round(T / settings.spacing), settings.min_segments, settings.max_segments))
+    return _uniform(initial, float(t[-1] - t[0]), _segments(float(t[-1] - t[0]), settings))
+
+
+def _uniform(motion, T: float, N: int) -> _Motion:
+    """A motion (t, θ, θ̇, θ̈) of duration T [s] resampled on N uniform segments."""
     spacing = np.full(N, 1.0 / N)
-    return _Motion(T, spacing, _resample(initial, T * np.concatenate([[0], np.cumsum(spacing)])))
+    return _Motion(T, spacing, _resample(motion, T * np.concatenate([[0], np.cumsum(spacing)])))
 
 
 def _rounds(problem: _Problem, reference: _Motion) -> MotionResult:
@@ -468,16 +475,18 @@ def _variable_bounds(problem: _Problem, reference: _Motion, nlp: MotionNLP):
     around the reference's positions."""
     n, lim, N = problem.robot.n, problem.limits, reference.spacing.size
     H = reference.T * reference.spacing.max()
+    # (on a grid too coarse for the overshoot term, 5 % of the limit: the checks decide)
     keep = 1.0 - problem.margin
-    velocity = lim.velocity * keep - lim.jerk * H**2 / 8
+    velocity = np.maximum(lim.velocity * keep - lim.jerk * H**2 / 8, 0.05 * lim.velocity)
     acceleration = lim.acceleration * keep
     dq = lim.acceleration * H**2 / 8 + 1e-9
     lo = np.tile(np.concatenate([lim.lower + dq, -velocity, -acceleration]), (N - 1, 1))
     hi = np.tile(np.concatenate([lim.upper - dq, velocity, acceleration]), (N - 1, 1))
     if problem.rounds > 1:
         inner, radius = reference.knots[1:-1, :n], problem.trust
-        lo[:, :n] = np.maximum(lo[:, :n], inner - radius)
-        hi[:, :n] = np.minimum(hi[:, :n], inner + radius)
+        # a reference knot inside the overshoot band stays allowed
+        lo[:, :n] = np.minimum(np.maximum(lo[:, :n], inner - radius), inner)
+        hi[:, :n] = np.maximum(np.minimum(hi[:, :n], inner + radius), inner)
     return nlp.bounds(lo, hi, (0.05, 20.0))
 
 
@@ -489,8 +498,9 @@ def _torque_table(problem: _Problem, reference: _Motion) -> np.ndarray:
     """Torque rows (N E, n + 2) [γ, β, cap] at the reference's knots 1..N.
 
     Every joint whose torque came above :data:`EFFORT_BAND` of its limit in a motion of
-    this optimization gets both rows ``±(Ā_i(θ̄_k) a_k + c_i(θ̄_k, w̄_k)) ≤ keep τ_i`` at
-    every knot, linearised at the reference, so the set of rows only grows.
+    this optimization (the initial one included) gets both rows
+    ``±(Ā_i(θ̄_k) a_k + c_i(θ̄_k, w̄_k)/τ²) ≤ keep τ_i`` at every knot, linearised at the
+    reference, so the set of rows only grows.
     """
     n, N = problem.robot.n, reference.spacing.size
     joints = sorted(problem.loaded)
@@ -672,12 +682,8 @@ def _check_effort(problem: _Problem, theta, w, a, candidate) -> float:
     """Largest |τ|/τ_max over the samples; the joints above :data:`EFFORT_BAND` get torque
     rows from now on, and above 1 the round is retried (with tighter caps if they had rows).
     """
-    if not np.isfinite(problem.effort).any():
-        return 0.0
-    tau = affine_torques(problem.solvers.dynamics, problem.com, theta, w, a)
-    ratios = (np.abs(tau) / problem.effort).max(axis=0)
-    over = {int(i) for i in np.flatnonzero(ratios > EFFORT_BAND)}
-    ratio = float(ratios.max())
+    ratios = _effort_ratios(problem, theta, w, a)
+    over, ratio = _loaded(ratios), float(ratios.max())
     if ratio > 1.0:
         if over <= problem.loaded:
             problem.torque_keep *= max(0.9, min(0.99, 1.0 / ratio))
@@ -685,6 +691,24 @@ def _check_effort(problem: _Problem, theta, w, a, candidate) -> float:
         raise _Retry(f"a joint torque exceeds its effort limit ({ratio:.4g} of it)", candidate)
     problem.loaded |= over
     return ratio
+
+
+def _effort_ratios(problem: _Problem, theta, w, a) -> np.ndarray:
+    """Largest |τ_i|/τ_max,i over the samples (n,); zeros without effort limits."""
+    if not np.isfinite(problem.effort).any():
+        return np.zeros(problem.robot.n)
+    tau = affine_torques(problem.solvers.dynamics, problem.com, theta, w, a)
+    return (np.abs(tau) / problem.effort).max(axis=0)
+
+
+def _loaded(ratios: np.ndarray) -> set[int]:
+    """The joints above :data:`EFFORT_BAND` of their limit."""
+    return {int(i) for i in np.flatnonzero(ratios > EFFORT_BAND)}
+
+
+def _split(knots: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """θ, w, a of knots (M, 3n)."""
+    return knots[:, :n], knots[:, n : 2 * n], knots[:, 2 * n :]
 
 
 def _check_clearance(problem: _Problem, theta, w, a, spacing) -> None:
