@@ -583,25 +583,30 @@ def _refine_and_check(problem: _Problem, candidate: _Motion) -> MotionResult:
     """The candidate on the fine grid, exact and checked; raises _Retry or OptimizationFailed.
 
     The coarse knots are subdivided and refined (:mod:`reactionless_pin.refine`); if the
-    refined motion leaves a limit, it is polished on a uniform fine grid instead.
+    refined motion leaves a rate limit, it is polished on a uniform fine grid instead,
+    but only once it keeps its clearance and torques (polishing costs seconds and moves
+    the motion little). Clearance is checked before torques: a motion that breaks a
+    torque limit becomes the next round's reference, so it must be collision-free.
     """
     robot, n = problem.robot, problem.robot.n
     t, fine, spacing, _ = fine_grid(candidate.knots, candidate.T * candidate.spacing, FINE_SPACING)
     residual = problem.solvers.refiner.refine(fine, spacing, problem.limits)
     theta, w, a = fine[:, :n], fine[:, n : 2 * n], fine[:, 2 * n :]
     excess = _rate_excess(problem.limits, theta, w, a, spacing) if residual <= 1e-9 else None
-    if excess is not None and max(excess.values()) <= 1.0:
-        for j in range(1, len(theta) - 1):
-            w[j] = robot.project(theta[j], w[j])
-    elif excess is not None and max(excess.values()) <= POLISH_EXCESS:
-        t, theta, w, a = _polished(problem, t, fine)
-        spacing = np.diff(t)
-    else:
+    if excess is None or max(excess.values()) > POLISH_EXCESS:
         _tighten(problem, excess)
         worst = "refinement" if excess is None else max(excess, key=excess.get)
         raise _Retry(f"the refined motion leaves the {worst} limit", None)
-    effort_ratio = _check_effort(problem, theta, w, a, candidate)
     _check_clearance(problem, theta, w, a, spacing)
+    effort_ratio = _check_effort(problem, theta, w, a, candidate)
+    if max(excess.values()) <= 1.0:
+        for j in range(1, len(theta) - 1):
+            w[j] = robot.project(theta[j], w[j])
+    else:
+        t, theta, w, a = _polished(problem, t, fine)
+        spacing = np.diff(t)
+        _check_clearance(problem, theta, w, a, spacing)
+        effort_ratio = _check_effort(problem, theta, w, a, candidate)
     e_theta, e_w = defects(theta, w, a, spacing[:, None])
     return MotionResult(
         t=t,
