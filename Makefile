@@ -44,6 +44,8 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/compare_toppra.py
 	$(BIN)/python benchmarks/compare_ompl.py
 	$(BIN)/python benchmarks/batch_dask.py
+	rm -rf out/suite-100 && $(BIN)/reactionless generate --count 50 --seed 100 --out out/suite-100
+	$(BIN)/python benchmarks/suite.py out/suite-100 --workers 2 --markdown benchmarks/results/suite.md
 	$(BIN)/python benchmarks/report.py
 
 clean:

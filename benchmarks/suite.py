@@ -186,6 +186,7 @@ def write_fragment(path: Path, rows: list[dict], args, overrides: dict) -> None:
         "",
         f"Machine: {machine_line()}",
         "",
+        *_provenance(args.paths),
         f"Command: `.venv/bin/python benchmarks/suite.py {' '.join(args.paths)}"
         + (f" --set {' '.join(args.set)}" if args.set else "")
         + (f" --only {' '.join(args.only)}" if args.only else "")
@@ -207,6 +208,23 @@ def write_fragment(path: Path, rows: list[dict], args, overrides: dict) -> None:
             f"| {r.get('opt_status', '–')} |"
         )
     path.write_text("\n".join(lines) + "\n")
+
+
+def _provenance(paths: list[str]) -> list[str]:
+    """How each suite folder was generated (its ``suite.json``), as fragment lines."""
+    import json
+
+    lines = []
+    for p in map(Path, paths):
+        index = p / "suite.json"
+        if index.exists():
+            suite = json.loads(index.read_text())
+            lines += [
+                f"Suite: `reactionless generate --count {suite['count']} --seed {suite['seed']} "
+                f"--out {p}`",
+                "",
+            ]
+    return lines
 
 
 def main(argv=None) -> int:

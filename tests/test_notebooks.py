@@ -22,7 +22,13 @@ from jupyter_client.kernelspec import KernelSpecManager
 from nbclient import NotebookClient
 
 NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
-NAMES = ["01_planar_capture", "02_obstacle", "03_spatial_capture", "04_time_scaling"]
+NAMES = [
+    "01_planar_capture",
+    "02_obstacle",
+    "03_spatial_capture",
+    "04_time_scaling",
+    "05_robot_families",
+]
 #: Per-cell budget [s]: a cell plans or retimes once (seconds); generous for a loaded CI machine.
 CELL_TIMEOUT = 300
 
@@ -64,7 +70,7 @@ def outputs(nb: nbformat.NotebookNode) -> list:
     return [o for cell in nb.cells if cell.cell_type == "code" for o in cell.outputs]
 
 
-def test_the_four_notebooks_are_there():
+def test_the_five_notebooks_are_there():
     assert sorted(p.stem for p in NOTEBOOKS.glob("*.ipynb")) == NAMES
 
 
