@@ -41,6 +41,7 @@ fuzz: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[bench]'
 	$(BIN)/python benchmarks/plan.py
+	$(BIN)/python benchmarks/plan.py --search-only
 	$(BIN)/python benchmarks/compare_toppra.py
 	$(BIN)/python benchmarks/compare_ompl.py
 	$(BIN)/python benchmarks/batch_dask.py

@@ -2,11 +2,14 @@
 
 Usage:
     .venv/bin/python benchmarks/plan.py [--seeds 20] [--scenarios planar_table1 ...]
+        [--search-only]
 
-Writes benchmarks/results/plan.md (assembled into benchmarks/RESULTS.md by
-benchmarks/report.py). The per-run rows are kept in
-benchmarks/results/plan/<scenario>.json, so that scenarios can be rerun alone
-(``--scenarios``), even from separate processes, and keep the others' rows.
+Writes benchmarks/results/plan.md (``--search-only``: plan_search.md, the same scenarios
+with ``[planner] optimize = false``, the ablation of the whole-motion optimization),
+assembled into benchmarks/RESULTS.md by benchmarks/report.py. The per-run rows are kept
+in benchmarks/results/plan/<scenario>.json (plan_search/ for the ablation), so that
+scenarios can be rerun alone (``--scenarios``), even from separate processes, and keep
+the others' rows.
 Each run is a fresh plan_scenario() call in this process; the first run of a
 scenario also pays one-off costs (CasADi solver build), which is why the median
 is quoted.
@@ -18,6 +21,7 @@ import argparse
 import json
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -26,17 +30,20 @@ from machine import RESULTS, machine_line, median_iqr  # noqa: E402
 
 from reactionless_pin.errors import ReactionlessError  # noqa: E402
 from reactionless_pin.pipeline import plan_scenario  # noqa: E402
-from reactionless_pin.scenario import builtin_scenarios  # noqa: E402
+from reactionless_pin.scenario import builtin_scenarios, load_scenario  # noqa: E402
 
 DEFAULT_SEEDS = {"planar_table1": 5}
 
 
-def run(name: str, seeds: int) -> dict:
+def run(name: str, seeds: int, search_only: bool = False) -> dict:
+    scenario = load_scenario(name)
+    if search_only:
+        scenario = replace(scenario, planner=replace(scenario.planner, optimize=False))
     rows = []
     for seed in range(seeds):
         t0 = time.perf_counter()
         try:
-            outcome = plan_scenario(name, seed=seed)
+            outcome = plan_scenario(scenario, seed=seed)
         except ReactionlessError as exc:
             rows.append(
                 {"seed": seed, "ok": False, "time": time.perf_counter() - t0, "why": str(exc)}
@@ -107,21 +114,30 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=None, help="seeds per scenario")
     parser.add_argument("--scenarios", nargs="*", default=None)
+    parser.add_argument(
+        "--search-only", action="store_true", help="plan with [planner] optimize = false"
+    )
     args = parser.parse_args()
     names = args.scenarios or builtin_scenarios()
-    cache = RESULTS / "plan"
+    stem = "plan_search" if args.search_only else "plan"
+    cache = RESULTS / stem
     cache.mkdir(parents=True, exist_ok=True)
     for name in names:
-        result = run(name, args.seeds or DEFAULT_SEEDS.get(name, 20))
+        result = run(name, args.seeds or DEFAULT_SEEDS.get(name, 20), args.search_only)
         result["machine"] = machine_line()
         (cache / f"{name}.json").write_text(json.dumps(result, indent=1))
     stored = {p.stem: json.loads(p.read_text()) for p in cache.glob("*.json")}
     results = [stored[name] for name in builtin_scenarios() if name in stored]
     machines = sorted({res["machine"] for res in results})
     text = (
-        "## Planning (`benchmarks/plan.py`)\n\n"
+        (
+            "## Planning, search only (`benchmarks/plan.py --search-only`)\n\n"
+            if args.search_only
+            else "## Planning (`benchmarks/plan.py`)\n\n"
+        )
         + "".join(f"Machine: {m}\n\n" for m in machines)
-        + "Command: `.venv/bin/python benchmarks/plan.py [--scenarios NAME ...]`; planning time "
+        + f"Command: `.venv/bin/python benchmarks/plan.py {'--search-only ' * args.search_only}"
+        "[--seeds S] [--scenarios NAME ...]`; planning time "
         "is `PlanResult.elapsed` (CasADi solver builds of the first run of a scenario "
         "included), success means the independent check passed.\n\n"
         f"{table(results)}\n"
@@ -132,7 +148,7 @@ def main() -> None:
     if failures:
         text += "\nFailures:\n\n" + "\n".join(f"- {n} seed {s}: {w}" for n, s, w in failures) + "\n"
     RESULTS.mkdir(exist_ok=True)
-    (RESULTS / "plan.md").write_text(text)
+    (RESULTS / f"{stem}.md").write_text(text)
     print(text)
 
 

@@ -8,7 +8,15 @@ from __future__ import annotations
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-ORDER = ["plan.md", "clearance.md", "toppra.md", "ompl.md", "batch.md"]
+ORDER = [
+    "plan.md",
+    "plan_search.md",
+    "suite.md",
+    "clearance.md",
+    "toppra.md",
+    "ompl.md",
+    "batch.md",
+]
 
 
 def main() -> None:
