@@ -6,10 +6,14 @@ next acceleration ``x = a_{k+1}`` so that the next velocity tracks the required
 velocity of eq. (8), ``θ̇_req = -λ(θ - θ_target)`` [rad/s], inside the reactionless
 null space ``R(θ_{k+1}) w_{k+1} = 0`` (eq. 6: ``w = Vα`` for a basis V of the null
 space is the same set), subject to the acceleration (9) and jerk (10) limits, the
-velocity limits and the position limits. The tracking cost is eq. (7) evaluated
-``lookahead`` seconds ahead, ``|w_{k+1} + lookahead·x - θ̇_req|²``, which turns the
-one-step greedy law into a damped second-order response (with ``lookahead = 0`` it
-is eq. (7) verbatim).
+velocity limits, the position limits and, where the robot has effort limits, the
+joint torques of the free-floating robot at the next knot,
+``|Ā(θ_{k+1}) x + c(θ_{k+1}, w_{k+1})| ≤ EFFORT_KEEP τ_max``
+(:func:`reactionless_pin.freefloating.torque_terms`, Ā and c taken at the knot the
+current acceleration reaches: the step changes them by O(h² jerk)). The tracking cost
+is eq. (7) evaluated ``lookahead`` seconds ahead, ``|w_{k+1} + lookahead·x - θ̇_req|²``,
+which turns the one-step greedy law into a damped second-order response (with
+``lookahead = 0`` it is eq. (7) verbatim).
 
 Exactness: R is re-evaluated at the knot the solution reaches and the QP re-solved
 (warm-started) until the acceleration no longer changes, then the velocity is
@@ -19,8 +23,10 @@ tolerance), so every knot satisfies ``R(θ_k) w_k = 0`` to round-off.
 Trust: ProxQP's status is not the verdict. Its point is verified against the
 constraints; if it fails, the QP is solved exactly through its m-dimensional
 dual (:func:`reactionless_pin.boxqp.project`, the QP being the projection of -g
-onto {A x = b} ∩ box), and only if that fails too is a Farkas certificate of
-emptiness sought (:func:`reactionless_pin.boxqp.certify_empty`). A step is
+onto {A x = b} ∩ box; its point is accepted only if it also keeps the torque rows),
+and only if that fails too is a Farkas certificate of emptiness of {A x = b} ∩ box
+sought (:func:`reactionless_pin.boxqp.certify_empty`; empty without the torque rows
+is empty with them). A step is
 *infeasible* only with such a proof (or crossing bounds); without one it is
 *unresolved*. :class:`QPStats` counts each outcome.
 
@@ -37,6 +43,7 @@ import numpy as np
 import proxsuite
 
 from . import boxqp
+from .freefloating import FreeFloatingModel, torque_terms
 from .knots import KnotState, Step
 from .limits import SOLVER_TIGHTENING, Limits
 from .robot import SpaceRobot
@@ -53,6 +60,11 @@ _RELINEARISATIONS = 12
 #: equality residual relative to 1 + |b|∞ (rows of unit norm) [rad/s²].
 _BOX_TOL = 1e-9
 _EQ_TOL = 1e-9
+#: Share of the effort limits the torque rows allow: room for the change of c with the
+#: step's velocity (O(h² jerk)) and for the exact null-space projection after the solve.
+EFFORT_KEEP = 0.99
+#: Accepted violation of a torque row by a QP point, relative to the effort limit.
+_TORQUE_TOL = 1e-9
 #: Why an edge stopped early (:attr:`Edge.stopped`).
 INFEASIBLE, UNRESOLVED, COLLISION = "infeasible", "unresolved", "collision"
 
@@ -166,7 +178,10 @@ class Extender:
         )
         self._lower = np.where(np.isfinite(limits.lower), limits.lower, -1e6)
         self._upper = np.where(np.isfinite(limits.upper), limits.upper, 1e6)
-        self._qp = _qp(self.n, self.m)
+        finite = np.isfinite(limits.effort)
+        self._dynamics = FreeFloatingModel(robot) if finite.any() else None
+        self._effort = np.where(finite, limits.effort * EFFORT_KEEP, 1e12)
+        self._qp = _qp(self.n, self.m, self.n if self._dynamics else 0)
         self._qp_ready = False
         self._H = np.eye(self.n)
         self._empty = np.zeros((0, self.n))
@@ -188,7 +203,15 @@ class Extender:
         cap_dn = np.sqrt(self._acc * room_dn)
         return np.clip(w, -cap_dn, cap_up)
 
-    def _solve(self, R, c, w_req, lo, hi) -> np.ndarray:
+    def _torque_rows(self, step: Step, x: np.ndarray):
+        """(C, l, u): the torque rows l ≤ C a_{k+1} ≤ u at the knot that x reaches [N m]."""
+        if self._dynamics is None:
+            return self._empty, None, None
+        theta, w = step.position(x), step.velocity(x)
+        A, c = torque_terms(self._dynamics, np.zeros(3), theta[None], w[None])
+        return A[0], -self._effort - c[0], self._effort - c[0]
+
+    def _solve(self, R, c, w_req, lo, hi, torque) -> np.ndarray:
         """The QP for a_{k+1} [rad/s²] with R frozen: a verified point, or raises _NoStep."""
         self.stats.solves += 1
         beta = 0.5 * self.h + float(self.settings.lookahead)
@@ -199,24 +222,33 @@ class Extender:
         A = R / scale
         b = -(2.0 / self.h) * (A @ c)
         tol = _tolerance(b)
-        x = self._proxqp(g, A, b, lo, hi)
+        x = self._proxqp(g, A, b, lo, hi, torque)
         # Any point that verifiably satisfies the constraints is admissible
         # physics; ProxQP's status is not trusted alone: it returned false
         # infeasibility certificates, with the correct point (θ̇_req in the row
         # space of R) and without one (feasible boxes a few jerk steps wide;
         # re-initialising and solving again did not help).
-        if (
-            np.all(np.isfinite(x))
-            and np.all(x >= lo - _BOX_TOL)
-            and np.all(x <= hi + _BOX_TOL)
-            and np.abs(A @ x - b).max() <= tol
-        ):
+        admissible = lambda y: (  # noqa: E731
+            np.all(np.isfinite(y))
+            and np.all(y >= lo - _BOX_TOL)
+            and np.all(y <= hi + _BOX_TOL)
+            and np.abs(A @ y - b).max() <= tol
+            and self._keeps_torques(y, torque)
+        )
+        if admissible(x):
+            if torque[1] is not None:
+                # ProxQP's point with inequality rows is not bit-reproducible for the same
+                # inputs (its last bits vary between runs); the solution on its active
+                # set, computed here, is a function of the inputs and that set alone
+                exact = _on_active_set(x, g, A, b, lo, hi, torque, self._effort)
+                if admissible(exact):
+                    return np.clip(exact, lo, hi)
             return np.clip(x, lo, hi)
         self.stats.rejected += 1
         # the warm start and the preconditioner of a failed solve are worth nothing
         self._qp_ready = False
         x = boxqp.project(-g, A, b, lo, hi, tol)
-        if x is not None:
+        if x is not None and self._keeps_torques(x, torque):
             self.stats.fallbacks += 1
             return x
         if boxqp.certify_empty(A, b, lo, hi, tol, slack=_BOX_TOL) is not None:
@@ -225,13 +257,28 @@ class Extender:
         self.stats.unresolved += 1
         raise _NoStep(UNRESOLVED)
 
-    def _proxqp(self, g, A, b, lo, hi) -> np.ndarray:
-        """ProxQP's point for min ½|x|² + gᵀx s.t. A x = b, lo ≤ x ≤ hi (status not checked)."""
+    def _keeps_torques(self, x: np.ndarray, torque) -> bool:
+        """Whether x keeps the torque rows (C, l, u) (always, without effort limits)."""
+        C, l, u = torque
+        if l is None:
+            return True
+        tau = C @ x
+        slack = _TORQUE_TOL * self._effort
+        return bool(np.all(tau >= l - slack) and np.all(tau <= u + slack))
+
+    def _proxqp(self, g, A, b, lo, hi, torque) -> np.ndarray:
+        """ProxQP's point for min ½|x|² + gᵀx s.t. A x = b, l ≤ C x ≤ u, lo ≤ x ≤ hi
+        (status not checked)."""
+        C, l, u = torque
         if not self._qp_ready:
-            self._qp.init(self._H, g, A, b, self._empty, None, None, lo, hi)
+            self._qp.init(self._H, g, A, b, C, l, u, lo, hi)
             self._qp_ready = True
-        else:
+        elif l is None:
             self._qp.update(g=g, A=A, b=b, l_box=lo, u_box=hi, update_preconditioner=True)
+        else:
+            self._qp.update(
+                g=g, A=A, b=b, C=C, l=l, u=u, l_box=lo, u_box=hi, update_preconditioner=True
+            )
         self._qp.solve()
         return self._qp.results.x
 
@@ -292,12 +339,13 @@ class Extender:
             self.stats.proven_infeasible += 1
             raise _NoStep(INFEASIBLE)
         x = np.clip(state.a, lo, hi)
+        torque = self._torque_rows(step, x)
         # R is evaluated at the knot the solution reaches, which depends on the
         # solution only through h²/6 x: a fixed point that contracts by ~h²|∂R|
         # per pass, so a few warm-started passes reach round-off.
         for _ in range(_RELINEARISATIONS):
             R = self.robot.reaction_matrix(step.position(x))
-            x_new = self._solve(R, step.w, w_req, lo, hi)
+            x_new = self._solve(R, step.w, w_req, lo, hi, torque)
             converged = np.abs(x_new - x).max() <= 1e-12 * (1.0 + np.abs(x).max())
             x = x_new
             if converged:
@@ -353,14 +401,43 @@ class Extender:
         return edge
 
 
+#: A constraint counts as active at a QP point within this share of its scale.
+_ACTIVE = 1e-9
+
+
+def _on_active_set(x, g, A, b, lo, hi, torque, effort) -> np.ndarray:
+    """min ½|y|² + gᵀy subject to the constraints active at x held as equalities: A y = b,
+    the box bounds x sits on, and the torque rows C y = l or u that x meets [rad/s²].
+
+    The KKT system of the free components is solved by least squares (rank-deficient
+    active sets included), so the result depends on the inputs and the active set only.
+    """
+    C, l, u = torque
+    at_lo = x - lo <= _ACTIVE * (1.0 + np.abs(lo))
+    at_hi = hi - x <= _ACTIVE * (1.0 + np.abs(hi))
+    fixed = at_lo | at_hi
+    y = np.where(at_lo, lo, np.where(at_hi, hi, 0.0))
+    tau = C @ x
+    low, up = tau - l <= _ACTIVE * effort, u - tau <= _ACTIVE * effort
+    M = np.vstack([A, C[low], C[up]])
+    r = np.concatenate([b, l[low], u[up]]) - M[:, fixed] @ y[fixed]
+    free = ~fixed
+    Mf = M[:, free]
+    # y_f = -g_f + Mfᵀ λ with Mf y_f = r
+    lam = np.linalg.lstsq(Mf @ Mf.T, r + Mf @ g[free], rcond=None)[0]
+    y[free] = -g[free] + Mf.T @ lam
+    return y
+
+
 def _tolerance(b: np.ndarray) -> float:
     """Accepted equality residual [rad/s²] of a QP point, for rows of unit norm."""
     return _EQ_TOL * (1.0 + float(np.abs(b).max()))
 
 
-def _qp(n: int, m: int):
-    """ProxQP dense solver for n variables and m equalities, box constraints, strict tolerances."""
-    qp = proxsuite.proxqp.dense.QP(n, m, 0, True)
+def _qp(n: int, m: int, n_in: int = 0):
+    """ProxQP dense solver for n variables, m equalities, n_in inequality rows and box
+    constraints, strict tolerances."""
+    qp = proxsuite.proxqp.dense.QP(n, m, n_in, True)
     # Accuracy of the QP: far below the bound tightening, so that the exact
     # projection that follows stays inside the true limits.
     qp.settings.eps_abs = 1e-12

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -125,7 +127,8 @@ def test_false_infeasibility_certificate_is_overruled(generated, monkeypatch):
     import reactionless_pin.boxqp as boxqp
 
     robot, limits, start, capture = generated
-    ext = Extender(robot, limits)
+    # the QP of {A x = b} ∩ box alone (no torque rows): the set ProxQP misjudged
+    ext = Extender(robot, replace(limits, effort=np.full(robot.n, np.inf)))
     seen = []
     original = boxqp.project
 
@@ -181,3 +184,40 @@ def test_infeasible_when_no_acceleration_can_stop_before_the_limit(planar_robot)
     assert edge.stopped == "infeasible"
     assert np.all(edge.theta <= planar_robot.upper)
     assert ext.stats.proven_infeasible == 1 and ext.stats.unresolved == 0
+
+
+def _peak_torques(robot, knots) -> np.ndarray:
+    """Largest |τ_i| [N m] over the knots, from the free-floating dynamics (CRBA, RNEA)."""
+    from reactionless_pin.freefloating import FreeFloatingModel, affine_torques
+
+    theta, w, a = (np.array([getattr(k, key) for k in knots]) for key in ("theta", "w", "a"))
+    return np.abs(affine_torques(FreeFloatingModel(robot), np.zeros(3), theta, w, a)).max(axis=0)
+
+
+def test_torque_rows_hold_the_effort_limits_at_every_knot(planar_robot, planar_limits):
+    free = replace(planar_limits, effort=np.full(planar_robot.n, np.inf))
+    unbounded = _peak_torques(
+        planar_robot, run(Extender(planar_robot, free), rest_at(TABLE1_CAPTURE), TABLE1_START, 30)
+    )
+    # half of what the descent uses without rows: the rows must be active
+    effort = 0.5 * unbounded.max() * np.ones(planar_robot.n)
+    ext = Extender(planar_robot, replace(planar_limits, effort=effort))
+    knots = run(ext, rest_at(TABLE1_CAPTURE), TABLE1_START, 30)
+    assert len(knots) > 100, "the descent stopped: the rows made it infeasible"
+    peak = _peak_torques(planar_robot, knots[1:])
+    # rows at 0.99 of the limit, linearised within a step (O(h² jerk) change of c)
+    assert np.all(peak <= effort), (peak, effort)
+    assert peak.max() > 0.9 * effort.max(), "the rows were never active"
+    assert ext.stats.unresolved == 0
+
+
+def test_steps_with_torque_rows_are_bit_reproducible(planar_robot, planar_limits):
+    """ProxQP's point with inequality rows varies in its last bits between identical solves;
+    the step returns the solution on the point's active set, a function of the inputs."""
+    edges = set()
+    for _ in range(12):
+        ext = Extender(planar_robot, planar_limits)
+        assert np.isfinite(planar_limits.effort).all()  # the rows are on
+        knots = run(ext, rest_at(TABLE1_CAPTURE), TABLE1_START, 20)
+        edges.add(np.array([k.a for k in knots]).tobytes())
+    assert len(edges) == 1
