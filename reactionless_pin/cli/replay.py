@@ -53,8 +53,11 @@ def run(args: argparse.Namespace) -> int:
         print(f"replay of {args.trajectory} at {live.url} (Ctrl-C to stop)", flush=True)
         if args.open:
             webbrowser.open(live.url, new=2)
+        # Short sleeps: Ctrl-C may be delivered to a server or ZeroMQ thread, and Python
+        # raises KeyboardInterrupt in the main thread only when it next runs Python code
+        # (a long sleep would then hold the replay open for its whole length).
         while True:
-            time.sleep(3600)
+            time.sleep(0.2)
     except KeyboardInterrupt:
         print("replay stopped", flush=True)
     finally:
