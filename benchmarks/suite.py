@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
+import json
 import statistics
 import sys
 import time
@@ -212,8 +213,6 @@ def write_fragment(path: Path, rows: list[dict], args, overrides: dict) -> None:
 
 def _provenance(paths: list[str]) -> list[str]:
     """How each suite folder was generated (its ``suite.json``), as fragment lines."""
-    import json
-
     lines = []
     for p in map(Path, paths):
         index = p / "suite.json"

@@ -208,6 +208,7 @@ class Extender:
         if self._dynamics is None:
             return self._empty, None, None
         theta, w = step.position(x), step.velocity(x)
+        # without gravity the torques do not depend on where the COM is: the origin
         A, c = torque_terms(self._dynamics, np.zeros(3), theta[None], w[None])
         return A[0], -self._effort - c[0], self._effort - c[0]
 
@@ -228,20 +229,13 @@ class Extender:
         # infeasibility certificates, with the correct point (θ̇_req in the row
         # space of R) and without one (feasible boxes a few jerk steps wide;
         # re-initialising and solving again did not help).
-        admissible = lambda y: (  # noqa: E731
-            np.all(np.isfinite(y))
-            and np.all(y >= lo - _BOX_TOL)
-            and np.all(y <= hi + _BOX_TOL)
-            and np.abs(A @ y - b).max() <= tol
-            and self._keeps_torques(y, torque)
-        )
-        if admissible(x):
+        if self._admissible(x, A, b, tol, lo, hi, torque):
             if torque[1] is not None:
                 # ProxQP's point with inequality rows is not bit-reproducible for the same
                 # inputs (its last bits vary between runs); the solution on its active
                 # set, computed here, is a function of the inputs and that set alone
                 exact = _on_active_set(x, g, A, b, lo, hi, torque, self._effort)
-                if admissible(exact):
+                if self._admissible(exact, A, b, tol, lo, hi, torque):
                     return np.clip(exact, lo, hi)
             return np.clip(x, lo, hi)
         self.stats.rejected += 1
@@ -256,6 +250,16 @@ class Extender:
             raise _NoStep(INFEASIBLE)
         self.stats.unresolved += 1
         raise _NoStep(UNRESOLVED)
+
+    def _admissible(self, x, A, b, tol, lo, hi, torque) -> bool:
+        """Whether x verifiably keeps A x = b (to ``tol``), the box and the torque rows."""
+        return bool(
+            np.all(np.isfinite(x))
+            and np.all(x >= lo - _BOX_TOL)
+            and np.all(x <= hi + _BOX_TOL)
+            and np.abs(A @ x - b).max() <= tol
+            and self._keeps_torques(x, torque)
+        )
 
     def _keeps_torques(self, x: np.ndarray, torque) -> bool:
         """Whether x keeps the torque rows (C, l, u) (always, without effort limits)."""
@@ -273,12 +277,9 @@ class Extender:
         if not self._qp_ready:
             self._qp.init(self._H, g, A, b, C, l, u, lo, hi)
             self._qp_ready = True
-        elif l is None:
-            self._qp.update(g=g, A=A, b=b, l_box=lo, u_box=hi, update_preconditioner=True)
         else:
-            self._qp.update(
-                g=g, A=A, b=b, C=C, l=l, u=u, l_box=lo, u_box=hi, update_preconditioner=True
-            )
+            rows = {} if l is None else {"C": C, "l": l, "u": u}
+            self._qp.update(g=g, A=A, b=b, l_box=lo, u_box=hi, update_preconditioner=True, **rows)
         self._qp.solve()
         return self._qp.results.x
 

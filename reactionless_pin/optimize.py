@@ -332,24 +332,16 @@ def direct_guess(
         T,
         N,
     )
-    return np.linspace(0.0, T, N + 1), knots[:, :n], knots[:, n : 2 * n], knots[:, 2 * n :]
-
-
-def _segments(T: float, settings: OptimizeSettings) -> int:
-    """Segments N = T/spacing of a motion of duration T [s], within the settings' range."""
-    return int(np.clip(round(T / settings.spacing), settings.min_segments, settings.max_segments))
+    return (np.linspace(0.0, T, N + 1), *_split(knots, n))
 
 
 def _initial_motion(initial, settings: OptimizeSettings) -> _Motion:
     """The initial motion on a uniform grid of N = T/spacing segments."""
     t = np.asarray(initial[0], dtype=float)
-    return _uniform(initial, float(t[-1] - t[0]), _segments(float(t[-1] - t[0]), settings))
-
-
-def _uniform(motion, T: float, N: int) -> _Motion:
-    """A motion (t, θ, θ̇, θ̈) of duration T [s] resampled on N uniform segments."""
+    T = float(t[-1] - t[0])
+    N = int(np.clip(round(T / settings.spacing), settings.min_segments, settings.max_segments))
     spacing = np.full(N, 1.0 / N)
-    return _Motion(T, spacing, _resample(motion, T * np.concatenate([[0], np.cumsum(spacing)])))
+    return _Motion(T, spacing, _resample(initial, T * np.concatenate([[0], np.cumsum(spacing)])))
 
 
 def _rounds(problem: _Problem, reference: _Motion) -> MotionResult:
@@ -591,7 +583,7 @@ def _refine_and_check(problem: _Problem, candidate: _Motion) -> MotionResult:
     robot, n = problem.robot, problem.robot.n
     t, fine, spacing, _ = fine_grid(candidate.knots, candidate.T * candidate.spacing, FINE_SPACING)
     residual = problem.solvers.refiner.refine(fine, spacing, problem.limits)
-    theta, w, a = fine[:, :n], fine[:, n : 2 * n], fine[:, 2 * n :]
+    theta, w, a = _split(fine, n)
     excess = _rate_excess(problem.limits, theta, w, a, spacing) if residual <= 1e-9 else None
     if excess is None or max(excess.values()) > POLISH_EXCESS:
         _tighten(problem, excess)
@@ -659,9 +651,7 @@ def _polished(problem: _Problem, t: np.ndarray, fine: np.ndarray):
     for slack in problem.settings.polish_slack:
         N = math.ceil(T * slack / FINE_SPACING - 1e-9)
         h = T * slack / N
-        theta, w, a = sample(
-            t, fine[:, :n], fine[:, n : 2 * n], fine[:, 2 * n :], np.linspace(0, T, N + 1)
-        )
+        theta, w, a = sample(t, *_split(fine, n), np.linspace(0, T, N + 1))
         guess = np.hstack([theta, w / slack, a / slack**2])
         guess[0, n:] = 0.0
         guess[-1, :n], guess[-1, n : 2 * n] = problem.theta_end, problem.w_end

@@ -189,19 +189,17 @@ def blocked_start(radius=0.3):
     return FakeBall(TABLE1_START, radius)
 
 
+def blocked_failure(robot, limits, capture, settings) -> PlanningFailed:
+    """The planner's failure on planar_table1 with the start inside the blocked ball."""
+    with pytest.raises(PlanningFailed) as info:
+        plan(robot, TABLE1_START, capture, limits, settings=settings, collision=blocked_start())
+    return info.value
+
+
 def test_paper_setting_may_stop_when_the_descent_stalls(planar_robot, planar_limits, capture):
     """goal_bias = 1 (explicit): the paper's behaviour, the stall error with its advice."""
     settings = PlannerSettings(goal_bias=1.0, connect_radius=1e-6)  # no steering
-    with pytest.raises(PlanningFailed) as info:
-        plan(
-            planar_robot,
-            TABLE1_START,
-            capture,
-            planar_limits,
-            settings=settings,
-            collision=blocked_start(),
-        )
-    err = info.value
+    err = blocked_failure(planar_robot, planar_limits, capture, settings)
     assert err.reason == "goal-biased descent stalled"
     assert "goal_bias" in err.advice and err.advice in str(err)
     # never inside the ball: max-norm ≥ 2-norm / √n
@@ -211,16 +209,7 @@ def test_paper_setting_may_stop_when_the_descent_stalls(planar_robot, planar_lim
 def test_default_search_explores_until_the_budget(planar_robot, planar_limits, capture):
     """Same problem with the defaults: no stall error, the tree grows until the budget."""
     settings = PlannerSettings(time_limit=2.0, connect_radius=1e-6)
-    with pytest.raises(PlanningFailed) as info:
-        plan(
-            planar_robot,
-            TABLE1_START,
-            capture,
-            planar_limits,
-            settings=settings,
-            collision=blocked_start(),
-        )
-    err = info.value
+    err = blocked_failure(planar_robot, planar_limits, capture, settings)
     assert err.reason == "time limit" and "planner.time_limit" in err.advice
     assert err.elapsed >= settings.time_limit
 
