@@ -63,7 +63,7 @@ import numpy as np
 
 from .capture import CaptureState
 from .errors import InputError, PlanningFailed, SteeringFailed
-from .extend import INFEASIBLE, Edge, Extender, ExtendSettings, KnotState, QPStats
+from .extend import COLLISION, INFEASIBLE, Edge, Extender, ExtendSettings, KnotState, QPStats
 from .limits import Limits
 from .record import PlanRecord
 from .robot import SpaceRobot
@@ -104,8 +104,9 @@ ADVICE = {
     "goal-biased descent stalled": (
         "lower planner.goal_bias below 1 so that the search explores when the descent stalls"
     ),
-    "dead end": "no tree node admits a step within the limits: relax the jerk or acceleration "
-    "limits, or check the capture velocity",
+    "dead end": "no tree node admits a collision-free step within the limits: relax the jerk "
+    "or acceleration limits, check the capture velocity, or clear the obstacles the capture "
+    "motion runs into",
 }
 
 
@@ -239,7 +240,7 @@ class _Tree:
     """Nodes with their incoming edges; positions kept in one array for nearest queries.
 
     ``open_goal[i]``: the goal-directed descent from node i is still to be tried;
-    ``alive[i]``: node i admits a step (not proven a dead end); ``score[i]``: its
+    ``alive[i]``: node i admits a collision-free step (not a dead end); ``score[i]``: its
     connection score [rad]; ``tried[i]``: steering was attempted from it.
     """
 
@@ -527,14 +528,21 @@ class _Search:
             self.tree.open_goal[node] = False
         self.count(edge)
         if len(edge) == 0:
-            # no first knot: the step's feasible set does not depend on the target
-            if edge.stopped == INFEASIBLE:
+            # No first knot. The step's feasible set does not depend on the target, and
+            # neither, to within h³ j_max / 3 [rad], does the first knot's position
+            # (θ_1 = θ + h w + h²/3 a + h²/6 a_1 with |a_1 - a| ≤ j_max h): a node whose
+            # first knot collides would only collide again.
+            if edge.stopped in (INFEASIBLE, COLLISION):
                 self.tree.alive[node] = False
             if to_goal:
                 self.bias.record(improved=False)
             return None, False
         end = edge.theta[-1]
         new = self.tree.add(edge.last(), node, edge, self.connector.score(end))
+        if edge.stopped == COLLISION:
+            # its first knot would be the knot that collided (see above); it stays a
+            # node to steer from
+            self.tree.alive[new] = False
         norm = float(np.linalg.norm(end - self.start))
         # Progress in the metric the QP descends (Euclidean, eq. 7-8); the
         # max-norm can grow while the Euclidean distance shrinks.

@@ -1,17 +1,25 @@
 """The built-in scenarios plan the same trajectories, bit for bit, as when the digests were stored.
 
-``tests/data/digests.json`` holds the SHA-256 of the raw bytes of ``t, q, qd, qdd`` of
-each built-in scenario planned with its own settings and seed 0. A refactor must not
-change them. A change of the planner's behaviour that is meant regenerates them
+``tests/data/digests.json`` holds, per CPU, the SHA-256 of the raw bytes of ``t, q, qd,
+qdd`` of each built-in scenario planned with its own settings and seed 0. A refactor must
+not change them. A change of the planner's behaviour that is meant regenerates them
 deliberately, and says why in its commit message:
 
-    .venv/bin/python tests/test_digests.py --write
+    .venv/bin/python tests/test_digests.py --write   (this CPU's entry only; drops the others)
+    .venv/bin/python tests/test_digests.py --add     (adds this CPU, keeps the others)
+
+Why per CPU: the last bits of the BLAS kernels (OpenBLAS picks them by CPU: an AVX-512
+Xeon and an AVX2 EPYC round differently), and the planner branches on them, so a plan
+is the same bit for bit on one machine but not across CPU kinds. On a CPU without a
+stored entry the test is skipped and says how to add one; same-seed determinism on any
+machine is covered by the tests that plan twice (test_planner, test_cli, test_batch).
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import platform
 import sys
 from pathlib import Path
 
@@ -23,6 +31,17 @@ from reactionless_pin.scenario import builtin_scenarios
 
 DIGESTS = Path(__file__).resolve().parent / "data" / "digests.json"
 KEYS = ("t", "q", "qd", "qdd")
+
+
+def cpu() -> str:
+    """This machine's CPU: architecture and model name (the key of the stored digests)."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return f"{platform.machine()} {line.split(':', 1)[1].strip()}"
+    except OSError:
+        pass
+    return f"{platform.machine()} {platform.processor() or 'unknown CPU'}"
 
 
 def digests(name: str) -> dict[str, str]:
@@ -37,13 +56,16 @@ def digests(name: str) -> dict[str, str]:
 @pytest.mark.parametrize("name", builtin_scenarios())
 def test_builtin_scenario_plans_the_stored_trajectory(name):
     stored = json.loads(DIGESTS.read_text())
-    assert name in stored, f"no stored digest for {name}; run tests/test_digests.py --write"
-    assert digests(name) == stored[name]
+    if cpu() not in stored:
+        pytest.skip(f"no stored digests for this CPU ({cpu()}): run tests/test_digests.py --add")
+    assert name in stored[cpu()], f"no stored digest for {name}; run tests/test_digests.py --add"
+    assert digests(name) == stored[cpu()][name]
 
 
 if __name__ == "__main__":
-    if sys.argv[1:] != ["--write"]:
-        sys.exit("usage: python tests/test_digests.py --write   (regenerates the stored digests)")
-    table = {name: digests(name) for name in builtin_scenarios()}
+    if sys.argv[1:] not in (["--write"], ["--add"]):
+        sys.exit("usage: python tests/test_digests.py --write | --add   (module docstring)")
+    table = json.loads(DIGESTS.read_text()) if sys.argv[1] == "--add" else {}
+    table[cpu()] = {name: digests(name) for name in builtin_scenarios()}
     DIGESTS.write_text(json.dumps(table, indent=2, sort_keys=True) + "\n")
-    print(f"wrote {DIGESTS}")
+    print(f"wrote {DIGESTS} for {cpu()}")
