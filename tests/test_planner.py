@@ -234,6 +234,33 @@ def test_a_tree_that_cannot_grow_is_a_dead_end(planar_robot, capture):
     assert "limits" in info.value.advice
 
 
+class Wall:
+    """Collision hook: every knot farther than ``radius`` [rad] from ``center`` collides."""
+
+    def __init__(self, center, radius):
+        self.center, self.radius, self.calls = np.asarray(center), radius, 0
+
+    def first_collision(self, thetas, com=None):
+        self.calls += 1
+        bad = np.flatnonzero(np.abs(thetas - self.center).max(axis=1) > self.radius)
+        return int(bad[0]) if bad.size else None
+
+
+def test_a_tree_boxed_in_by_collisions_is_a_dead_end(planar_robot, planar_limits, capture):
+    """A node's first knot is fixed by its state (to h³ j/3 rad): a node whose first knot
+    collides is not extended again, and an edge cut by a collision leaves a node that is
+    not extended either. Walled in 1e-4 rad around the capture configuration (the capture
+    speed leaves it within a few knots), the search ends as a dead end after a handful of
+    extensions, not at its budget."""
+    wall = Wall(capture.theta, 1e-4)
+    settings = PlannerSettings(connect_radius=1e-6, time_limit=60.0)
+    with pytest.raises(PlanningFailed) as info:
+        plan(planar_robot, TABLE1_START, capture, planar_limits, settings=settings, collision=wall)
+    assert info.value.reason == "dead end" and "obstacles" in info.value.advice
+    assert info.value.nodes <= 2 and wall.calls <= 3
+    assert info.value.elapsed < settings.time_limit
+
+
 def test_counters_are_reported(table1_plan):
     summary = table1_plan.summary()
     qp = summary["qp"]
