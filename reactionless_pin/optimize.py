@@ -355,11 +355,14 @@ def _rounds(problem: _Problem, reference: _Motion) -> MotionResult:
         problem.rounds += 1
         try:
             candidate = _solve_round(problem, reference)
+            result = _refine_and_check(problem, candidate)
         except _RoundFailed as exc:
             failure, problem.trust = exc, problem.trust * 0.5
             continue
-        try:
-            result = _refine_and_check(problem, candidate)
+        except OptimizationFailed:
+            if best is not None and time.perf_counter() > problem.deadline:
+                return best  # stopped by the deadline: the best verified motion so far
+            raise
         except _Retry as retry:
             failure = OptimizationFailed(retry.reason, candidate.T)
             reference = retry.next_reference or reference

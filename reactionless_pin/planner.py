@@ -34,7 +34,11 @@ one every ``connect_every`` extensions, an interval that grows by the factor
 lies away from the failed attempts, or at once (a descent stalled) from a node
 that clearly improves on them. Each attempt is capped in wall time
 (``steer_time_limit``, doubled whenever an attempt reaches it) so that one hard
-solve cannot eat the budget. With ``exact_start=False`` the paper's
+solve cannot eat the budget. Steering has no clearance constraint: a steering motion
+that is exact but collides is repaired, when ``optimize`` is on, by the whole-motion
+optimization (:mod:`reactionless_pin.optimize`, linearised clearance and torque rows)
+from that motion followed by the tree path, under the same cap; the repaired motion is
+the plan. With ``exact_start=False`` the paper's
 behaviour is kept instead: the plan starts at rest anywhere within
 ``goal_tolerance`` of the start.
 
@@ -70,6 +74,7 @@ from .robot import SpaceRobot
 from .trajectory import Trajectory
 
 if TYPE_CHECKING:
+    from .optimize import MotionResult
     from .steer import SteeringSolvers, SteerResult
 
 #: Progress a goal-directed extension must make [rad] to count as progress.
@@ -200,7 +205,9 @@ class PlanResult:
         unresolved: Extensions stopped without an admissible acceleration or a
             proof that none exists.
         steer_attempts: Steering solves attempted.
-        steer_time: Wall time spent steering [s].
+        steer_time: Wall time spent steering [s] (repairs included).
+        repairs: Whole-motion optimizations tried from a steering motion that collided
+            (:meth:`_Search.repair`).
         elapsed: Planning time [s].
         best_distance: Closest the tree came to the start [rad, max-norm].
         start_error: Distance of the trajectory's first sample to the start [rad, max-norm].
@@ -210,7 +217,10 @@ class PlanResult:
             ``settings.optimize`` is False): ``status`` (``optimized``, ``kept`` when
             the search's plan was shorter, ``failed``, ``skipped`` for a collision
             hook without distances), ``search_duration`` and
-            ``duration`` [s], ``rounds``, ``iterations``, ``time`` [s], ``reason``.
+            ``duration`` [s], ``rounds``, ``iterations``, ``time`` [s], ``reason``;
+            ``connection: "repaired"`` when the search connected through the
+            optimization of a colliding steering motion (then ``search_duration`` is
+            that colliding motion's).
     """
 
     trajectory: Trajectory
@@ -226,6 +236,7 @@ class PlanResult:
     best_distance: float
     start_error: float
     qp: QPStats = field(default_factory=QPStats)
+    repairs: int = 0
     steer: dict = field(default_factory=dict)
     optimization: dict = field(default_factory=dict)
 
@@ -425,6 +436,7 @@ class _Search:
             ),
         )
         com = capture.com
+        self.capture, self.collision = capture, collision
         self.valid = (
             None if collision is None else (lambda thetas: collision.first_collision(thetas, com))
         )
@@ -442,8 +454,13 @@ class _Search:
         self.rejected = self.infeasible = self.unresolved = 0
         self.steer_time = 0.0
         self.steer_cap = settings.steer_time_limit  # [s], grows when reached
-        #: (node, steering result) once the tree is connected to the start.
-        self.connection: tuple[int, SteerResult] | None = None
+        self.repairs = 0
+        self.motion_solvers = None  # built at the first repair (CasADi NLPs)
+        #: the optimization summary of a repaired connection ({}: none)
+        self.repaired: dict = {}
+        #: (node, steering result) once the tree is connected to the start, or
+        #: (node, MotionResult) when a colliding steering motion was repaired.
+        self.connection: tuple[int, SteerResult | MotionResult] | None = None
 
     def root(self, capture: CaptureState) -> KnotState:
         """The capture state in reverse time (w = -θ̇), with its departure acceleration."""
@@ -608,12 +625,63 @@ class _Search:
                 deadline=deadline,
                 solvers=self.solvers,
             )
+        except steer.SteeringCollided as exc:
+            if radius == 0.0 and self.settings.optimize:
+                self.repair(node, exc.motion)
+            return
         except SteeringFailed as exc:
             if exc.status.startswith("deadline") and deadline < self.deadline:
                 # cut short by its cap, not by the budget: the next one gets longer
                 self.steer_cap *= CAP_GROWTH
             return
         self.connection = (node, result)
+
+    def repair(self, node: int, motion: SteerResult) -> None:
+        """Connect through a steering motion that collides: the whole-motion
+        optimization (clearance and torque rows) from that motion followed by the tree
+        path, within the steering cap; on success the search is connected."""
+        if self.collision is None or not hasattr(self.collision, "proximities"):
+            return
+        from . import optimize  # CasADi
+
+        if self.motion_solvers is None:
+            self.motion_solvers = optimize.MotionSolvers(self.robot, self.solvers.symbolic)
+        self.repairs += 1
+        t0 = time.perf_counter()
+        capture, h = self.capture, self.settings.h
+        guess = _assemble(
+            self.robot, self.tree, node, motion, h, capture.com, capture, self.start, self.limits
+        )
+        deadline = min(self.deadline, time.perf_counter() + self.steer_cap)
+        try:
+            result = optimize.optimize_motion(
+                self.robot,
+                self.limits,
+                self.start,
+                capture.theta,
+                capture.theta_dot,
+                capture.com,
+                initial=(guess.t, guess.q, guess.qd, guess.qdd),
+                effort=self.limits.effort,
+                collision=self.collision,
+                solvers=self.motion_solvers,
+                deadline=deadline,
+            )
+        except optimize.OptimizationFailed as exc:
+            if exc.reason.startswith("deadline") and deadline < self.deadline:
+                self.steer_cap *= CAP_GROWTH
+            return
+        self.connection = (node, result)
+        self.repaired = {
+            "status": "optimized",
+            "connection": "repaired",
+            "search_duration": float(guess.t[-1]),
+            "search_effort_ratio": guess.effort_ratio(self.robot, self.limits) or 0.0,
+            "duration": result.duration,
+            "rounds": result.rounds,
+            "iterations": result.iterations,
+            "time": _since(t0),
+        }
 
 
 def plan(
@@ -656,15 +724,21 @@ def plan(
     settings.validate()
     start = np.asarray(start, float)
     search = _Search(robot, start, capture, limits, settings, collision)
-    node, steer_result = search.run(progress)
+    node, link = search.run(progress)
     elapsed = search.elapsed()
-    trajectory = _assemble(
-        robot, search.tree, node, steer_result, settings.h, capture.com, capture, start, limits
-    )
-    optimization = {}
-    if settings.optimize:
-        trajectory, optimization = _optimized(search, trajectory, capture, collision)
-        elapsed = search.elapsed()
+    steer_result, optimization = (None, search.repaired) if search.repaired else (link, {})
+    if search.repaired:  # the whole-motion optimization's motion (Search.repair)
+        record = PlanRecord.for_plan(
+            start=start, capture=capture, com=capture.com, limits=limits, knot_spacing=settings.h
+        )
+        trajectory = _motion_trajectory(robot, link, capture.com, record)
+    else:
+        trajectory = _assemble(
+            robot, search.tree, node, steer_result, settings.h, capture.com, capture, start, limits
+        )
+        if settings.optimize:
+            trajectory, optimization = _optimized(search, trajectory, capture, collision)
+            elapsed = search.elapsed()
     trajectory.meta.update(meta or {})
     trajectory.meta["planning_time"] = elapsed
     start_error = search.distance(trajectory.q[0])
@@ -682,6 +756,7 @@ def plan(
         best_distance=min(search.best, start_error),
         start_error=start_error,
         qp=search.extender.stats,
+        repairs=search.repairs,
         steer=_steer_summary(steer_result),
         optimization=optimization,
     )
@@ -714,7 +789,7 @@ def _optimized(search: _Search, plan: Trajectory, capture: CaptureState, collisi
             initial=(plan.t, plan.q, plan.qd, plan.qdd),
             effort=limits.effort,
             collision=collision,
-            solvers=optimize.MotionSolvers(robot, search.solvers.symbolic),
+            solvers=search.motion_solvers or optimize.MotionSolvers(robot, search.solvers.symbolic),
             deadline=t0 + settings.optimize_time_limit,
             feasible=effort <= 1.0,
         )
@@ -728,11 +803,15 @@ def _optimized(search: _Search, plan: Trajectory, capture: CaptureState, collisi
     }
     if motion.t[-1] >= plan.t[-1] and effort <= 1.0:
         return plan, summary | {"status": "kept"}
-    record = replace(plan.record, knot_spacing=float(np.max(np.diff(motion.t))))
-    trajectory = Trajectory.from_knots(
-        robot, motion.t, motion.theta, motion.w, motion.a, capture.com, record
-    )
-    return trajectory, summary | {"status": "optimized"}
+    return _motion_trajectory(robot, motion, capture.com, plan.record), summary | {
+        "status": "optimized"
+    }
+
+
+def _motion_trajectory(robot, motion: MotionResult, com, record: PlanRecord) -> Trajectory:
+    """The trajectory of an optimized motion, its knot spacing in the record."""
+    record = replace(record, knot_spacing=float(np.max(np.diff(motion.t))))
+    return Trajectory.from_knots(robot, motion.t, motion.theta, motion.w, motion.a, com, record)
 
 
 def _since(t0: float) -> float:

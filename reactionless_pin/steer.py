@@ -47,7 +47,14 @@ from .limits import Limits
 from .robot import SpaceRobot
 from .symbolic import SymbolicRobot
 
-__all__ = ["KnotState", "SteerResult", "SteerSettings", "SteeringSolvers", "steer"]
+__all__ = [
+    "KnotState",
+    "SteerResult",
+    "SteerSettings",
+    "SteeringCollided",
+    "SteeringSolvers",
+    "steer",
+]
 
 #: Collision check of a motion: positions (k, n) [rad] → index of the first invalid knot or None.
 Validity = Callable[[np.ndarray], "int | None"]
@@ -100,6 +107,22 @@ class _LimitsExceeded(SteeringFailed):
     def __init__(self, residual: float, status: str, result: SteerResult):
         super().__init__(residual, status)
         self.result = result
+
+
+class SteeringCollided(SteeringFailed):
+    """A motion that passed every check but the collision check.
+
+    Raised by :func:`steer` when the last failure of its horizons was a collision (and
+    by :func:`polish`); a caller can repair the motion, e.g. by the whole-motion
+    optimization with clearance rows.
+
+    Attributes:
+        motion: The colliding motion (exact, reactionless, within the rate limits).
+    """
+
+    def __init__(self, residual: float, status: str, motion: SteerResult):
+        super().__init__(residual, status)
+        self.motion = motion
 
 
 class _OutOfTime(SteeringFailed):
@@ -697,7 +720,9 @@ def steer(
         SteeringFailed: The target or the state breaks the limits, the state is
             not reactionless, no attempt gave a verified motion (residual and
             status of the last attempt), or the deadline passed (status
-            ``deadline: ...``).
+            ``deadline: ...``). :class:`SteeringCollided` (a SteeringFailed) when an
+            attempt's motion collided and no later attempt gave a verified one: it
+            carries the colliding motion (of the first, shortest, horizon that collided).
         InputError: ``solvers`` belong to another robot.
     """
     if solvers is None:
@@ -799,6 +824,7 @@ class _Steering:
         ladder = self.ladder()
         self.t0, self.built0 = time.perf_counter(), self.solvers.build_time
         failure = SteeringFailed(np.inf, "no horizon tried")
+        collided = None
         for N in ladder:
             if time.perf_counter() > self.deadline:
                 raise _OutOfTime(f"before the horizon of {N} segments")
@@ -806,9 +832,11 @@ class _Steering:
                 return self.attempt(N)
             except _OutOfTime:
                 raise
+            except SteeringCollided as exc:
+                failure, collided = exc, collided or exc
             except SteeringFailed as exc:
                 failure = exc
-        raise failure
+        raise collided or failure
 
     def attempt(self, N: int) -> SteerResult:
         """Coarse solve on N segments, refinement, checks; the h-grid fallback if a limit broke."""
@@ -922,4 +950,4 @@ def _accept(result: SteerResult, limits, tol, target, radius, collision) -> None
     if collision is not None:
         hit = collision(result.theta)
         if hit is not None:
-            raise SteeringFailed(residual, f"collision at knot {hit} of {result.n_knots}")
+            raise SteeringCollided(residual, f"collision at knot {hit} of {result.n_knots}", result)

@@ -142,3 +142,33 @@ def test_a_spent_budget_raises(planar_robot, planar_limits, table1):
         _optimize(
             planar_robot, planar_limits, capture, solvers, initial, deadline=time.perf_counter()
         )
+
+
+def test_a_deadline_after_a_verified_round_keeps_its_motion(
+    monkeypatch, planar_robot, planar_limits, table1
+):
+    """IPOPT stopped by the deadline in a later round: the best verified motion so far is
+    the result (it used to be lost with the round), and it passes the independent check."""
+    from reactionless_pin import optimize
+
+    capture, solvers, initial = table1
+    real, verified = optimize._solve_round, []
+    real_check = optimize._refine_and_check
+
+    def stopped_after_a_verified_round(problem, reference):
+        if verified:
+            problem.deadline = time.perf_counter() - 1.0
+            raise OptimizationFailed("deadline: the planning budget is spent")
+        return real(problem, reference)
+
+    def check(problem, candidate):
+        result = real_check(problem, candidate)
+        verified.append(result)
+        return result
+
+    monkeypatch.setattr(optimize, "_solve_round", stopped_after_a_verified_round)
+    monkeypatch.setattr(optimize, "_refine_and_check", check)
+    result = _optimize(planar_robot, planar_limits, capture, solvers, initial)
+    assert len(verified) == 1 and np.array_equal(result.theta, verified[0].theta)
+    report = _trajectory(planar_robot, result, capture).check(planar_robot, limits=planar_limits)
+    assert report.limits_ok

@@ -18,7 +18,14 @@ from reactionless_pin.extend import Extender, ExtendSettings
 from reactionless_pin.knots import advance, defects
 from reactionless_pin.limits import Limits
 from reactionless_pin.robot import SpaceRobot
-from reactionless_pin.steer import _NLP, KnotState, SteeringSolvers, SteerSettings, steer
+from reactionless_pin.steer import (
+    _NLP,
+    KnotState,
+    SteeringCollided,
+    SteeringSolvers,
+    SteerSettings,
+    steer,
+)
 
 START = np.array([2.3562, -1.5708, -1.5708, -2.3562, 1.5708, 1.5708])
 H = 0.01
@@ -306,9 +313,13 @@ def test_collision_checker_sees_every_knot_and_rejects(planar):
     result = steer(robot, limits, state, START, collision=free, solvers=solvers)
     assert np.array_equal(free.calls[-1], result.theta)
     blocked = Recorder(7)
-    with pytest.raises(SteeringFailed, match="collision at knot 7"):
+    with pytest.raises(SteeringCollided, match="collision at knot 7") as info:
         steer(robot, limits, state, START, collision=blocked, solvers=solvers)
     assert len(blocked.calls) == 3  # one per attempted horizon
+    # it carries the first (shortest) horizon's motion, exact but colliding, to repair
+    motion = info.value.motion
+    assert np.array_equal(motion.theta, blocked.calls[0])
+    assert motion.residual <= 1e-9 and motion.reactionless_residual <= 1e-12
 
 
 def test_solvers_of_another_robot_are_refused(planar, spatial):
