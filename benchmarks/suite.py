@@ -103,6 +103,7 @@ def run_one(path: Path, overrides: dict) -> dict:
         best=result.best_distance,
         steer_attempts=summary.get("steer_attempts"),
         steer_time=summary.get("steer_time"),
+        repairs=summary.get("repairs"),
         **{f"qp_{k}": v for k, v in (summary.get("qp") or {}).items()},
         **{f"opt_{k}": v for k, v in (summary.get("optimization") or {}).items()},
     )
@@ -206,7 +207,9 @@ def write_fragment(path: Path, rows: list[dict], args, overrides: dict) -> None:
             f"| {r['problem']} | {'yes' if r['ok'] else 'no'} | {cell(r['time'], '.2f')} "
             f"| {cell(r.get('duration'), '.2f')} | {cell(r.get('witness_ratio'), '.3f')} "
             f"| {cell(r.get('peak_effort'), '.3f')} | {r.get('interior_stops', '–')} "
-            f"| {r.get('opt_status', '–')} |"
+            f"| {r.get('opt_status', '–')}"
+            + (" (repaired connection)" if r.get("opt_connection") == "repaired" else "")
+            + " |"
         )
     path.write_text("\n".join(lines) + "\n")
 
