@@ -591,7 +591,13 @@ def _refine_and_check(problem: _Problem, candidate: _Motion) -> MotionResult:
     if excess is None or max(excess.values()) > POLISH_EXCESS:
         _tighten(problem, excess)
         worst = "refinement" if excess is None else max(excess, key=excess.get)
-        raise _Retry(f"the refined motion leaves the {worst} limit", None)
+        # a motion over its rate limits but inside its position limits and clear is a
+        # better reference than the last one: the next round starts from its duration
+        closer = excess is not None and excess["position"] <= 1.0
+        if closer and problem.collision is not None:
+            both = _samples_and_midpoints(theta, w, a, spacing)
+            closer = problem.collision.first_collision(both, problem.com) is None
+        raise _Retry(f"the refined motion leaves the {worst} limit", candidate if closer else None)
     _check_clearance(problem, theta, w, a, spacing)
     effort_ratio = _check_effort(problem, theta, w, a, candidate)
     if max(excess.values()) <= 1.0:
@@ -713,10 +719,7 @@ def _check_clearance(problem: _Problem, theta, w, a, spacing) -> None:
     """Raise _Retry if a sample or a sample midpoint comes closer than the margin."""
     if problem.collision is None:
         return
-    h = spacing[:, None]
-    mid = theta[:-1] + h / 2 * w[:-1] + h * h / 8 * a[:-1] + h * h / 48 * (a[1:] - a[:-1])
-    both = np.empty((2 * len(theta) - 1, theta.shape[1]))
-    both[0::2], both[1::2] = theta, mid
+    both = _samples_and_midpoints(theta, w, a, spacing)
     hit = problem.collision.first_collision(both, problem.com)
     if hit is not None:
         worst = problem.collision.clearance(both[hit], problem.com)
@@ -731,6 +734,15 @@ def _check_clearance(problem: _Problem, theta, w, a, spacing) -> None:
             problem.clearance_band *= 2.0
         problem.clearance_rows = True
         raise _Retry(reason, None)
+
+
+def _samples_and_midpoints(theta, w, a, spacing) -> np.ndarray:
+    """The samples and the knot model's positions halfway between them (2K+1, n) [rad]."""
+    h = spacing[:, None]
+    mid = theta[:-1] + h / 2 * w[:-1] + h * h / 8 * a[:-1] + h * h / 48 * (a[1:] - a[:-1])
+    both = np.empty((2 * len(theta) - 1, theta.shape[1]))
+    both[0::2], both[1::2] = theta, mid
+    return both
 
 
 def _reactionless_residual(robot: SpaceRobot, theta, w) -> float:

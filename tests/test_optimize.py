@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -172,3 +173,52 @@ def test_a_deadline_after_a_verified_round_keeps_its_motion(
     assert len(verified) == 1 and np.array_equal(result.theta, verified[0].theta)
     report = _trajectory(planar_robot, result, capture).check(planar_robot, limits=planar_limits)
     assert report.limits_ok
+
+
+def _problem_for(robot, limits, capture, solvers, collision=None):
+    """The optimizer's per-run state for table1 (what optimize_motion builds)."""
+    from reactionless_pin import optimize
+
+    settings = optimize.OptimizeSettings()
+    return optimize._Problem(
+        robot,
+        limits,
+        TABLE1_START,
+        capture.theta,
+        capture.theta_dot,
+        capture.com,
+        np.full(robot.n, np.inf),
+        collision,
+        settings,
+        solvers,
+        math.inf,
+        jerk_keep=1.0 - settings.jerk_margin,
+    )
+
+
+def test_a_motion_over_its_rate_limits_but_clear_is_the_next_reference(
+    planar_robot, planar_limits, table1, table1_motion
+):
+    """A round's motion that breaks a rate limit (here: the jerk limit halved) but keeps its
+    position limits and clearance is the next round's reference (it holds the round's
+    progress in duration); one that collides is not (the round's reference stays)."""
+    from dataclasses import replace
+
+    from reactionless_pin import optimize
+
+    capture, solvers, _ = table1
+    m = table1_motion
+    candidate = optimize._initial_motion((m.t, m.theta, m.w, m.a), optimize.OptimizeSettings())
+    halved = replace(planar_limits, jerk=planar_limits.jerk / 2)
+    problem = _problem_for(planar_robot, halved, capture, solvers)
+    with pytest.raises(optimize._Retry, match="jerk") as info:
+        optimize._refine_and_check(problem, candidate)
+    assert info.value.next_reference is candidate
+    mid = m.theta[len(m.t) // 2]
+    tip = planar_robot.frame_positions(mid, ["arm1_ee"], capture.com)[0]
+    sphere = ObstacleSpec("sphere", np.array([0.05]), tip)
+    model = CollisionModel.from_robot(planar_robot, [sphere], margin=0.02)
+    problem = _problem_for(planar_robot, halved, capture, solvers, collision=model)
+    with pytest.raises(optimize._Retry, match="jerk") as info:
+        optimize._refine_and_check(problem, candidate)
+    assert info.value.next_reference is None
