@@ -411,3 +411,36 @@ def test_the_tree_starts_with_the_departure_acceleration(
     ext = Extender(planar_robot, planar_limits)
     expected = ext.departure_acceleration(capture.theta, -capture.theta_dot)
     np.testing.assert_array_equal(search_plan.trajectory.qdd[-1], expected)
+
+
+def test_a_colliding_steering_motion_is_repaired_into_the_plan(
+    monkeypatch, planar_robot, planar_limits, capture
+):
+    """Steering that reports its (exact) motion as colliding hands it to the whole-motion
+    optimization; the repaired motion is the plan, verified like any other. (The collision
+    model here has no obstacle: the hook only stands in for a colliding steering result.)"""
+    from reactionless_pin import steer as steering
+    from reactionless_pin.collision import CollisionModel
+
+    real = steering.steer
+
+    def colliding(*args, **kwargs):
+        motion = real(*args, **kwargs)
+        raise steering.SteeringCollided(0.0, "collision at knot 1 (test)", motion)
+
+    monkeypatch.setattr(steering, "steer", colliding)
+    model = CollisionModel.from_robot(planar_robot, margin=0.01)
+    result = plan(
+        planar_robot,
+        TABLE1_START,
+        capture,
+        planar_limits,
+        settings=PlannerSettings(seed=0),
+        collision=model,
+    )
+    assert result.repairs >= 1 and result.optimization["connection"] == "repaired"
+    assert result.steer == {}
+    traj = result.trajectory
+    assert traj.duration == pytest.approx(result.optimization["duration"])
+    report = traj.check(planar_robot, limits=planar_limits, start=TABLE1_START, collision=model)
+    assert report.limits_ok and report.collision_free and report.start_error <= 1e-9
