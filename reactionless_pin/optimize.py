@@ -224,6 +224,31 @@ class _Problem:
     rounds: int = 0
     status: str = ""
 
+    @classmethod
+    def new(cls, robot, limits, ends, effort, collision, settings, solvers, deadline) -> _Problem:
+        """The state of a new run: ``ends`` = (start, capture θ, capture θ̇, COM); effort None
+        takes the URDF's, deadline None is none; margins and trust from the settings."""
+        start, theta_end, w_end, com = (np.asarray(x, float) for x in ends)
+        return cls(
+            robot,
+            limits,
+            start,
+            theta_end,
+            w_end,
+            com,
+            urdf_effort(robot) if effort is None else np.asarray(effort, dtype=float),
+            collision,
+            settings,
+            solvers,
+            math.inf if deadline is None else float(deadline),
+            margin=settings.margin,
+            jerk_keep=1.0 - settings.jerk_margin,
+            torque_keep=1.0 - settings.margin,
+            trust=settings.trust_radius,
+            clearance_safety=settings.clearance_safety,
+            clearance_band=settings.clearance_band,
+        )
+
 
 def optimize_motion(
     robot: SpaceRobot,
@@ -270,26 +295,9 @@ def optimize_motion(
     """
     settings.validate()
     solvers = solvers or MotionSolvers(robot)
-    problem = _Problem(
-        robot,
-        limits,
-        np.asarray(start, float),
-        np.asarray(capture_theta, float),
-        np.asarray(capture_velocity, float),
-        np.asarray(com, float),
-        urdf_effort(robot) if effort is None else np.asarray(effort, dtype=float),
-        collision,
-        settings,
-        solvers,
-        math.inf if deadline is None else float(deadline),
-        margin=settings.margin,
-        jerk_keep=1.0 - settings.jerk_margin,
-        torque_keep=1.0 - settings.margin,
-        trust=settings.trust_radius,
-        fix_first=not feasible,
-        clearance_safety=settings.clearance_safety,
-        clearance_band=settings.clearance_band,
-    )
+    ends = (start, capture_theta, capture_velocity, com)
+    problem = _Problem.new(robot, limits, ends, effort, collision, settings, solvers, deadline)
+    problem.fix_first = not feasible
     t0, built0 = time.perf_counter(), solvers.build_time
     reference = _initial_motion(initial, settings)
     problem.loaded = _loaded(_effort_ratios(problem, *_split(reference.knots, robot.n)))

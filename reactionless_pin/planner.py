@@ -640,7 +640,7 @@ class _Search:
         """Connect through a steering motion that collides: the whole-motion
         optimization (clearance and torque rows) from that motion followed by the tree
         path, within the steering cap; on success the search is connected."""
-        if self.collision is None or not hasattr(self.collision, "proximities"):
+        if not _gives_distances(self.collision):
             return
         from . import optimize  # CasADi
 
@@ -726,13 +726,14 @@ def plan(
     search = _Search(robot, start, capture, limits, settings, collision)
     node, link = search.run(progress)
     elapsed = search.elapsed()
-    steer_result, optimization = (None, search.repaired) if search.repaired else (link, {})
     if search.repaired:  # the whole-motion optimization's motion (Search.repair)
+        steer_result, optimization = None, search.repaired
         record = PlanRecord.for_plan(
             start=start, capture=capture, com=capture.com, limits=limits, knot_spacing=settings.h
         )
         trajectory = _motion_trajectory(robot, link, capture.com, record)
     else:
+        steer_result, optimization = link, {}
         trajectory = _assemble(
             robot, search.tree, node, steer_result, settings.h, capture.com, capture, start, limits
         )
@@ -775,7 +776,7 @@ def _optimized(search: _Search, plan: Trajectory, capture: CaptureState, collisi
     t0 = time.perf_counter()
     effort = plan.effort_ratio(robot, limits) or 0.0
     summary = {"search_duration": float(plan.t[-1]), "search_effort_ratio": effort}
-    if collision is not None and not hasattr(collision, "proximities"):
+    if collision is not None and not _gives_distances(collision):
         reason = "the collision hook gives no distances (a CollisionModel does)"
         return plan, summary | {"status": "skipped", "reason": reason, "time": 0.0}
     try:
@@ -803,9 +804,14 @@ def _optimized(search: _Search, plan: Trajectory, capture: CaptureState, collisi
     }
     if motion.t[-1] >= plan.t[-1] and effort <= 1.0:
         return plan, summary | {"status": "kept"}
-    return _motion_trajectory(robot, motion, capture.com, plan.record), summary | {
-        "status": "optimized"
-    }
+    trajectory = _motion_trajectory(robot, motion, capture.com, plan.record)
+    return trajectory, summary | {"status": "optimized"}
+
+
+def _gives_distances(collision) -> bool:
+    """Whether the collision hook gives the distances the optimization linearises (a
+    :class:`~reactionless_pin.collision.CollisionModel` does; a bare hook does not)."""
+    return collision is not None and hasattr(collision, "proximities")
 
 
 def _motion_trajectory(robot, motion: MotionResult, com, record: PlanRecord) -> Trajectory:

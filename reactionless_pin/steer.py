@@ -112,8 +112,9 @@ class _LimitsExceeded(SteeringFailed):
 class SteeringCollided(SteeringFailed):
     """A motion that passed every check but the collision check.
 
-    Raised by :func:`steer` when the last failure of its horizons was a collision (and
-    by :func:`polish`); a caller can repair the motion, e.g. by the whole-motion
+    Raised by :func:`steer` when a horizon's motion collided and no horizon gave a
+    verified one (it carries the first, shortest, colliding motion), and by
+    :func:`polish`; a caller can repair the motion, e.g. by the whole-motion
     optimization with clearance rows.
 
     Attributes:

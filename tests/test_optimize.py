@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
@@ -39,17 +38,14 @@ def table1(planar_robot, planar_limits):
     return capture, solvers, initial
 
 
+def _ends(capture) -> tuple:
+    """Start, capture θ, capture θ̇ and COM of table1."""
+    return TABLE1_START, capture.theta, capture.theta_dot, capture.com
+
+
 def _optimize(robot, limits, capture, solvers, initial, **options):
     return optimize_motion(
-        robot,
-        limits,
-        TABLE1_START,
-        capture.theta,
-        capture.theta_dot,
-        capture.com,
-        initial=initial,
-        solvers=solvers,
-        **options,
+        robot, limits, *_ends(capture), initial=initial, solvers=solvers, **options
     )
 
 
@@ -176,23 +172,13 @@ def test_a_deadline_after_a_verified_round_keeps_its_motion(
 
 
 def _problem_for(robot, limits, capture, solvers, collision=None):
-    """The optimizer's per-run state for table1 (what optimize_motion builds)."""
+    """The optimizer's per-run state for table1, as optimize_motion builds it."""
     from reactionless_pin import optimize
 
+    no_effort = np.full(robot.n, np.inf)
     settings = optimize.OptimizeSettings()
-    return optimize._Problem(
-        robot,
-        limits,
-        TABLE1_START,
-        capture.theta,
-        capture.theta_dot,
-        capture.com,
-        np.full(robot.n, np.inf),
-        collision,
-        settings,
-        solvers,
-        math.inf,
-        jerk_keep=1.0 - settings.jerk_margin,
+    return optimize._Problem.new(
+        robot, limits, _ends(capture), no_effort, collision, settings, solvers, None
     )
 
 
