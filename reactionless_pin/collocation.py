@@ -11,16 +11,19 @@ is polynomial in τ:
     R(θ_k) w_k = 0                                                      (eq. 2)
     |w_k| ≤ v,  |a_k| ≤ a_max,  lower ≤ θ_k ≤ upper          (variable bounds; eq. 9)
     |a_{k+1} - a_k| ≤ j H_k                                             (eq. 10)
-    ±(Ā_i(θ̄_k) a_k + c_i(θ̄_k, w̄_k) / τ²) ≤ τ_i                         (joint torques)
+    ±(γ a_k + G w_k / τ + (D θ_k + β) / τ²) ≤ τ_i                         (joint torques)
     ∇d(θ̄)ᵀ θ(σ) ≥ margin - d(θ̄) + ∇d(θ̄)ᵀ θ̄(σ)                         (clearance)
 
 Knot 0 is the start at rest (θ_s, 0, 0) and knot N the capture state (θ_c, θ̇_c, a_N),
 so both ends hold exactly. The torques τ = Ā θ̈ + c of the free-floating robot and
-the signed distances d are linearised at a reference motion θ̄ and passed as
-parameters (the velocity terms c, quadratic in θ̇, scale as 1/τ² when the duration
-changes by τ along the reference's path): E torque rows per knot and K clearance rows
-per segment, θ(σ) the segment's cubic at the fraction σ, linear in the segment's knots
-for a given τ.
+the signed distances d are linearised at a reference motion (θ̄, θ̄̇, θ̄̈) and passed as
+parameters: E torque rows per knot and K clearance rows per segment, θ(σ) the
+segment's cubic at the fraction σ, linear in the segment's knots for a given τ. A
+torque row is joint i's first-order expansion about the reference *time-scaled* by τ
+(θ̄, θ̄̇/τ, θ̄̈/τ²), along which the torque is τ̄_i/τ² exactly (c is quadratic in θ̇):
+γ = Ā_i(θ̄), G = ∂c_i/∂θ̇, D = ∂τ_i/∂θ at the reference and β = -c_i - D θ̄, so the
+row equals τ̄_i/τ² on the scaled reference and follows a change of the path's shape
+to first order.
 The objective is τ plus a small multiple of the squared jerk.
 
 Only R w is nonlinear in a knot's own variables; its Jacobian and Hessian come from
@@ -54,8 +57,11 @@ IPOPT_OPTIONS = {
 #: Coefficients per clearance row: gradient (n), the weights (c0, c1, c2, c3) of θ_k,
 #: τ w_k, τ² a_k, τ² a_{k+1} in θ(σ), and the right-hand side.
 CLEARANCE_EXTRA = 5
-#: Coefficients per torque row: γ (n), β and the cap.
-TORQUE_EXTRA = 2
+
+
+def torque_width(n: int) -> int:
+    """Coefficients per torque row: γ, G, D (n each), β and the cap."""
+    return 3 * n + 2
 
 
 class ParameterLayout:
@@ -72,7 +78,7 @@ class ParameterLayout:
             "jerk": n,
             "jerk_weight": n * N,
             "smoothness": 1,
-            "torque": N * E * (n + TORQUE_EXTRA),
+            "torque": N * E * torque_width(n),
             "clearance": N * K * (n + CLEARANCE_EXTRA),
         }
         self.size = sum(self.sizes.values())
@@ -86,7 +92,7 @@ class ParameterLayout:
         n, N = self.n, self.N
         out["spacing"] = ca.reshape(out["spacing"], 1, N)
         out["jerk_weight"] = ca.reshape(out["jerk_weight"], n, N)
-        out["torque"] = ca.reshape(out["torque"], n + TORQUE_EXTRA, N * self.E)
+        out["torque"] = ca.reshape(out["torque"], torque_width(n), N * self.E)
         out["clearance"] = ca.reshape(out["clearance"], n + CLEARANCE_EXTRA, N * self.K)
         return out
 
@@ -213,7 +219,7 @@ def _constraints(Th, W, A, tau, par, N: int):
     bounds.extend([(-np.inf, 0.0, n * N), (0.0, np.inf, n * N)])
     E = par["torque"].shape[1] // N
     if E:
-        rows.append(_torque_rows(A, tau, par["torque"], N, E))
+        rows.append(_torque_rows(Th, W, A, tau, par["torque"], N, E))
         bounds.append((-np.inf, 0.0, N * E))
     K = par["clearance"].shape[1] // N
     if K:
@@ -224,16 +230,18 @@ def _constraints(Th, W, A, tau, par, N: int):
     return ca.vertcat(*rows), lbg, ubg
 
 
-def _torque_rows(A, tau, C, N: int, E: int):
-    """γᵀ a_k + β/τ² - cap (≤ 0), E rows per knot k = 1..N: one side of one joint's
-    torque, linearised at the reference [N m]; the velocity term β follows the duration
-    scale τ as along the reference's path (θ̇ = θ̄̇/τ)."""
+def _torque_rows(Th, W, A, tau, C, N: int, E: int):
+    """γᵀ a_k + Gᵀ w_k / τ + (Dᵀ θ_k + β) / τ² - cap (≤ 0), E rows per knot k = 1..N:
+    one side of one joint's torque [N m], expanded about the time-scaled reference
+    (module docstring)."""
     n = A.shape[0]
     out = []
     for k in range(N):
         for r in range(E):
             c = C[:, k * E + r]
-            out.append(ca.dot(c[:n], A[:, k + 1]) + c[n] / tau**2 - c[n + 1])
+            scaled = ca.dot(c[2 * n : 3 * n], Th[:, k + 1]) + c[3 * n]
+            velocity = ca.dot(c[n : 2 * n], W[:, k + 1])
+            out.append(ca.dot(c[:n], A[:, k + 1]) + velocity / tau + scaled / tau**2 - c[3 * n + 1])
     return ca.vertcat(*out)
 
 

@@ -153,6 +153,51 @@ def torque_terms(ffm: FreeFloatingModel, com: np.ndarray, theta, w) -> tuple:
     return A, c
 
 
+def torque_derivatives(ffm: FreeFloatingModel, com: np.ndarray, theta, w, a) -> tuple:
+    """The joint torques τ(θ, θ̇, θ̈) = Ā(θ) θ̈ + c(θ, θ̇) of :func:`torque_terms` and their
+    derivatives at samples θ, θ̇, θ̈ (K, n) [rad, rad/s, rad/s²].
+
+    From Pinocchio's RNEA derivatives of the whole free-flyer model at the state with the
+    base twist of zero momentum and the base acceleration of free fall, through the two
+    conditions that fix the base: the momentum ``M_b(q) v = 0`` (its derivative in q is
+    that of ``RNEA(q, 0, v) = M(q) v``, zero gravity) and the base rows of RNEA = 0. The
+    base translation that keeps the COM drops out (zero gravity: translation invariance).
+
+    Returns:
+        ``(Ā, c, ∂τ/∂θ, ∂τ/∂θ̇)``: (K, n, n) [N m s²/rad], (K, n) [N m], (K, n, n)
+        [N m/rad] at fixed θ̇, θ̈, and (K, n, n) [N m s/rad] (= ∂c/∂θ̇).
+    """
+    robot, model, data, idx = ffm.robot, ffm.model, ffm.data, ffm.idx_v
+    K, n = len(theta), robot.n
+    A, c = np.empty((K, n, n)), np.empty((K, n))
+    d_theta, d_w = np.empty((K, n, n)), np.empty((K, n, n))
+    v, ddq, zero = np.zeros(model.nv), np.zeros(model.nv), np.zeros(model.nv)
+    for k in range(K):
+        q = robot.configuration(theta[k], robot.base_position(theta[k], com))
+        M = ffm.mass_matrix(q)
+        base_inv = np.linalg.inv(M[:6, :6])
+        coupling = M[:6][:, idx]  # M_bθ
+        v[idx] = w[k]
+        v[:6] = -base_inv @ (coupling @ w[k])
+        b = pin.nonLinearEffects(model, data, q, v)
+        ddq[idx] = a[k]
+        ddq[:6] = -base_inv @ (coupling @ a[k] + b[:6])
+        A[k] = M[np.ix_(idx, idx)] - coupling.T @ base_inv @ coupling
+        c[k] = b[idx] - coupling.T @ (base_inv @ b[:6])
+        dq, dv, _ = (x.copy() for x in pin.computeRNEADerivatives(model, data, q, v, ddq))
+        dmomentum = pin.computeRNEADerivatives(model, data, q, zero, v)[0][:6][:, idx]
+        dv_base_dtheta = -base_inv @ dmomentum
+        dv_base_dw = -base_inv @ coupling
+        # X: the generalized forces' change with the base velocity following; the base
+        # acceleration then cancels its base rows, leaving the Schur complement
+        for out, X in (
+            (d_theta, dq[:, idx] + dv[:, :6] @ dv_base_dtheta),
+            (d_w, dv[:, idx] + dv[:, :6] @ dv_base_dw),
+        ):
+            out[k] = X[idx] - coupling.T @ (base_inv @ X[:6])
+    return A, c, d_theta, d_w
+
+
 def affine_torques(ffm: FreeFloatingModel, com: np.ndarray, theta, w, a) -> np.ndarray:
     """Joint torques τ_k = Ā(θ_k) θ̈_k + c(θ_k, θ̇_k) (K, n) [N m] of the free-floating robot
     with zero momentum along samples θ, θ̇, θ̈ (K, n) (:func:`torque_terms`)."""

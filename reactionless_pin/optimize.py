@@ -25,9 +25,9 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .collocation import CLEARANCE_EXTRA, TORQUE_EXTRA, MotionNLP
+from .collocation import CLEARANCE_EXTRA, MotionNLP, torque_width
 from .errors import InputError, SolverError, SteeringFailed
-from .freefloating import FreeFloatingModel, affine_torques, torque_terms
+from .freefloating import FreeFloatingModel, affine_torques, torque_derivatives
 from .knots import KnotState, defects, sample
 from .limits import Limits, urdf_effort
 from .refine import FineRefiner, fine_grid
@@ -498,28 +498,32 @@ EFFORT_BAND = 0.8
 
 
 def _torque_table(problem: _Problem, reference: _Motion) -> np.ndarray:
-    """Torque rows (N E, n + 2) [γ, β, cap] at the reference's knots 1..N.
+    """Torque rows (N E, 3n + 2) [γ, G, D, β, cap] at the reference's knots 1..N.
 
     Every joint whose torque came above :data:`EFFORT_BAND` of its limit in a motion of
-    this optimization (the initial one included) gets both rows
-    ``±(Ā_i(θ̄_k) a_k + c_i(θ̄_k, w̄_k)/τ²) ≤ keep τ_i`` at every knot, linearised at the
-    reference, so the set of rows only grows.
+    this optimization (the initial one included) gets both rows ``±τ_i ≤ keep τ_max,i``
+    at every knot, τ_i expanded to first order about the time-scaled reference
+    (:mod:`reactionless_pin.collocation`; :func:`~reactionless_pin.freefloating.
+    torque_derivatives`), so the set of rows only grows.
     """
     n, N = problem.robot.n, reference.spacing.size
     joints = sorted(problem.loaded)
     if not joints:
-        return np.zeros((0, n + TORQUE_EXTRA))
-    knots = reference.knots[1:]
-    A, c = torque_terms(problem.solvers.dynamics, problem.com, knots[:, :n], knots[:, n : 2 * n])
+        return np.zeros((0, torque_width(n)))
+    theta, w, a = _split(reference.knots[1:], n)
+    A, c, d_theta, d_w = torque_derivatives(problem.solvers.dynamics, problem.com, theta, w, a)
     E = 2 * len(joints)
-    table = np.zeros((N, E, n + TORQUE_EXTRA))
+    table = np.zeros((N, E, torque_width(n)))
     for r, i in enumerate(joints):
         cap = problem.torque_keep * problem.effort[i]
+        beta = -c[:, i] - np.einsum("kj,kj->k", d_theta[:, i], theta)
         for side, row in ((1.0, 2 * r), (-1.0, 2 * r + 1)):
             table[:, row, :n] = side * A[:, i]
-            table[:, row, n] = side * c[:, i]
-            table[:, row, n + 1] = cap
-    return table.reshape(N * E, n + TORQUE_EXTRA)
+            table[:, row, n : 2 * n] = side * d_w[:, i]
+            table[:, row, 2 * n : 3 * n] = side * d_theta[:, i]
+            table[:, row, 3 * n] = side * beta
+            table[:, row, 3 * n + 1] = cap
+    return table.reshape(N * E, torque_width(n))
 
 
 #: Fractions of a coarse segment at which the reference's clearance is linearised.

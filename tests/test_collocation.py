@@ -6,7 +6,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from reactionless_pin.collocation import CLEARANCE_EXTRA, TORQUE_EXTRA, MotionNLP
+from reactionless_pin.collocation import CLEARANCE_EXTRA, MotionNLP, torque_width
 from reactionless_pin.symbolic import SymbolicRobot
 
 
@@ -28,7 +28,7 @@ def problem(request):
         "jerk": rng.uniform(5, 10, n),
         "jerk_weight": rng.uniform(0.1, 1.0, (n, N)),
         "smoothness": [1e-3],
-        "torque": rng.normal(size=(N * E, n + TORQUE_EXTRA)),
+        "torque": rng.normal(size=(N * E, torque_width(n))),
         "clearance": rng.normal(size=(N * K, n + CLEARANCE_EXTRA)),
     }
     x = np.concatenate([[0.8], rng.normal(scale=0.5, size=nlp.nx - 1)])

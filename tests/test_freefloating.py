@@ -5,7 +5,13 @@ from __future__ import annotations
 import numpy as np
 
 from reactionless_pin.dynamics import joint_torques
-from reactionless_pin.freefloating import FreeFloatingModel, affine_torques, torque_terms
+from reactionless_pin.freefloating import (
+    FreeFloatingModel,
+    affine_torques,
+    torque_derivatives,
+    torque_terms,
+)
+from reactionless_pin.robot import SpaceRobot
 
 from .test_dynamics import smooth_trajectory
 
@@ -25,3 +31,30 @@ def test_the_inertia_map_is_symmetric_positive_definite(planar_robot):
     A, _ = torque_terms(FreeFloatingModel(planar_robot), np.zeros(3), theta[None], 0 * theta[None])
     np.testing.assert_allclose(A[0], A[0].T, atol=1e-12)
     assert np.linalg.eigvalsh(A[0]).min() > 0
+
+
+def test_torque_derivatives_are_the_finite_differences():
+    """∂τ/∂θ and ∂τ/∂θ̇ from RNEA derivatives agree with central differences of τ on random
+    states (away from the rest state, with a COM off the origin)."""
+    robot = SpaceRobot.from_urdf("spatial_dual_arm")
+    ffm, n = FreeFloatingModel(robot), robot.n
+    rng = np.random.default_rng(3)
+    theta, w, a = (rng.normal(scale=s, size=(3, n)) for s in (0.5, 0.5, 1.0))
+    com = np.array([0.1, -0.2, 0.05])
+    A, c, d_theta, d_w = torque_derivatives(ffm, com, theta, w, a)
+    A0, c0 = torque_terms(ffm, com, theta, w)
+    np.testing.assert_allclose(A, A0, atol=1e-12 * np.abs(A0).max())
+    np.testing.assert_allclose(c, c0, atol=1e-12 * np.abs(c0).max())
+    eps = 1e-6
+    for j in range(n):
+        e = np.zeros(n)
+        e[j] = eps
+        fd_theta = affine_torques(ffm, com, theta + e, w, a) - affine_torques(
+            ffm, com, theta - e, w, a
+        )
+        fd_w = affine_torques(ffm, com, theta, w + e, a) - affine_torques(ffm, com, theta, w - e, a)
+        # central differences: truncation O(eps²) and round-off 1e-16 |τ| / eps ≈ 1e-10 |τ|
+        np.testing.assert_allclose(
+            d_theta[:, :, j], fd_theta / (2 * eps), atol=1e-7 * np.abs(d_theta).max()
+        )
+        np.testing.assert_allclose(d_w[:, :, j], fd_w / (2 * eps), atol=1e-7 * np.abs(d_w).max())
