@@ -89,7 +89,7 @@ class OptimizeSettings:
     margin: float = 0.03
     smoothness: float = 1e-3
     rounds: int = 12
-    trust_radius: float = 0.25
+    trust_radius: float = 0.5
     clearance_band: float = 0.05
     clearance_safety: float = 0.002
     rows_per_segment: int = 4
@@ -218,7 +218,7 @@ class _Problem:
     clearance_rows: bool = False
     clearance_safety: float = 0.0
     clearance_band: float = 0.0
-    trust: float = 0.25
+    trust: float = 0.5
     loaded: set = field(default_factory=set)
     iterations: int = 0
     rounds: int = 0
