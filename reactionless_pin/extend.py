@@ -56,6 +56,13 @@ __all__ = ["Edge", "ExtendSettings", "Extender", "KnotState", "QPStats"]
 #: left unconverged makes the exact projection push the knot past the tightened
 #: limits.
 _RELINEARISATIONS = 12
+#: The passes stop when the acceleration changes by less than this, relative to
+#: 1 + |x|∞. A pass changes the knot reached by h²/6 |Δx| and so the velocity residual
+#: left to the exact projection by O(h² |∂R| |w| |Δx|); the projection then moves the
+#: acceleration by (h/3)|∂R||w|/σ_min(R) |Δx| (about 1e-3 |Δx| where R is well
+#: conditioned), far inside the 1e-6 bound tightening (the untightened limits are
+#: checked after the projection; a knot outside them is unresolved).
+_FIXED_POINT = 1e-9
 #: Verification of a QP point: box violation allowed before clipping, and the
 #: equality residual relative to 1 + |b|∞ (rows of unit norm) [rad/s²].
 _BOX_TOL = 1e-9
@@ -343,11 +350,11 @@ class Extender:
         torque = self._torque_rows(step, x)
         # R is evaluated at the knot the solution reaches, which depends on the
         # solution only through h²/6 x: a fixed point that contracts by ~h²|∂R|
-        # per pass, so a few warm-started passes reach round-off.
+        # per pass, so a few warm-started passes reach the test of _FIXED_POINT.
         for _ in range(_RELINEARISATIONS):
             R = self.robot.reaction_matrix(step.position(x))
             x_new = self._solve(R, step.w, w_req, lo, hi, torque)
-            converged = np.abs(x_new - x).max() <= 1e-12 * (1.0 + np.abs(x).max())
+            converged = np.abs(x_new - x).max() <= _FIXED_POINT * (1.0 + np.abs(x).max())
             x = x_new
             if converged:
                 break
