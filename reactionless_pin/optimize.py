@@ -26,13 +26,13 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .collocation import CLEARANCE_EXTRA, MotionNLP, torque_width
-from .errors import InputError, SolverError, SteeringFailed
+from .errors import InputError, SolverError
 from .freefloating import FreeFloatingModel, affine_torques, torque_derivatives
 from .knots import KnotState, defects, sample
 from .limits import Limits, urdf_effort
 from .refine import FineRefiner, fine_grid
 from .robot import SpaceRobot
-from .steer import SteeringSolvers, initial_motion, polish
+from .steer import SteeringSolvers, initial_motion
 from .symbolic import SymbolicRobot
 
 #: Largest sample spacing of the result [s] (the trajectory file's).
@@ -79,8 +79,6 @@ class OptimizeSettings:
             this fraction from the round before.
         jerk_margin: Relative tightening of the jerk limit on the coarse grid: the
             refinement's correction of the jerk does not shrink with the coarse spacing.
-        polish_slack: Duration stretches tried, in order, when the refined motion leaves
-            a limit and is polished on the fine grid (:func:`reactionless_pin.steer.polish`).
     """
 
     spacing: float = 0.08
@@ -95,7 +93,6 @@ class OptimizeSettings:
     rows_per_segment: int = 4
     settle: float = 0.01
     jerk_margin: float = 0.1
-    polish_slack: tuple[float, ...] = (1.0, 1.03, 1.1)
 
     def validate(self) -> None:
         """Raise :class:`InputError` for settings out of range."""
@@ -590,17 +587,19 @@ def _refine_and_check(problem: _Problem, candidate: _Motion) -> MotionResult:
     """The candidate on the fine grid, exact and checked; raises _Retry or OptimizationFailed.
 
     The coarse knots are subdivided and refined (:mod:`reactionless_pin.refine`); if the
-    refined motion leaves a rate limit, it is polished on a uniform fine grid instead,
-    but only once it keeps its clearance and torques (polishing costs seconds and moves
-    the motion little). Clearance is checked before torques: a motion that breaks a
-    torque limit becomes the next round's reference, so it must be collision-free.
+    refined motion leaves a rate limit, the coarse limits are tightened by the excess and
+    the round is solved again, from this motion when it keeps its position limits and
+    clearance. (Polishing such a motion on the fine grid instead, an IPOPT solve of
+    hundreds of knots, cost 1-16 s a time and could break the torques again; a round costs
+    0.2-2 s.) Clearance is checked before torques: a motion that breaks a torque limit
+    becomes the next round's reference, so it must be collision-free.
     """
     robot, n = problem.robot, problem.robot.n
     t, fine, spacing, _ = fine_grid(candidate.knots, candidate.T * candidate.spacing, FINE_SPACING)
     residual = problem.solvers.refiner.refine(fine, spacing, problem.limits)
     theta, w, a = _split(fine, n)
     excess = _rate_excess(problem.limits, theta, w, a, spacing) if residual <= 1e-9 else None
-    if excess is None or max(excess.values()) > POLISH_EXCESS:
+    if excess is None or max(excess.values()) > 1.0:
         _tighten(problem, excess)
         worst = "refinement" if excess is None else max(excess, key=excess.get)
         # a motion over its rate limits but inside its position limits and clear is a
@@ -612,14 +611,8 @@ def _refine_and_check(problem: _Problem, candidate: _Motion) -> MotionResult:
         raise _Retry(f"the refined motion leaves the {worst} limit", candidate if closer else None)
     _check_clearance(problem, theta, w, a, spacing)
     effort_ratio = _check_effort(problem, theta, w, a, candidate)
-    if max(excess.values()) <= 1.0:
-        for j in range(1, len(theta) - 1):
-            w[j] = robot.project(theta[j], w[j])
-    else:
-        t, theta, w, a = _polished(problem, t, fine)
-        spacing = np.diff(t)
-        _check_clearance(problem, theta, w, a, spacing)
-        effort_ratio = _check_effort(problem, theta, w, a, candidate)
+    for j in range(1, len(theta) - 1):
+        w[j] = robot.project(theta[j], w[j])
     e_theta, e_w = defects(theta, w, a, spacing[:, None])
     return MotionResult(
         t=t,
@@ -635,12 +628,6 @@ def _refine_and_check(problem: _Problem, candidate: _Motion) -> MotionResult:
         reactionless_residual=_reactionless_residual(robot, theta, w),
         effort_ratio=effort_ratio,
     )
-
-
-#: Largest excess over a rate limit (ratio) that polishing on the fine grid repairs;
-#: above it the round is solved again with tighter coarse limits (polishing a motion far
-#: outside its limits is a fine-grid IPOPT solve that costs more than many rounds).
-POLISH_EXCESS = 1.2
 
 
 def _rate_excess(limits: Limits, theta, w, a, spacing) -> dict[str, float]:
@@ -662,36 +649,6 @@ def _tighten(problem: _Problem, excess: dict[str, float] | None) -> None:
         rates = max(excess["velocity"], excess["acceleration"], 1.0)
         problem.margin = min(1.0 - (1.0 - problem.margin) / rates, 0.5)
         problem.jerk_keep /= max(excess["jerk"], 1.0)
-
-
-def _polished(problem: _Problem, t: np.ndarray, fine: np.ndarray):
-    """The motion (t, θ, w, a) polished on a uniform grid ≤ :data:`FINE_SPACING`, its
-    duration stretched by the first slack of the settings that works."""
-    n, T = problem.robot.n, float(t[-1])
-    failure = None
-    for slack in problem.settings.polish_slack:
-        N = math.ceil(T * slack / FINE_SPACING - 1e-9)
-        h = T * slack / N
-        theta, w, a = sample(t, *_split(fine, n), np.linspace(0, T, N + 1))
-        guess = np.hstack([theta, w / slack, a / slack**2])
-        guess[0, n:] = 0.0
-        guess[-1, :n], guess[-1, n : 2 * n] = problem.theta_end, problem.w_end
-        try:
-            result = polish(
-                problem.robot,
-                problem.limits,
-                guess,
-                h,
-                deadline=problem.deadline,
-                solvers=problem.solvers.steering,
-            )
-        except SteeringFailed as exc:
-            failure = exc
-            if "deadline" in exc.status:
-                break
-            continue
-        return h * np.arange(result.n_knots), result.theta, result.w, result.a
-    raise OptimizationFailed(f"the refined motion leaves a limit and polishing failed: {failure}")
 
 
 def _check_effort(problem: _Problem, theta, w, a, candidate) -> float:

@@ -113,9 +113,8 @@ class SteeringCollided(SteeringFailed):
     """A motion that passed every check but the collision check.
 
     Raised by :func:`steer` when a horizon's motion collided and no horizon gave a
-    verified one (it carries the first, shortest, colliding motion), and by
-    :func:`polish`; a caller can repair the motion, e.g. by the whole-motion
-    optimization with clearance rows.
+    verified one (it carries the first, shortest, colliding motion); a caller can
+    repair the motion, e.g. by the whole-motion optimization with clearance rows.
 
     Attributes:
         motion: The colliding motion (exact, reactionless, within the rate limits).
@@ -733,52 +732,6 @@ def steer(
     stop = float("inf") if deadline is None else float(deadline)
     target = np.asarray(target, dtype=float)
     return _Steering(robot, limits, state, target, settings, solvers, collision, stop).solve()
-
-
-def polish(
-    robot: SpaceRobot,
-    limits: Limits,
-    knots: np.ndarray,
-    h: float,
-    *,
-    collision: Validity | None = None,
-    deadline: float | None = None,
-    solvers: SteeringSolvers | None = None,
-) -> SteerResult:
-    """A nearly feasible motion made exact on its own grid, both ends kept.
-
-    IPOPT solves the NLP of :func:`steer` (knot model, R w = 0 at every knot, every
-    limit; min jerk²) on the grid of ``knots`` starting from them, then the result is
-    refined, projected and checked as every steering result is.
-
-    Args:
-        robot: The robot.
-        limits: Acceleration, jerk, velocity and position limits (eq. 9-10).
-        knots: Forward-time knots (N+1, 3n) [θ; w; a] of spacing h: ``knots[0]`` at rest
-            (the start) and ``knots[-1]`` the state to end in, both kept exactly.
-        h: Knot spacing [s].
-        collision: Collision check of the result's positions (k, n), as for :func:`steer`.
-        deadline: Wall-clock bound, a :func:`time.perf_counter` value [s].
-        solvers: Built solvers of ``robot`` (None builds new ones).
-
-    Returns:
-        The exact motion.
-
-    Raises:
-        SteeringFailed: IPOPT found no nearly feasible point, or a check failed.
-    """
-    n = robot.n
-    solvers = solvers or SteeringSolvers(robot)
-    end = KnotState(knots[-1, :n], knots[-1, n : 2 * n], knots[-1, 2 * n :])
-    settings = SteerSettings(h=h, coarse=False, reverse_time=False)
-    stop = float("inf") if deadline is None else float(deadline)
-    problem = _Steering(robot, limits, end, knots[0, :n], settings, solvers, collision, stop)
-    problem.t0, problem.built0 = time.perf_counter(), solvers.build_time
-    N = knots.shape[0] - 1
-    packed, status, iterations, violation = problem._ipopt(N, h, knots, problem.bounds, "")
-    if status not in _SUCCESS and not violation <= REFINABLE:
-        raise SteeringFailed(violation, f"polish: {status}")
-    return problem._finish(packed, status, iterations)
 
 
 class _Steering:
