@@ -28,7 +28,8 @@ of its displacement d = θ - θ_s (the part in the row space of R(θ_s), which o
 loops reach), plus ALLOWED_WEIGHT times the allowed part, which descent and
 steering cover easily (:class:`_Connector`). Steering is rationed
 (an attempt costs seconds), by counts so that plans stay reproducible: the first
-attempt when a descent first stalls (or after ``connect_every`` extensions), then
+attempt when a descent first stalls or the best score stops improving (or after
+``connect_every`` extensions), then
 one every ``connect_every`` extensions, an interval that grows by the factor
 :data:`BACKOFF` with every failure; each from the best-scoring untried node that
 lies away from the failed attempts, or at once (a descent stalled) from a node
@@ -99,6 +100,15 @@ IMPROVEMENT = 0.7
 BACKOFF = 1.5
 #: Factor on the wall-time cap of a steering attempt after an attempt that reached it.
 CAP_GROWTH = 2.0
+#: The best connection score has reached a plateau when it has not improved by the
+#: fraction PLATEAU_GAIN over PLATEAU extensions: that counts as a stalled descent (the
+#: descent's exponential tail and the exploration around it no longer bring a node
+#: that steering would find easier).
+PLATEAU = 20
+PLATEAU_GAIN = 0.05
+#: ... when that score is at most this [rad]: a loop of radius ~1 rad needs a horizon of
+#: ~11 s (notes/search.md); from a larger one an attempt mostly runs into its cap.
+PLATEAU_RADIUS = 1.0
 #: Closest nodes steered from once every descent has stalled (goal_bias = 1).
 _STALLED_TRIES = 5
 
@@ -357,10 +367,12 @@ class _Connector:
         self.start, self.settings = start, settings
         #: failed attempts: (θ [rad], exclusion radius [rad], score [rad])
         self.failed: list[tuple[np.ndarray, float, float]] = []
-        # iteration of the last attempt: the first waits for a stalled descent or
-        # connect_every extensions (a node straight from the capture state is
-        # rarely worth seconds of steering)
+        # iteration of the last attempt: the first waits for a stalled descent, a
+        # plateau of the best score or connect_every extensions (a node straight from
+        # the capture state is rarely worth seconds of steering)
         self.last = 0
+        # the best score so far and the iteration at which it last improved by PLATEAU_GAIN
+        self.best, self.improved = np.inf, 0
 
     def score(self, theta: np.ndarray) -> float:
         """Connection score [rad] of a node at θ (class docstring)."""
@@ -378,16 +390,22 @@ class _Connector:
         """The node to steer from now, or None (rationed, or no eligible node).
 
         An attempt is due every :meth:`interval` extensions, and when a descent
-        stalls if no attempt failed yet. Eligible: not tried, score ≤
+        stalls or the best score has reached a plateau (:data:`PLATEAU`) if no attempt
+        failed yet. Eligible: not tried, score ≤
         connect_radius, and away from every failed attempt (DIVERSITY). A node
         that improves the best failed score by the factor IMPROVEMENT is
         eligible anyway, and is tried at once when a descent stalls. Chosen: the
         best score.
         """
+        scores = tree.score[: tree.size]
+        best = float(scores.min())
+        if best < (1.0 - PLATEAU_GAIN) * self.best:
+            self.best, self.improved = best, iteration
+        plateau = iteration - self.improved >= PLATEAU and self.best <= PLATEAU_RADIUS
+        stalled = stalled or plateau
         due = iteration - self.last >= self.interval()
         if not (due or stalled):
             return None
-        scores = tree.score[: tree.size]
         ok = ~tree.tried[: tree.size] & (scores <= self.settings.connect_radius)
         if self.failed:
             better = scores < IMPROVEMENT * min(score for _, _, score in self.failed)

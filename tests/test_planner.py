@@ -401,6 +401,28 @@ def test_connection_score_separates_allowed_and_forbidden_displacements(planar_r
     assert small > 10 * np.linalg.norm(1e-3 * forbidden)
 
 
+def test_a_plateau_of_the_best_score_triggers_the_first_attempt(planar_robot):
+    """The first steering attempt comes when the best score has not improved by
+    PLATEAU_GAIN for PLATEAU extensions, long before connect_every, but only from a score
+    within PLATEAU_RADIUS (a wider loop mostly runs into its cap)."""
+    from reactionless_pin.extend import KnotState
+    from reactionless_pin.planner import PLATEAU, PLATEAU_RADIUS, _Connector, _Tree
+    from reactionless_pin.symbolic import SymbolicRobot
+
+    settings = PlannerSettings()
+    assert settings.connect_every > 2 * PLATEAU
+    n = planar_robot.n
+    for score, fires in ((0.5 * PLATEAU_RADIUS, True), (2.0 * PLATEAU_RADIUS, False)):
+        connector = _Connector(planar_robot, TABLE1_START, settings, SymbolicRobot(planar_robot))
+        tree = _Tree(KnotState(TABLE1_CAPTURE, np.zeros(n), np.zeros(n)), score)
+        chosen = [connector.choose(tree, i, stalled=False) for i in range(1, 2 * PLATEAU)]
+        if fires:
+            # the best score was set at iteration 1: the plateau is complete PLATEAU later
+            assert chosen.index(0) == PLATEAU and chosen.count(0) == 1
+        else:
+            assert chosen == [None] * len(chosen)
+
+
 def test_the_tree_starts_with_the_departure_acceleration(
     search_plan, planar_robot, planar_limits, capture
 ):
