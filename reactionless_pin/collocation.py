@@ -233,16 +233,14 @@ def _constraints(Th, W, A, tau, par, N: int):
 def _torque_rows(Th, W, A, tau, C, N: int, E: int):
     """γᵀ a_k + Gᵀ w_k / τ + (Dᵀ θ_k + β) / τ² - cap (≤ 0), E rows per knot k = 1..N:
     one side of one joint's torque [N m], expanded about the time-scaled reference
-    (module docstring)."""
+    (module docstring). Built column-wise (one expression per coefficient block) rather
+    than row by row, which made the NLP's construction slow for many rows."""
     n = A.shape[0]
-    out = []
-    for k in range(N):
-        for r in range(E):
-            c = C[:, k * E + r]
-            scaled = ca.dot(c[2 * n : 3 * n], Th[:, k + 1]) + c[3 * n]
-            velocity = ca.dot(c[n : 2 * n], W[:, k + 1])
-            out.append(ca.dot(c[:n], A[:, k + 1]) + velocity / tau + scaled / tau**2 - c[3 * n + 1])
-    return ca.vertcat(*out)
+    knot = [k + 1 for k in range(N) for _ in range(E)]  # the knot of each row
+    acceleration = ca.sum1(C[:n, :] * A[:, knot])
+    velocity = ca.sum1(C[n : 2 * n, :] * W[:, knot])
+    scaled = ca.sum1(C[2 * n : 3 * n, :] * Th[:, knot]) + C[3 * n, :]
+    return ca.vec(acceleration + velocity / tau + scaled / tau**2 - C[3 * n + 1, :])
 
 
 def _clearance_rows(Th, W, A, tau, C, N: int, K: int):
