@@ -83,7 +83,7 @@ class OptimizeSettings:
 
     spacing: float = 0.08
     min_segments: int = 20
-    max_segments: int = 60
+    max_segments: int = 40
     margin: float = 0.03
     smoothness: float = 1e-3
     rounds: int = 12
