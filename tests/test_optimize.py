@@ -208,3 +208,55 @@ def test_a_motion_over_its_rate_limits_but_clear_is_the_next_reference(
     with pytest.raises(optimize._Retry, match="jerk") as info:
         optimize._refine_and_check(problem, candidate)
     assert info.value.next_reference is None
+
+
+def test_torque_rows_are_the_first_order_expansion_of_the_torques(
+    planar_robot, planar_limits, table1, table1_motion
+):
+    """On the reference time-scaled by τ (θ̄, θ̄̇/τ, θ̄̈/τ²) a row equals the exact torque
+    τ̄/τ² less the cap; off it (a change δ of the path) the row's error is second order:
+    halving δ quarters it."""
+    import casadi as ca
+
+    from reactionless_pin import collocation, optimize
+    from reactionless_pin.freefloating import affine_torques
+
+    capture, solvers, _ = table1
+    m = table1_motion
+    reference = optimize._initial_motion((m.t, m.theta, m.w, m.a), optimize.OptimizeSettings())
+    problem = _problem_for(planar_robot, planar_limits, capture, solvers)
+    problem.effort = np.full(planar_robot.n, 50.0)
+    problem.loaded = set(range(planar_robot.n))
+    table = optimize._torque_table(problem, reference)
+    N, n = reference.spacing.size, planar_robot.n
+    E = table.shape[0] // N
+    caps = table[:, -1]
+
+    def rows(knots, tau):
+        Th, W, A = (ca.DM(knots[:, i * n : (i + 1) * n].T) for i in range(3))
+        return np.asarray(collocation._torque_rows(Th, W, A, tau, ca.DM(table.T), N, E)).ravel()
+
+    def exact(knots):
+        tau = affine_torques(
+            solvers.dynamics, capture.com, knots[1:, :n], knots[1:, n : 2 * n], knots[1:, 2 * n :]
+        )
+        # rows per knot: joint i's + side, then its - side, for the joints in order
+        return np.stack([tau, -tau], axis=2).reshape(N * E)
+
+    def scaled(tau):
+        knots = reference.knots.copy()
+        knots[:, n : 2 * n] /= tau
+        knots[:, 2 * n :] /= tau**2
+        return knots
+
+    for tau in (1.0, 0.7):
+        # two evaluation orders of the same sums: round-off of |τ| ≲ 100 N m
+        np.testing.assert_allclose(rows(scaled(tau), tau) + caps, exact(scaled(tau)), atol=1e-9)
+    rng = np.random.default_rng(2)
+    delta = rng.normal(size=reference.knots.shape) * np.repeat([0.02, 0.05, 0.2], n)
+    errors = []
+    for step in (1.0, 0.5):
+        moved = scaled(0.8) + step * delta
+        errors.append(np.abs(rows(moved, 0.8) + caps - exact(moved)).max())
+    # second order: halving the change quarters the error (0.3: room for third order)
+    assert errors[1] < 0.3 * errors[0]
