@@ -91,7 +91,7 @@ class OptimizeSettings:
     clearance_band: float = 0.05
     clearance_safety: float = 0.002
     rows_per_segment: int = 4
-    settle: float = 0.03
+    settle: float = 0.01
     jerk_margin: float = 0.1
 
     def validate(self) -> None:
