@@ -57,12 +57,12 @@ __all__ = ["Edge", "ExtendSettings", "Extender", "KnotState", "QPStats"]
 #: limits.
 _RELINEARISATIONS = 12
 #: The passes stop when the acceleration changes by less than this, relative to
-#: 1 + |x|∞. A pass changes the knot reached by h²/6 |Δx| and so the velocity residual
-#: left to the exact projection by O(h² |∂R| |w| |Δx|); the projection then moves the
-#: acceleration by (h/3)|∂R||w|/σ_min(R) |Δx| (about 1e-3 |Δx| where R is well
-#: conditioned), far inside the 1e-6 bound tightening (the untightened limits are
-#: checked after the projection; a knot outside them is unresolved).
-_FIXED_POINT = 1e-9
+#: 1 + |x|∞: round-off. A looser test (1e-9, which the exact projection after the passes
+#: would tolerate: it saved 20 % of the passes) made plans differ between runs: ProxQP's
+#: point varies in its last bits from run to run, and near the threshold that flips the
+#: number of passes, which leaves a difference of ~1e-14 rad in the knot that steering
+#: later amplified (a 4.55 s against a 2.9 s connection on a generated problem).
+_FIXED_POINT = 1e-12
 #: Verification of a QP point: box violation allowed before clipping, and the
 #: equality residual relative to 1 + |b|∞ (rows of unit norm) [rad/s²].
 _BOX_TOL = 1e-9
