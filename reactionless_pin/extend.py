@@ -89,6 +89,9 @@ class QPStats:
             (crossing bounds, or a verified Farkas certificate).
         unresolved: Steps with neither a verified point nor a proof (including
             an exact null-space projection that left a limit).
+        inexact: Verified ProxQP points used as they are, because the active-set
+            solve from them did not settle (these steps may differ in their last
+            bits between runs).
     """
 
     solves: int = 0
@@ -96,6 +99,7 @@ class QPStats:
     fallbacks: int = 0
     proven_infeasible: int = 0
     unresolved: int = 0
+    inexact: int = 0
 
 
 class _NoStep(Exception):
@@ -237,13 +241,13 @@ class Extender:
         # space of R) and without one (feasible boxes a few jerk steps wide;
         # re-initialising and solving again did not help).
         if self._admissible(x, A, b, tol, lo, hi, torque):
-            if torque[1] is not None:
-                # ProxQP's point with inequality rows is not bit-reproducible for the same
-                # inputs (its last bits vary between runs); the solution on its active
-                # set, computed here, is a function of the inputs and that set alone
-                exact = _on_active_set(x, g, A, b, lo, hi, torque, self._effort)
-                if self._admissible(exact, A, b, tol, lo, hi, torque):
-                    return np.clip(exact, lo, hi)
+            # ProxQP's point is not bit-reproducible for the same inputs (its last bits
+            # vary between runs); the minimiser found from its active set is a function
+            # of the inputs alone
+            exact = _on_active_set(x, g, A, b, lo, hi, torque, self._effort)
+            if exact is not None and self._admissible(exact, A, b, tol, lo, hi, torque):
+                return np.clip(exact, lo, hi)
+            self.stats.inexact += 1
             return np.clip(x, lo, hi)
         self.stats.rejected += 1
         # the warm start and the preconditioner of a failed solve are worth nothing
@@ -409,32 +413,101 @@ class Extender:
         return edge
 
 
-#: A constraint counts as active at a QP point within this share of its scale.
-_ACTIVE = 1e-9
+#: A constraint starts in the active set when its slack at ProxQP's point is within this
+#: share of its scale: ProxQP meets its active bounds only to ~1e-9 (a tighter test missed
+#: them, and the solution on the missed set broke the box by up to 1.3 rad/s²).
+_ACTIVE = 1e-6
+#: Multipliers of the wrong sign within this share of 1 + |y + g|∞ count as zero [rad/s²].
+_MULTIPLIER_TOL = 1e-9
 
 
-def _on_active_set(x, g, A, b, lo, hi, torque, effort) -> np.ndarray:
-    """min ½|y|² + gᵀy subject to the constraints active at x held as equalities: A y = b,
-    the box bounds x sits on, and the torque rows C y = l or u that x meets [rad/s²].
+def _on_active_set(x, g, A, b, lo, hi, torque, effort) -> np.ndarray | None:
+    """The minimiser of ½|y|² + gᵀy subject to A y = b, lo ≤ y ≤ hi and the torque rows
+    l ≤ C y ≤ u [rad/s²], found by changing the active set one constraint at a time
+    (add the most violated, drop one whose multiplier has the wrong sign), starting
+    from the constraints that ProxQP's point x meets.
 
-    The KKT system of the free components is solved by least squares (rank-deficient
-    active sets included), so the result depends on the inputs and the active set only.
+    ProxQP's point varies in its last bits between runs of the same inputs; the
+    minimiser of this strictly convex QP does not, and each active set's equality
+    problem is solved here by least squares (rank-deficient sets included), so the
+    result is a function of the inputs alone.
+
+    Returns:
+        The minimiser, or None if the active set did not settle within its budget.
     """
     C, l, u = torque
-    at_lo = x - lo <= _ACTIVE * (1.0 + np.abs(lo))
-    at_hi = hi - x <= _ACTIVE * (1.0 + np.abs(hi))
-    fixed = at_lo | at_hi
-    y = np.where(at_lo, lo, np.where(at_hi, hi, 0.0))
+    if l is None:
+        C, l, u, effort = np.zeros((0, x.size)), np.zeros(0), np.zeros(0), np.ones(0)
     tau = C @ x
-    low, up = tau - l <= _ACTIVE * effort, u - tau <= _ACTIVE * effort
-    M = np.vstack([A, C[low], C[up]])
-    r = np.concatenate([b, l[low], u[up]]) - M[:, fixed] @ y[fixed]
-    free = ~fixed
-    Mf = M[:, free]
-    # y_f = -g_f + Mfᵀ λ with Mf y_f = r
-    lam = np.linalg.lstsq(Mf @ Mf.T, r + Mf @ g[free], rcond=None)[0]
-    y[free] = -g[free] + Mf.T @ lam
-    return y
+    state = _ActiveSet(
+        at_lo=x - lo <= _ACTIVE * (1.0 + np.abs(lo)),
+        at_hi=(hi - x <= _ACTIVE * (1.0 + np.abs(hi))) & (x - lo > _ACTIVE * (1.0 + np.abs(lo))),
+        low=tau - l <= _ACTIVE * effort,
+        up=(u - tau <= _ACTIVE * effort) & (tau - l > _ACTIVE * effort),
+    )
+    for _ in range(2 * (x.size + C.shape[0]) + 1):
+        y, mu, nu = state.solve(g, A, b, lo, hi, C, l, u)
+        if not state.change(y, mu, nu, g, lo, hi, C, l, u, effort):
+            return y
+    return None
+
+
+@dataclass
+class _ActiveSet:
+    """Which bounds (lower, upper) and torque rows (low, up) are held as equalities."""
+
+    at_lo: np.ndarray
+    at_hi: np.ndarray
+    low: np.ndarray
+    up: np.ndarray
+
+    def solve(self, g, A, b, lo, hi, C, l, u):
+        """(y, box multipliers μ, row multipliers ν) of the equality-constrained problem;
+        μ ≥ 0 and ν ≥ 0 at a minimiser (the sign of each bound's side folded in)."""
+        fixed = self.at_lo | self.at_hi
+        y = np.where(self.at_lo, lo, np.where(self.at_hi, hi, 0.0))
+        M = np.vstack([A, C[self.low], C[self.up]])
+        r = np.concatenate([b, l[self.low], u[self.up]]) - M[:, fixed] @ y[fixed]
+        free = ~fixed
+        Mf = M[:, free]
+        # y_f = -g_f + Mfᵀ λ with Mf y_f = r
+        lam = np.linalg.lstsq(Mf @ Mf.T, r + Mf @ g[free], rcond=None)[0]
+        y[free] = -g[free] + Mf.T @ lam
+        gradient = y + g - M.T @ lam  # what the bound multipliers must balance
+        mu = np.where(self.at_lo, gradient, np.where(self.at_hi, -gradient, 0.0))
+        rows = lam[A.shape[0] :]
+        k = int(self.low.sum())
+        nu = np.zeros(C.shape[0])
+        norms = np.linalg.norm(C, axis=1)
+        nu[self.low] = rows[:k] * norms[self.low]
+        nu[self.up] = -rows[k:] * norms[self.up]
+        return y, mu, nu
+
+    def change(self, y, mu, nu, g, lo, hi, C, l, u, effort) -> bool:
+        """Add the most violated constraint, else drop the held one whose multiplier has
+        the wrong sign; False when y is the minimiser (nothing to change)."""
+        fixed, tau = self.at_lo | self.at_hi, C @ y
+        held = self.low | self.up
+        violation = (
+            np.where(fixed, 0.0, (lo - y) / (1.0 + np.abs(lo))),
+            np.where(fixed, 0.0, (y - hi) / (1.0 + np.abs(hi))),
+            np.where(held, 0.0, (l - tau) / effort),
+            np.where(held, 0.0, (tau - u) / effort),
+        )
+        side = int(np.argmax([v.max(initial=-np.inf) for v in violation]))
+        index = int(np.argmax(violation[side]))
+        if violation[side][index] > _BOX_TOL:
+            (self.at_lo, self.at_hi, self.low, self.up)[side][index] = True
+            return True
+        wrong = np.concatenate([mu, nu])
+        least = int(np.argmin(wrong))
+        if wrong[least] < -_MULTIPLIER_TOL * (1.0 + np.abs(y + g).max()):
+            if least < y.size:
+                self.at_lo[least] = self.at_hi[least] = False
+            else:
+                self.low[least - y.size] = self.up[least - y.size] = False
+            return True
+        return False
 
 
 def _tolerance(b: np.ndarray) -> float:

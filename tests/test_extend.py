@@ -221,3 +221,47 @@ def test_steps_with_torque_rows_are_bit_reproducible(planar_robot, planar_limits
         knots = run(ext, rest_at(TABLE1_CAPTURE), TABLE1_START, 20)
         edges.add(np.array([k.a for k in knots]).tobytes())
     assert len(edges) == 1
+
+
+def _random_qp(seed: int, n: int = 7, m: int = 3):
+    """min ½|y|² + gᵀy s.t. A y = b (unit rows), |y| ≤ 1, |C y| ≤ 2: a strong linear term
+    puts several bounds and rows on their limits."""
+    rng = np.random.default_rng(seed)
+    A = rng.standard_normal((m, n))
+    A /= np.linalg.norm(A, axis=1, keepdims=True)
+    b = A @ rng.uniform(-0.3, 0.3, n)
+    C = rng.standard_normal((n, n))
+    g = 3.0 * rng.standard_normal(n)
+    return g, A, b, -np.ones(n), np.ones(n), (C, -2.0 * np.ones(n), 2.0 * np.ones(n))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_active_set_solve_gives_the_minimiser_bit_for_bit_from_noisy_points(seed):
+    """ProxQP meets its active bounds only to ~1e-9 and its last bits vary between runs:
+    from any such point the step's QP answer must be the same minimiser, to the bit."""
+    from reactionless_pin.extend import _on_active_set, _qp
+
+    g, A, b, lo, hi, torque = _random_qp(seed)
+    n, effort = g.size, 2.0 * np.ones(g.size)
+    qp = _qp(n, A.shape[0], n)
+    qp.init(np.eye(n), g, A, b, *torque, lo, hi)
+    qp.solve()
+    reference = qp.results.x.copy()  # ProxQP at 1e-12: the minimiser to ~1e-9
+    tau = torque[0] @ reference
+    active = np.sum(np.isclose(np.abs(reference), 1.0, atol=1e-8)) + np.sum(
+        np.isclose(np.abs(tau), 2.0, atol=1e-8)
+    )
+    assert active >= 1, "the instance has no active inequality: it would test nothing"
+    answers = set()
+    rng = np.random.default_rng(100 + seed)
+    for scale in (0.0, 1e-12, 1e-9, 1.5e-9, 1e-8, 1e-7):
+        # a point off the minimiser by `scale`, bounds with slack of that order
+        noisy = np.clip(reference + scale * rng.uniform(-1, 1, n), lo, hi)
+        y = _on_active_set(noisy, g, A, b, lo, hi, torque, effort)
+        assert y is not None
+        answers.add(y.tobytes())
+        np.testing.assert_allclose(y, reference, atol=1e-8)
+        np.testing.assert_allclose(A @ y, b, atol=1e-12)
+        assert np.all(y >= lo - 1e-12) and np.all(y <= hi + 1e-12)
+        assert np.all(np.abs(torque[0] @ y) <= 2.0 + 1e-9)
+    assert len(answers) == 1, "the answer depends on the last bits of the starting point"
