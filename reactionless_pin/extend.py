@@ -57,12 +57,12 @@ __all__ = ["Edge", "ExtendSettings", "Extender", "KnotState", "QPStats"]
 #: limits.
 _RELINEARISATIONS = 12
 #: The passes stop when the acceleration changes by less than this, relative to
-#: 1 + |x|∞: round-off. A looser test (1e-9, which the exact projection after the passes
-#: would tolerate: it saved 20 % of the passes) made plans differ between runs: ProxQP's
-#: point varies in its last bits from run to run, and near the threshold that flips the
-#: number of passes, which leaves a difference of ~1e-14 rad in the knot that steering
-#: later amplified (a 4.55 s against a 2.9 s connection on a generated problem).
-_FIXED_POINT = 1e-12
+#: 1 + |x|∞. A pass contracts the change ~1e-4 times, so the next pass would be at
+#: round-off; the exact projection after the passes absorbs the rest. (This test made
+#: plans differ between runs while ProxQP's raw point, whose last bits vary from run to
+#: run, was the step's answer; the active-set solve makes every answer a function of the
+#: inputs, see :func:`_on_active_set`.)
+_FIXED_POINT = 1e-9
 #: Verification of a QP point: box violation allowed before clipping, and the
 #: equality residual relative to 1 + |b|∞ (rows of unit norm) [rad/s²].
 _BOX_TOL = 1e-9
