@@ -24,8 +24,13 @@ from .knots import cubic, defects
 from .limits import Limits
 from .symbolic import SymbolicRobot
 
-#: Gauss-Newton iterations of the refinement.
-NEWTON_STEPS = 10
+#: Most Gauss-Newton steps of the refinement (chord steps included).
+NEWTON_STEPS = 16
+#: The factorised KKT matrix of a step is used again (a chord step: the correction is
+#: small, so the Jacobian hardly changes) while each step shrinks the residual at least
+#: this many times; otherwise it is factorised anew at the current knots. Below the
+#: round-off floor, chord steps go on while they still contract.
+CHORD_CONTRACTION = 0.01
 
 
 def fine_grid(knots: np.ndarray, durations: np.ndarray, max_spacing: float):
@@ -93,21 +98,23 @@ class FineRefiner:
         value, block = self.value.map(K - 1), self.block.map(K - 1)
         h = spacing[:, None]
         floor = 50 * np.finfo(float).eps * (1.0 + np.abs(knots[:, :n]).max()) / spacing.min()
-        residual = math.inf
+        residual, solve, fresh = math.inf, None, False
         for _ in range(NEWTON_STEPS):
             theta, w, a = knots[:, :n], knots[:, n : 2 * n], knots[:, 2 * n :]
             e_theta, e_w = defects(theta, w, a, h)
             rw = np.asarray(value(theta[1:-1].T, w[1:-1].T)).T.ravel()
             c = np.concatenate([e_theta.ravel(), e_w.ravel(), rw])
-            residual = float(np.abs(c).max())
-            if residual <= floor:
-                break
-            blocks = np.asarray(block(theta[1:-1].T, w[1:-1].T))
-            J = sp.vstack([model, _knot_blocks(blocks, K - 1, n, self.m)]).tocsr()
-            kkt = sp.bmat([[metric, J.T], [J, None]]).tocsc()
+            previous, residual = residual, float(np.abs(c).max())
+            contracting = residual <= CHORD_CONTRACTION * previous
+            if residual <= floor and (fresh or not contracting):
+                break  # at round-off: a Newton step reached it, or chord steps stall
+            fresh = solve is None or not contracting
+            if fresh:
+                blocks = np.asarray(block(theta[1:-1].T, w[1:-1].T))
+                J = sp.vstack([model, _knot_blocks(blocks, K - 1, n, self.m)]).tocsr()
+                solve = spla.splu(sp.bmat([[metric, J.T], [J, None]]).tocsc()).solve
             rhs = np.concatenate([np.zeros(metric.shape[0]), -c])
-            step = spla.splu(kkt).solve(rhs)[: metric.shape[0]]
-            knots[1:-1] += step.reshape(K - 1, 3 * n)
+            knots[1:-1] += solve(rhs)[: metric.shape[0]].reshape(K - 1, 3 * n)
         return residual
 
 
