@@ -358,6 +358,7 @@ def _rounds(problem: _Problem, reference: _Motion) -> MotionResult:
     best, failure = None, OptimizationFailed("no round finished")
     while problem.rounds < problem.settings.rounds:
         problem.rounds += 1
+        radius = problem.trust  # this round's trust region
         try:
             candidate = _solve_round(problem, reference)
             result = _refine_and_check(problem, candidate)
@@ -376,12 +377,29 @@ def _rounds(problem: _Problem, reference: _Motion) -> MotionResult:
         problem.trust = min(problem.trust * 1.5, problem.settings.trust_radius)
         if best is None or result.duration < best.duration:
             best = result
-        if abs(candidate.T - reference.T) <= problem.settings.settle * candidate.T:
+        if _settled(problem, reference, candidate, radius):
             break
         reference = candidate
     if best is None:
         raise failure
     return best
+
+
+#: A verified round whose positions moved less than this share of its trust radius was
+#: not held back by the trust region: the next round would only relinearise.
+INSIDE_TRUST = 0.9
+
+
+def _settled(problem: _Problem, reference: _Motion, candidate: _Motion, radius: float) -> bool:
+    """Whether a verified round ends the rounds: its duration changed by less than
+    ``settle``, or (after round 1, the first with a trust region) no position moved as
+    far as :data:`INSIDE_TRUST` of the trust radius [rad], so the linearised problem's
+    own optimum was reached and another round changes it only to second order."""
+    if abs(candidate.T - reference.T) <= problem.settings.settle * candidate.T:
+        return True
+    n = problem.robot.n
+    moved = np.abs(candidate.knots[1:-1, :n] - reference.knots[1:-1, :n]).max(initial=0.0)
+    return problem.rounds > 1 and moved < INSIDE_TRUST * radius
 
 
 class _RoundFailed(OptimizationFailed):
