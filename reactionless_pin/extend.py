@@ -436,78 +436,35 @@ def _on_active_set(x, g, A, b, lo, hi, torque, effort) -> np.ndarray | None:
         The minimiser, or None if the active set did not settle within its budget.
     """
     C, l, u = torque
+    n, m = x.size, A.shape[0]
     if l is None:
-        C, l, u, effort = np.zeros((0, x.size)), np.zeros(0), np.zeros(0), np.ones(0)
-    tau = C @ x
-    state = _ActiveSet(
-        at_lo=x - lo <= _ACTIVE * (1.0 + np.abs(lo)),
-        at_hi=(hi - x <= _ACTIVE * (1.0 + np.abs(hi))) & (x - lo > _ACTIVE * (1.0 + np.abs(lo))),
-        low=tau - l <= _ACTIVE * effort,
-        up=(u - tau <= _ACTIVE * effort) & (tau - l > _ACTIVE * effort),
-    )
-    for _ in range(2 * (x.size + C.shape[0]) + 1):
-        y, mu, nu = state.solve(g, A, b, lo, hi, C, l, u)
-        if not state.change(y, mu, nu, g, lo, hi, C, l, u, effort):
+        C, l, u, effort = np.zeros((0, n)), np.zeros(0), np.zeros(0), np.ones(0)
+    eye = np.eye(n)
+    # every inequality as G y ≤ h, its slack measured in units of `scale`
+    G = np.vstack([-eye, eye, -C, C])
+    h = np.concatenate([-lo, hi, -l, u])
+    scale = np.concatenate([1.0 + np.abs(lo), 1.0 + np.abs(hi), effort, effort])
+    norms = np.linalg.norm(G, axis=1)
+    active = (h - G @ x) / scale <= _ACTIVE
+    r = C.shape[0]
+    active[n : 2 * n] &= ~active[:n]  # a bound pair that meets (lo = hi): one side only
+    active[2 * n + r :] &= ~active[2 * n : 2 * n + r]
+    for _ in range(2 * (n + r) + 1):
+        M = np.vstack([A, G[active]])
+        lam = np.linalg.lstsq(M @ M.T, np.concatenate([b, h[active]]) + M @ g, rcond=None)[0]
+        y = -g + M.T @ lam  # stationary: y + g = Aᵀλ - G_aᵀμ, so μ = -lam[m:]
+        slack = np.where(active, -np.inf, (G @ y - h) / scale)
+        worst = int(np.argmax(slack))
+        if slack[worst] > _BOX_TOL:
+            active[worst] = True
+            continue
+        mu = np.full(G.shape[0], np.inf)
+        mu[active] = -lam[m:] * norms[active]
+        least = int(np.argmin(mu))
+        if mu[least] >= -_MULTIPLIER_TOL * (1.0 + np.abs(y + g).max()):
             return y
+        active[least] = False
     return None
-
-
-@dataclass
-class _ActiveSet:
-    """Which bounds (lower, upper) and torque rows (low, up) are held as equalities."""
-
-    at_lo: np.ndarray
-    at_hi: np.ndarray
-    low: np.ndarray
-    up: np.ndarray
-
-    def solve(self, g, A, b, lo, hi, C, l, u):
-        """(y, box multipliers μ, row multipliers ν) of the equality-constrained problem;
-        μ ≥ 0 and ν ≥ 0 at a minimiser (the sign of each bound's side folded in)."""
-        fixed = self.at_lo | self.at_hi
-        y = np.where(self.at_lo, lo, np.where(self.at_hi, hi, 0.0))
-        M = np.vstack([A, C[self.low], C[self.up]])
-        r = np.concatenate([b, l[self.low], u[self.up]]) - M[:, fixed] @ y[fixed]
-        free = ~fixed
-        Mf = M[:, free]
-        # y_f = -g_f + Mfᵀ λ with Mf y_f = r
-        lam = np.linalg.lstsq(Mf @ Mf.T, r + Mf @ g[free], rcond=None)[0]
-        y[free] = -g[free] + Mf.T @ lam
-        gradient = y + g - M.T @ lam  # what the bound multipliers must balance
-        mu = np.where(self.at_lo, gradient, np.where(self.at_hi, -gradient, 0.0))
-        rows = lam[A.shape[0] :]
-        k = int(self.low.sum())
-        nu = np.zeros(C.shape[0])
-        norms = np.linalg.norm(C, axis=1)
-        nu[self.low] = rows[:k] * norms[self.low]
-        nu[self.up] = -rows[k:] * norms[self.up]
-        return y, mu, nu
-
-    def change(self, y, mu, nu, g, lo, hi, C, l, u, effort) -> bool:
-        """Add the most violated constraint, else drop the held one whose multiplier has
-        the wrong sign; False when y is the minimiser (nothing to change)."""
-        fixed, tau = self.at_lo | self.at_hi, C @ y
-        held = self.low | self.up
-        violation = (
-            np.where(fixed, 0.0, (lo - y) / (1.0 + np.abs(lo))),
-            np.where(fixed, 0.0, (y - hi) / (1.0 + np.abs(hi))),
-            np.where(held, 0.0, (l - tau) / effort),
-            np.where(held, 0.0, (tau - u) / effort),
-        )
-        side = int(np.argmax([v.max(initial=-np.inf) for v in violation]))
-        index = int(np.argmax(violation[side]))
-        if violation[side][index] > _BOX_TOL:
-            (self.at_lo, self.at_hi, self.low, self.up)[side][index] = True
-            return True
-        wrong = np.concatenate([mu, nu])
-        least = int(np.argmin(wrong))
-        if wrong[least] < -_MULTIPLIER_TOL * (1.0 + np.abs(y + g).max()):
-            if least < y.size:
-                self.at_lo[least] = self.at_hi[least] = False
-            else:
-                self.low[least - y.size] = self.up[least - y.size] = False
-            return True
-        return False
 
 
 def _tolerance(b: np.ndarray) -> float:

@@ -74,6 +74,26 @@ def test_same_seed_same_file_contents(planned, tmp_path):
         assert np.array_equal(getattr(a, key), getattr(b, key))
 
 
+def test_a_generated_problem_plans_the_same_bytes_in_separate_processes(tmp_path):
+    """Bit-for-bit determinism across processes, not only within one: ProxQP's point and
+    memory layout vary between runs, and a plan that depended on them (a tree that differed
+    by 3.6e-13 rad from node 7, on this problem in 2 of 6 runs, before every extend QP's
+    answer was made a function of its inputs) passed the in-process tests and the digests.
+    Three processes catch a 1-in-3 divergence two times in three."""
+    suite = tmp_path / "suite"
+    assert main(["generate", "--count", "1", "--seed", "100", "--out", str(suite), "--quiet"]) == 0
+    (folder,) = [p for p in suite.iterdir() if p.is_dir()]
+    outs = [tmp_path / f"run{i}.npz" for i in range(3)]
+    for out in outs:
+        proc = run_cli("plan", str(folder / "scenario.toml"), "--out", str(out), "--quiet")
+        assert proc.returncode == 0, proc.stderr
+    first = Trajectory.load(outs[0])
+    for out in outs[1:]:
+        again = Trajectory.load(out)
+        for key in ("t", "q", "qd", "qdd", "base"):
+            assert np.array_equal(getattr(first, key), getattr(again, key)), (out.name, key)
+
+
 def test_seed_override(tmp_path, capsys):
     text = TABLE1.replace("goal_bias = 1.0", "goal_bias = 0.6")
     path = scenario(tmp_path, text)

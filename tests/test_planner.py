@@ -264,7 +264,15 @@ def test_a_tree_boxed_in_by_collisions_is_a_dead_end(planar_robot, planar_limits
 def test_counters_are_reported(table1_plan):
     summary = table1_plan.summary()
     qp = summary["qp"]
-    assert set(qp) == {"solves", "rejected", "fallbacks", "proven_infeasible", "unresolved"}
+    assert set(qp) == {
+        "solves",
+        "rejected",
+        "fallbacks",
+        "proven_infeasible",
+        "unresolved",
+        "inexact",
+    }
+    assert qp["inexact"] == 0  # every step's answer came from the active-set solve
     assert qp["solves"] >= table1_plan.nodes - 1  # at least one QP per knot of the tree
     assert qp["fallbacks"] <= qp["rejected"]
     assert summary["steer_attempts"] >= 1 and summary["steer_time"] > 0
