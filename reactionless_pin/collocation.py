@@ -40,16 +40,17 @@ from .ipopt import nlpsol
 from .steer import _block_diagonal, _Deadline
 from .symbolic import SymbolicRobot
 
-#: IPOPT options: the duration is the objective, so optimality matters, but feasibility
-#: is what is verified afterwards.
+#: IPOPT options: feasibility is held tight (and verified afterwards); optimality to 1e-4
+#: (1e-6 cost 30 % more iterations on 8 generated problems, for durations within 4 %:
+#: each round relinearises anyway).
 IPOPT_OPTIONS = {
     "ipopt.print_level": 0,
     "ipopt.sb": "yes",
     "print_time": False,
     "ipopt.bound_relax_factor": 0.0,
     "ipopt.mu_strategy": "adaptive",
-    "ipopt.tol": 1e-6,
-    "ipopt.acceptable_tol": 1e-4,
+    "ipopt.tol": 1e-4,
+    "ipopt.acceptable_tol": 1e-3,
     "ipopt.constr_viol_tol": 1e-9,
     "ipopt.max_iter": 150,
 }
