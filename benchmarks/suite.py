@@ -104,6 +104,7 @@ def run_one(path: Path, overrides: dict) -> dict:
         steer_attempts=summary.get("steer_attempts"),
         steer_time=summary.get("steer_time"),
         repairs=summary.get("repairs"),
+        discarded=summary.get("discarded"),
         **{f"qp_{k}": v for k, v in (summary.get("qp") or {}).items()},
         **{f"opt_{k}": v for k, v in (summary.get("optimization") or {}).items()},
     )

@@ -210,6 +210,8 @@ class PlanResult:
         iterations: Extensions attempted.
         explorations: Extensions toward a random target.
         rejected: Extensions cut short by a collision.
+        discarded: Connections whose plan broke an effort limit that the whole-motion
+            optimization could not repair; the search went on after each.
         infeasible: Extensions stopped because no admissible acceleration
             existed (proven by the extend step).
         unresolved: Extensions stopped without an admissible acceleration or a
@@ -238,6 +240,7 @@ class PlanResult:
     iterations: int
     explorations: int
     rejected: int
+    discarded: int
     infeasible: int
     unresolved: int
     steer_attempts: int
@@ -469,7 +472,7 @@ class _Search:
         self.best = self.distance(root.theta)
         self.best_norm = float(np.linalg.norm(root.theta - start))
         self.iterations = self.explorations = self.steer_attempts = 0
-        self.rejected = self.infeasible = self.unresolved = 0
+        self.rejected = self.infeasible = self.unresolved = self.discarded = 0
         self.steer_time = 0.0
         self.steer_cap = settings.steer_time_limit  # [s], grows when reached
         self.repairs = 0
@@ -617,6 +620,12 @@ class _Search:
                     return
         raise self.failed("goal-biased descent stalled")
 
+    def discard(self, node: int) -> None:
+        """Drop the connection from ``node`` (its plan cannot be flown) and search on."""
+        self.connection = None
+        self.discarded += 1
+        self.connector.record_failure(self.tree, node)
+
     def connect_exactly(self, node: int) -> None:
         """Steer ``node`` to rest exactly at the start; on failure the connector notes it."""
         self.steer_attempts += 1
@@ -742,22 +751,33 @@ def plan(
     settings.validate()
     start = np.asarray(start, float)
     search = _Search(robot, start, capture, limits, settings, collision)
-    node, link = search.run(progress)
-    elapsed = search.elapsed()
-    if search.repaired:  # the whole-motion optimization's motion (Search.repair)
-        steer_result, optimization = None, search.repaired
-        record = PlanRecord.for_plan(
-            start=start, capture=capture, com=capture.com, limits=limits, knot_spacing=settings.h
-        )
-        trajectory = _motion_trajectory(robot, link, capture.com, record)
-    else:
+    while True:
+        node, link = search.run(progress)
+        elapsed = search.elapsed()
+        if search.repaired:  # the whole-motion optimization's motion (Search.repair)
+            steer_result, optimization = None, search.repaired
+            record = PlanRecord.for_plan(
+                start=start,
+                capture=capture,
+                com=capture.com,
+                limits=limits,
+                knot_spacing=settings.h,
+            )
+            trajectory = _motion_trajectory(robot, link, capture.com, record)
+            break
         steer_result, optimization = link, {}
         trajectory = _assemble(
             robot, search.tree, node, steer_result, settings.h, capture.com, capture, start, limits
         )
-        if settings.optimize:
-            trajectory, optimization = _optimized(search, trajectory, capture, collision)
-            elapsed = search.elapsed()
+        if not settings.optimize:
+            break
+        trajectory, optimization = _optimized(search, trajectory, capture, collision)
+        elapsed = search.elapsed()
+        if not _unflyable(optimization):
+            break
+        # the plan breaks an effort limit and the optimization could not repair it: it
+        # is no plan, so the search goes on (within its budget) for another connection
+        search.discard(node)
     trajectory.meta.update(meta or {})
     trajectory.meta["planning_time"] = elapsed
     start_error = search.distance(trajectory.q[0])
@@ -767,6 +787,7 @@ def plan(
         iterations=search.iterations,
         explorations=search.explorations,
         rejected=search.rejected,
+        discarded=search.discarded,
         infeasible=search.infeasible,
         unresolved=search.unresolved,
         steer_attempts=search.steer_attempts,
@@ -779,6 +800,11 @@ def plan(
         steer=_steer_summary(steer_result),
         optimization=optimization,
     )
+
+
+def _unflyable(optimization: dict) -> bool:
+    """Whether the search's plan breaks an effort limit and its optimization failed."""
+    return optimization.get("status") == "failed" and optimization["search_effort_ratio"] > 1.0
 
 
 def _optimized(search: _Search, plan: Trajectory, capture: CaptureState, collision):

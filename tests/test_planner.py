@@ -261,6 +261,32 @@ def test_a_tree_boxed_in_by_collisions_is_a_dead_end(planar_robot, planar_limits
     assert info.value.elapsed < settings.time_limit
 
 
+def test_a_plan_that_breaks_effort_unrepaired_is_discarded_and_the_search_goes_on(
+    planar_robot, planar_limits, capture, monkeypatch
+):
+    """A connection whose plan breaks an effort limit, when the optimization fails on it,
+    is no plan: the search records the failure and connects again within its budget."""
+    from reactionless_pin import planner
+
+    real, calls = planner._optimized, []
+
+    def first_fails(search, plan_, capture_, collision):
+        calls.append(search.tree.size)
+        if len(calls) == 1:
+            failed = {"status": "failed", "search_effort_ratio": 2.0, "reason": "test"}
+            return plan_, failed | {"search_duration": float(plan_.t[-1]), "time": 0.0}
+        return real(search, plan_, capture_, collision)
+
+    monkeypatch.setattr(planner, "_optimized", first_fails)
+    result = plan(
+        planar_robot, TABLE1_START, capture, planar_limits, settings=PlannerSettings(seed=0)
+    )
+    assert len(calls) == 2 and result.discarded == 1
+    assert calls[1] >= calls[0]  # the same tree, grown on
+    assert result.optimization["status"] in ("optimized", "kept")
+    assert result.trajectory.check(planar_robot, limits=planar_limits).limits_ok
+
+
 def test_counters_are_reported(table1_plan):
     summary = table1_plan.summary()
     qp = summary["qp"]
