@@ -136,21 +136,42 @@ def torque_terms(ffm: FreeFloatingModel, com: np.ndarray, theta, w) -> tuple:
     ``Ā = M_θθ - M_θb M_bb⁻¹ M_bθ`` (the Schur complement of the CRBA mass matrix) and
     ``c = b_θ - M_θb M_bb⁻¹ b_b``, with the base twist that keeps the momentum zero.
     """
-    robot, model, data, idx = ffm.robot, ffm.model, ffm.data, ffm.idx_v
-    A, c = np.empty((len(theta), robot.n, robot.n)), np.empty((len(theta), robot.n))
-    v = np.zeros(model.nv)
+    n = ffm.robot.n
+    A, c = np.empty((len(theta), n, n)), np.empty((len(theta), n))
     for k, (th, wk) in enumerate(zip(theta, w, strict=True)):
-        q = robot.configuration(th, robot.base_position(th, com))
-        M = pin.crba(model, data, q)
-        M = np.triu(M) + np.triu(M, 1).T
-        coupling = M[:6][:, idx]
-        v[idx] = wk
-        v[:6] = -np.linalg.solve(M[:6, :6], coupling @ wk)
-        b = pin.nonLinearEffects(model, data, q, v)
-        inverse = np.linalg.solve(M[:6, :6], np.column_stack([coupling, b[:6]]))
-        A[k] = M[np.ix_(idx, idx)] - coupling.T @ inverse[:, :-1]
-        c[k] = b[idx] - coupling.T @ inverse[:, -1]
+        state = _ZeroMomentumState(ffm, com, th, wk)
+        A[k], c[k] = state.A, state.c
     return A, c
+
+
+class _ZeroMomentumState:
+    """One joint state (θ [rad], θ̇ [rad/s]) of the free-floating robot with zero momentum:
+    configuration ``q``, mass matrix ``M``, base coupling ``M_bθ``, velocity ``v`` with the
+    base twist of zero momentum, velocity terms ``b`` and the torque map (Ā, c)."""
+
+    def __init__(self, ffm: FreeFloatingModel, com: np.ndarray, theta, w):
+        robot, model, idx = ffm.robot, ffm.model, ffm.idx_v
+        self.idx = idx
+        self.q = robot.configuration(theta, robot.base_position(theta, com))
+        self.M = ffm.mass_matrix(self.q)
+        self.coupling = self.M[:6][:, idx]  # M_bθ
+        self.v = np.zeros(model.nv)
+        self.v[idx] = w
+        self.v[:6] = -self.base_solve(self.coupling @ w)
+        self.b = pin.nonLinearEffects(model, ffm.data, self.q, self.v)
+        # M_bb⁻¹ [M_bθ, b_b]: the base's response to joint accelerations and its bias
+        self.response = self.base_solve(np.column_stack([self.coupling, self.b[:6]]))
+        self.A = self.M[np.ix_(idx, idx)] - self.coupling.T @ self.response[:, :-1]
+        self.c = self.b[idx] - self.coupling.T @ self.response[:, -1]
+
+    def base_solve(self, rhs: np.ndarray) -> np.ndarray:
+        """M_bb⁻¹ rhs."""
+        return np.linalg.solve(self.M[:6, :6], rhs)
+
+    def joint_part(self, X: np.ndarray) -> np.ndarray:
+        """X_θ - M_θb M_bb⁻¹ X_b: what generalized forces X leave on the joints once the
+        base acceleration cancels their base rows."""
+        return X[self.idx] - self.coupling.T @ self.base_solve(X[:6])
 
 
 def torque_derivatives(ffm: FreeFloatingModel, com: np.ndarray, theta, w, a) -> tuple:
@@ -167,34 +188,25 @@ def torque_derivatives(ffm: FreeFloatingModel, com: np.ndarray, theta, w, a) -> 
         ``(Ā, c, ∂τ/∂θ, ∂τ/∂θ̇)``: (K, n, n) [N m s²/rad], (K, n) [N m], (K, n, n)
         [N m/rad] at fixed θ̇, θ̈, and (K, n, n) [N m s/rad] (= ∂c/∂θ̇).
     """
-    robot, model, data, idx = ffm.robot, ffm.model, ffm.data, ffm.idx_v
-    K, n = len(theta), robot.n
+    model, data, idx = ffm.model, ffm.data, ffm.idx_v
+    K, n = len(theta), ffm.robot.n
     A, c = np.empty((K, n, n)), np.empty((K, n))
     d_theta, d_w = np.empty((K, n, n)), np.empty((K, n, n))
-    v, ddq, zero = np.zeros(model.nv), np.zeros(model.nv), np.zeros(model.nv)
+    ddq, zero = np.zeros(model.nv), np.zeros(model.nv)
     for k in range(K):
-        q = robot.configuration(theta[k], robot.base_position(theta[k], com))
-        M = ffm.mass_matrix(q)
-        base_inv = np.linalg.inv(M[:6, :6])
-        coupling = M[:6][:, idx]  # M_bθ
-        v[idx] = w[k]
-        v[:6] = -base_inv @ (coupling @ w[k])
-        b = pin.nonLinearEffects(model, data, q, v)
+        state = _ZeroMomentumState(ffm, com, theta[k], w[k])
+        A[k], c[k] = state.A, state.c
         ddq[idx] = a[k]
-        ddq[:6] = -base_inv @ (coupling @ a[k] + b[:6])
-        A[k] = M[np.ix_(idx, idx)] - coupling.T @ base_inv @ coupling
-        c[k] = b[idx] - coupling.T @ (base_inv @ b[:6])
+        ddq[:6] = -(state.response[:, :-1] @ a[k] + state.response[:, -1])  # free fall
+        q, v = state.q, state.v
         dq, dv, _ = (x.copy() for x in pin.computeRNEADerivatives(model, data, q, v, ddq))
         dmomentum = pin.computeRNEADerivatives(model, data, q, zero, v)[0][:6][:, idx]
-        dv_base_dtheta = -base_inv @ dmomentum
-        dv_base_dw = -base_inv @ coupling
-        # X: the generalized forces' change with the base velocity following; the base
+        dv_base_dtheta = -state.base_solve(dmomentum)
+        dv_base_dw = -state.response[:, :-1]
+        # the generalized forces' change with the base velocity following; the base
         # acceleration then cancels its base rows, leaving the Schur complement
-        for out, X in (
-            (d_theta, dq[:, idx] + dv[:, :6] @ dv_base_dtheta),
-            (d_w, dv[:, idx] + dv[:, :6] @ dv_base_dw),
-        ):
-            out[k] = X[idx] - coupling.T @ (base_inv @ X[:6])
+        d_theta[k] = state.joint_part(dq[:, idx] + dv[:, :6] @ dv_base_dtheta)
+        d_w[k] = state.joint_part(dv[:, idx] + dv[:, :6] @ dv_base_dw)
     return A, c, d_theta, d_w
 
 
