@@ -76,7 +76,8 @@ class OptimizeSettings:
             error of the linearisation; every miss with rows adds its deficit.
         rows_per_segment: Clearance rows per coarse segment.
         settle: The rounds stop at a verified motion whose duration changed by less than
-            this fraction from the round before.
+            this fraction from the round before (or that stayed inside its trust
+            region, :data:`INSIDE_TRUST`).
         jerk_margin: Relative tightening of the jerk limit on the coarse grid: the
             refinement's correction of the jerk does not shrink with the coarse spacing.
     """
