@@ -12,10 +12,20 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from .limits import Limits
+import numpy as np
+
+from .freefloating import FreeFloatingModel, torque_terms
+from .limits import SOLVER_TIGHTENING, Limits
 from .record import TimeScalingRecord
 from .robot import SpaceRobot
-from .timescale import TimeScaling, as_path, minimum_time_scaling, retime_samples, time_scale
+from .timescale import (
+    TimeScaling,
+    TorqueMap,
+    as_path,
+    minimum_time_scaling,
+    retime_samples,
+    time_scale,
+)
 from .trajectory import MAX_SPACING, Trajectory
 
 
@@ -42,7 +52,9 @@ def retime_trajectory(
     The capture velocity is kept (s2 = 1, eq. 19); the start is at rest, so the
     departure scaling s1 is free. The joint path is unchanged; velocities and
     accelerations follow from the chain rule (eq. 12, 16), the velocities
-    projected onto the null space of R(θ) so that the base stays still.
+    projected onto the null space of R(θ) so that the base stays still. The joint
+    torques of the free-floating robot stay within the effort limits (where finite)
+    along the retimed motion (:func:`torque_map`).
 
     Args:
         robot: The robot the trajectory was planned for.
@@ -59,15 +71,22 @@ def retime_trajectory(
 
     Raises:
         InputError: duration ≤ 0, k < 2, or limits missing.
-        InfeasibleDuration: ``duration`` is shorter than the minimum (stated).
+        InfeasibleDuration: ``duration`` is shorter than the minimum (stated, with the
+            limits that set it, e.g. the effort of a joint).
         TimeScalingFailed: IPOPT failed.
     """
     limits = limits or traj.record.limits(robot)
     # The scaling meets its limits to a relative 1e-8 on its check grid: solve
-    # against tightened limits so that the true limits hold strictly.
+    # against tightened limits (the torques' too) so that the true limits hold strictly.
     solve_limits = limits.tightened()
+    solve_limits = replace(solve_limits, effort=limits.effort * (1.0 - SOLVER_TIGHTENING))
     path = as_path(traj)
-    options = dict(k=k, enforce_jerk=enforce_jerk)
+    options = dict(
+        k=k,
+        enforce_jerk=enforce_jerk,
+        torque=torque_map(robot, traj.com(robot)),
+        joint_names=robot.joint_names,
+    )
     if duration is None:
         scaling = minimum_time_scaling(path, solve_limits, **options)
     else:
@@ -80,3 +99,17 @@ def retime_trajectory(
     )
     retimed = Trajectory.from_knots(robot, tau, q, qd, qdd, traj.com(robot), record)
     return Retimed(retimed, scaling)
+
+
+def torque_map(robot: SpaceRobot, com: np.ndarray) -> TorqueMap:
+    """The joint torques along a path for the time scaling (:data:`~reactionless_pin.
+    timescale.TorqueMap`): P = Ā(θ) θ'' + c(θ, θ') and Q = Ā(θ) θ' [N m], from
+    :func:`~reactionless_pin.freefloating.torque_terms` (zero momentum, no gravity, so c
+    is quadratic in the velocity and the retimed torque is (P ρ - Q a_r) / ρ³)."""
+    model = FreeFloatingModel(robot)
+
+    def along(theta: np.ndarray, d1: np.ndarray, d2: np.ndarray):
+        A, c = torque_terms(model, com, theta, d1)
+        return np.einsum("kij,kj->ki", A, d2) + c, np.einsum("kij,kj->ki", A, d1)
+
+    return along

@@ -89,6 +89,11 @@ _IPOPT_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 #: ``velocity_constraint``: (A_fn, c) with A_fn(θ) -> (m, n) and c (m,) > 0.
 VelocityConstraint = tuple[Callable[[np.ndarray], np.ndarray], Sequence[float]]
+#: ``torque``: (θ, θ', θ'') (D, n) along the path -> (P, Q) (D, n), the joint torques of
+#: the retimed motion being τ = (P ρ - Q a_r) / ρ³ (like θ_ττ of eq. 16): P = Ā(θ) θ'' +
+#: c(θ, θ') and Q = Ā(θ) θ' for torques Ā(θ) θ̈ + c(θ, θ̇) with c quadratic in θ̇ (no
+#: gravity) [N m]. Enforced as |τ| ≤ ``limits.effort`` where that is finite.
+TorqueMap = Callable[[np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 
 
 class TimeScalingFailed(SolverError):
@@ -424,6 +429,8 @@ class _Settings:
     grid_per_segment: int
     enforce_jerk: bool
     max_scale: float
+    torque: TorqueMap | None = None
+    joint_names: Sequence[str] | None = None
 
 
 def _settings(
@@ -438,6 +445,8 @@ def _settings(
     grid_per_segment,
     enforce_jerk,
     max_scale,
+    torque=None,
+    joint_names=None,
 ) -> _Settings:
     """Validate the options shared by :func:`time_scale` and :func:`minimum_time_scaling`."""
     path = as_path(path)
@@ -475,6 +484,8 @@ def _settings(
         int(grid_per_segment),
         bool(enforce_jerk),
         float(max_scale),
+        torque if np.isfinite(limits.effort).any() else None,
+        None if joint_names is None else [str(name) for name in joint_names],
     )
 
 
@@ -547,11 +558,15 @@ class _Grid:
     d3: tuple[np.ndarray, np.ndarray]  # θ''' from the right and from the left of knots
     rate_min: np.ndarray  # (D,) ρ ≥ rate_min ⇔ |θ' s| ≤ v_max and A θ' s ≤ c
     solver_points: int  # size of the solver grid it splits
+    # torque τ = (P ρ - Q a_r) / ρ³ along the path (TorqueMap), or None
+    torque: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
     def columns(self) -> int:
-        """Limit columns: n accelerations, 1 velocity, 2n jerks (right, left)."""
-        return 3 * self.d1.shape[1] + 1
+        """Limit columns: n accelerations, 1 velocity, 2n jerks (right, left), then n
+        torques when the torques are limited."""
+        n = self.d1.shape[1]
+        return 3 * n + 1 + (n if self.torque is not None else 0)
 
 
 def _grid(cfg: _Settings) -> _Grid:
@@ -586,7 +601,10 @@ def _grid(cfg: _Settings) -> _Grid:
                 f"(or velocity_constraint) {rate_min[i] * s:.4g} times; no scaling with this "
                 f"s{1 if i == 0 else 2} can meet them: change s{1 if i == 0 else 2} or the limits"
             )
-    return _Grid(t, seg, t - cfg.boundaries[seg], d1, d2, (d3, d3_left), rate_min, times.size)
+    torque = None if cfg.torque is None else tuple(np.asarray(x) for x in cfg.torque(theta, d1, d2))
+    return _Grid(
+        t, seg, t - cfg.boundaries[seg], d1, d2, (d3, d3_left), rate_min, times.size, torque
+    )
 
 
 def _node_rates(cfg: _Settings, x):
@@ -620,7 +638,11 @@ def _ratios(cfg: _Settings, grid: _Grid, rho_nodes: np.ndarray) -> np.ndarray:
         np.abs(d3 * rho**2 - 3 * slope * grid.d2 * rho + 3 * slope**2 * grid.d1) / rho**5 / lim.jerk
         for d3 in grid.d3
     ]
-    return np.hstack([acc, grid.rate_min[:, None] / rho, *jerks])
+    columns = [acc, grid.rate_min[:, None] / rho, *jerks]
+    if grid.torque is not None:
+        P, Q = grid.torque
+        columns.append(np.abs(P * rho - Q * slope) / rho**3 / lim.effort)
+    return np.hstack(columns)
 
 
 def _enforced(cfg: _Settings, grid: _Grid) -> np.ndarray:
@@ -628,7 +650,9 @@ def _enforced(cfg: _Settings, grid: _Grid) -> np.ndarray:
     n = cfg.path.n
     cols = np.zeros(grid.columns, dtype=bool)
     cols[: n + 1] = True
-    cols[n + 1 :] = cfg.enforce_jerk
+    cols[n + 1 : 3 * n + 1] = cfg.enforce_jerk
+    if grid.torque is not None:
+        cols[3 * n + 1 :] = np.isfinite(cfg.limits.effort)
     return cols
 
 
@@ -700,6 +724,9 @@ def _build_nlp(cfg: _Settings, grid: _Grid, active: np.ndarray, minimise_time: b
             expr = (ca.DM(grid.d2[idx, c]) * rho - ca.DM(grid.d1[idx, c]) * a) / (
                 lim.acceleration[c] * rho**3
             )
+        elif c > 3 * n:  # the torque of joint j: (P ρ - Q a_r) / ρ³
+            j, (P, Q) = int(c) - 3 * n - 1, grid.torque
+            expr = (ca.DM(P[idx, j]) * rho - ca.DM(Q[idx, j]) * a) / (lim.effort[j] * rho**3)
         else:
             side, j = divmod(int(c) - n - 1, n)
             d3 = grid.d3[side][idx, j]
@@ -805,7 +832,10 @@ def _solve(cfg: _Settings, duration: float | None) -> TimeScaling:
         "velocity": float(max(excess[:, n].max(), 0.0)),
     }
     if cfg.enforce_jerk:
-        violations["jerk"] = float(max(excess[:, n + 1 :].max(), 0.0))
+        violations["jerk"] = float(max(excess[:, n + 1 : 3 * n + 1].max(), 0.0))
+    if grid.torque is not None:
+        limited = np.isfinite(cfg.limits.effort)
+        violations["effort"] = float(max(excess[:, 3 * n + 1 :][:, limited].max(), 0.0))
     L = np.diff(cfg.boundaries)
     a = np.diff(rho_nodes) / L
     b = rho_nodes[:-1].copy()
@@ -825,7 +855,7 @@ def _solve(cfg: _Settings, duration: float | None) -> TimeScaling:
         active_rows=int(active.sum()),
         grid_points=grid.solver_points,
         acceleration_ratio=float(ratio[:, :n].max()),
-        jerk_ratio=float(ratio[:, n + 1 :].max()),
+        jerk_ratio=float(ratio[:, n + 1 : 3 * n + 1].max()),
         acceleration_jump=_acceleration_jump(cfg, rho_nodes),
     )
 
@@ -846,6 +876,8 @@ def minimum_time_scaling(
     grid_per_segment: int = 16,
     enforce_jerk: bool = False,
     max_scale: float = 100.0,
+    torque: TorqueMap | None = None,
+    joint_names: Sequence[str] | None = None,
 ) -> TimeScaling:
     """The fastest scaling of this family: eq. (19) with min T (eq. 18) as the objective.
 
@@ -871,6 +903,8 @@ def minimum_time_scaling(
         grid_per_segment=grid_per_segment,
         enforce_jerk=enforce_jerk,
         max_scale=max_scale,
+        torque=torque,
+        joint_names=joint_names,
     )
     result = _solve(cfg, None)
     if not _ok(result):
@@ -901,6 +935,8 @@ def time_scale(
     grid_per_segment: int = 16,
     enforce_jerk: bool = False,
     max_scale: float = 100.0,
+    torque: TorqueMap | None = None,
+    joint_names: Sequence[str] | None = None,
 ) -> TimeScaling:
     """Scale a path to traverse it in exactly ``duration`` (paper eq. 13-19).
 
@@ -908,8 +944,9 @@ def time_scale(
     eq. (18) T = duration; continuity of dt/dτ at interior boundaries (built in);
     dt/dτ(t_1) = s1 (free if None), dt/dτ(t_k) = s2 (exact); 0 < dt/dτ ≤ max_scale;
     |θ_ττ| ≤ a_max (eq. 16/17, with the derived 1/ρ³) and |θ' s| ≤ v_max, and
-    A(θ) θ' s ≤ c if given; optionally |θ_τττ| ≤ j_max inside the segments; all on
-    the dense check grid. Objective: the smoothest such scaling (module docstring).
+    A(θ) θ' s ≤ c if given; optionally |θ_τττ| ≤ j_max inside the segments and the
+    joint torques |τ| ≤ τ_max (``torque``); all on the dense check grid. Objective:
+    the smoothest such scaling (module docstring).
 
     Args:
         path: The path (:class:`PathEvaluator` or an object with t, q, qd, qdd).
@@ -927,6 +964,11 @@ def time_scale(
         grid_per_segment: Uniform grid points per segment besides the knots.
         enforce_jerk: Also bound the scaled jerk inside the segments.
         max_scale: Upper bound of dt/dτ (the positivity margin 1/max_scale on dτ/dt).
+        torque: The joint torques along the path (:data:`TorqueMap`), enforced as
+            |τ| ≤ ``limits.effort`` [N m] on the grid for the joints with a finite
+            effort limit; None (or no finite effort) leaves the torques free.
+        joint_names: Names of the path's joints, used in error messages (else their
+            0-based indices).
 
     Returns:
         The scaling; T equals ``duration`` to round-off and max_violation ≤ 1e-6.
@@ -954,6 +996,8 @@ def time_scale(
         grid_per_segment=grid_per_segment,
         enforce_jerk=enforce_jerk,
         max_scale=max_scale,
+        torque=torque,
+        joint_names=joint_names,
     )
     result = _solve(cfg, float(duration))
     if not _ok(result):
@@ -970,7 +1014,8 @@ def _explain_failure(cfg: _Settings, duration: float, result: TimeScaling) -> No
     """
     fastest = _solve(cfg, None)
     if _ok(fastest) and duration < fastest.T:
-        raise InfeasibleDuration(duration, fastest.T, f"k = {cfg.boundaries.size}")
+        detail = f"k = {cfg.boundaries.size}; the minimum is set by {_binding(cfg, fastest)}"
+        raise InfeasibleDuration(duration, fastest.T, detail)
     detail = (
         f"duration {duration:.6g} s, minimum {fastest.T:.6g} s for k = {cfg.boundaries.size}; a "
         f"duration far above the path's own ({cfg.path.duration:.6g} s) needs a steep slow-down "
@@ -979,6 +1024,26 @@ def _explain_failure(cfg: _Settings, duration: float, result: TimeScaling) -> No
         else "the minimum-time problem failed too: check the path against the limits"
     )
     raise TimeScalingFailed(result.status, result.max_violation, detail)
+
+
+def _binding(cfg: _Settings, scaling: TimeScaling) -> str:
+    """The limits a (minimum-time) scaling meets, e.g. "the effort of joint4": what
+    prevents a shorter duration."""
+    grid = _grid(cfg)
+    ratio = _ratios(cfg, grid, np.append(scaling.b, 1.0 / cfg.s2))
+    n, met = cfg.path.n, np.flatnonzero((ratio.max(axis=0) >= 1.0 - 1e-4) & _enforced(cfg, grid))
+    label = cfg.joint_names or [f"joint {j}" for j in range(n)]
+    names = []
+    for c in met:
+        if c < n:
+            names.append(f"the acceleration of {label[c]}")
+        elif c == n:
+            names.append("the velocity limits")
+        elif c <= 3 * n:
+            names.append(f"the jerk of {label[(c - n - 1) % n]}")
+        else:
+            names.append(f"the effort of {label[c - 3 * n - 1]}")
+    return ", ".join(dict.fromkeys(names)) or "the end speed (s2)"
 
 
 # ------------------------------------------------------------------ resampling

@@ -16,7 +16,7 @@ from reactionless_pin.capture import solve_capture
 from reactionless_pin.errors import InfeasibleDuration
 from reactionless_pin.planner import PlannerSettings, plan
 from reactionless_pin.retime import retime_trajectory
-from reactionless_pin.timescale import as_path
+from reactionless_pin.timescale import TimeScalingFailed, as_path
 
 from .conftest import TABLE1_CAPTURE, TABLE1_EE_VELOCITY, TABLE1_START
 
@@ -68,3 +68,35 @@ def test_shorter_than_the_minimum_is_refused_with_the_minimum(paper_path, planar
     with pytest.raises(InfeasibleDuration) as info:
         retime_trajectory(planar_robot, paper_path, 1.0, k=20)
     assert 1.0 < info.value.minimum < paper_path.duration
+
+
+def _rnea_torques(robot, traj):
+    """Joint torques of the samples by Pinocchio's RNEA of the free-flyer model (base
+    twist of zero momentum, base acceleration of free fall): independent of the Schur
+    complement that the time scaling's torque map uses."""
+    from reactionless_pin.freefloating import FreeFloatingModel
+
+    model, com = FreeFloatingModel(robot), traj.com(robot)
+    taus = []
+    for th, w, a in zip(traj.q, traj.qd, traj.qdd, strict=True):
+        q = robot.configuration(th, robot.base_position(th, com))
+        taus.append(model.inverse_dynamics(q, w, a)[2])
+    return np.array(taus)
+
+
+def test_retiming_enforces_the_effort_limits(paper_path, planar_robot):
+    """Without effort limits the fastest retiming needs a peak torque that the path
+    itself reaches near its end (where s2 = 1 fixes the speed): below it, retiming is
+    refused (the torque rows are on); at the URDF's limit, every sample is within it."""
+    limits = paper_path.record.limits(planar_robot)
+    free = replace(limits, effort=np.full(6, np.inf))
+    fastest = retime_trajectory(planar_robot, paper_path, None, k=20, limits=free)
+    peak = np.abs(_rnea_torques(planar_robot, fastest.trajectory)).max(axis=0)
+    with pytest.raises(TimeScalingFailed, match="near its end"):
+        retime_trajectory(
+            planar_robot, paper_path, None, k=20, limits=replace(free, effort=0.9 * peak)
+        )
+    within = retime_trajectory(planar_robot, paper_path, None, k=20, limits=limits)
+    assert "effort" in within.scaling.violations
+    ratio = np.abs(_rnea_torques(planar_robot, within.trajectory)) / limits.effort
+    assert ratio.max() <= 1.0 + 1e-6  # the scaling's accuracy on its check grid

@@ -417,3 +417,53 @@ def test_single_segment_k2_solves_or_fails_cleanly(planar_robot):
     assert scaling.k == 2 and abs(scaling.T - 1.2 * path.duration) < 1e-9
     with pytest.raises(InfeasibleDuration):
         time_scale(path, 0.9 * path.duration, limits, k=2)
+
+
+def _rnea_torques(robot, q, qd, qdd):
+    """Joint torques of samples by Pinocchio's RNEA of the free-flyer model with the base
+    twist of zero momentum and the base acceleration of free fall (no gravity: the COM
+    position does not matter), independent of the Schur complement of the torque map."""
+    from reactionless_pin.freefloating import FreeFloatingModel
+
+    model = FreeFloatingModel(robot)
+    return np.array(
+        [
+            model.inverse_dynamics(
+                robot.configuration(th, robot.base_position(th, np.zeros(3))), w, a
+            )[2]
+            for th, w, a in zip(q, qd, qdd, strict=True)
+        ]
+    )
+
+
+@pytest.fixture(scope="module")
+def torque_limited(robot, path, limits):
+    """The fastest scaling without effort limits, its peak torques, and the fastest with
+    every joint's effort limited to 0.7 of that peak."""
+    from dataclasses import replace
+
+    from reactionless_pin.retime import torque_map
+
+    free = replace(limits, effort=np.full(robot.n, np.inf))
+    fastest = minimum_time_scaling(path, free, k=10)
+    peak = np.abs(_rnea_torques(robot, *retime_samples(path, fastest, dt=H)[1:])).max(axis=0)
+    limited = replace(free, effort=0.7 * peak)
+    torque = torque_map(robot, np.zeros(3))
+    return fastest, limited, torque, minimum_time_scaling(path, limited, k=10, torque=torque)
+
+
+def test_torque_limits_hold_on_the_retimed_samples(robot, path, torque_limited):
+    """τ = (P ρ - Q a_r) / ρ³ with the map's P, Q is the torque of the retimed motion: the
+    limits bind (ratio ~1 somewhere) and hold (RNEA on the samples, not the map)."""
+    fastest, limited, _, slower = torque_limited
+    assert slower.T > fastest.T and slower.violations["effort"] <= 1e-6
+    ratio = np.abs(_rnea_torques(robot, *retime_samples(path, slower, dt=H)[1:])) / limited.effort
+    assert ratio.max() <= 1.0 + 1e-6  # the scaling's accuracy on its check grid
+    assert ratio.max() >= 0.99, "the effort limits do not bind: nothing was tested"
+
+
+def test_a_duration_below_the_torque_limited_minimum_names_the_effort(path, torque_limited):
+    _, limited, torque, slower = torque_limited
+    with pytest.raises(InfeasibleDuration, match="the effort of joint ") as info:
+        time_scale(path, 0.95 * slower.T, limited, k=10, torque=torque)
+    assert info.value.minimum == pytest.approx(slower.T, rel=1e-6)
