@@ -33,3 +33,26 @@ def test_the_suite_benchmark_plans_three_generated_problems(tmp_path):
     text = fragment.read_text()
     assert "success 3/3" in text and "Machine:" in text
     assert all(f"| {f.name} | yes |" in text for f in folders)
+
+
+def test_the_quality_benchmark_compares_four_ways_to_plan_table1(tmp_path):
+    """benchmarks/quality.py on planar_table1: one row per ablation, each a checked plan
+    with its figures (the four built-ins' table in RESULTS.md is not part of the tests)."""
+    fragment = tmp_path / "quality.md"
+    command = [sys.executable, str(BENCHMARKS / "quality.py"), "--scenarios", "planar_table1"]
+    done = subprocess.run(
+        [*command, "--out", str(fragment)], capture_output=True, text=True, timeout=600
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    rows = [line.split("|")[1:-1] for line in fragment.read_text().splitlines()]
+    rows = [[cell.strip() for cell in r] for r in rows if r and r[0].strip() == "planar_table1"]
+    assert [r[1] for r in rows] == [
+        "search + optimization",
+        "search only",
+        "paper (2° start)",
+        "steering alone",
+    ]
+    for r in rows:
+        assert r[-1] == "yes" and float(r[2]) > 0 and float(r[4]) <= 1.0, r
+    # the optimization shortens the search's plan
+    assert float(rows[0][2]) < float(rows[1][2])
