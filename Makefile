@@ -43,6 +43,8 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/plan.py
 	$(BIN)/python benchmarks/plan.py --search-only
 	$(BIN)/python benchmarks/compare_toppra.py
+	$(BIN)/python benchmarks/compare_toppra.py --scenario planar_table1 --out benchmarks/results/toppra_planar_table1.md
+	$(BIN)/python benchmarks/quality.py
 	$(BIN)/python benchmarks/compare_ompl.py
 	$(BIN)/python benchmarks/batch_dask.py
 	rm -rf out/suite-100 && $(BIN)/reactionless generate --count 50 --seed 100 --out out/suite-100

@@ -11,7 +11,7 @@ over several runs.
 
 Usage::
 
-    python benchmarks/compare_toppra.py [--npz traj.npz] [--runs 5]
+    python benchmarks/compare_toppra.py [--npz traj.npz | --scenario planar_table1] [--runs 5]
 
 Without ``--npz`` the path is a synthetic reactionless motion of the planar
 dual-arm robot (:func:`synthetic_path`). Writes a markdown table to stdout and to
@@ -196,15 +196,51 @@ def _median_time(fn, runs: int):
     return value, float(np.median(times))
 
 
+#: toppra's grid is doubled until its duration changes by less than this (relative).
+TOPPRA_CONVERGED = 1e-3
+#: Most toppra grids tried (the path's knots, then doubled).
+TOPPRA_DOUBLINGS = 6
+
+
+def _scenario_path(name: str) -> PathEvaluator:
+    """The search-only plan (seed 0) of a built-in scenario, planned here."""
+    from dataclasses import replace
+
+    from reactionless_pin.pipeline import prepare
+    from reactionless_pin.planner import plan
+    from reactionless_pin.scenario import load_scenario
+
+    scenario = load_scenario(name)
+    prepared = prepare(scenario)
+    settings = replace(scenario.planner, optimize=False, seed=0)
+    traj = plan(
+        prepared.robot,
+        scenario.start,
+        prepared.capture,
+        prepared.limits,
+        settings=settings,
+        collision=prepared.collision,
+    ).trajectory
+    return PathEvaluator(traj.t, traj.q, traj.qd, traj.qdd)
+
+
 def main(argv=None) -> str:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--npz", type=Path, help="trajectory file (keys t, q, qd, qdd)")
+    parser.add_argument(
+        "--scenario",
+        help="plan this built-in scenario of planar_dual_arm here (search only, seed 0) "
+        "and compare on its plan",
+    )
     parser.add_argument("--runs", type=int, default=5, help="runs per timing (median)")
     parser.add_argument("--out", type=Path, default=RESULTS, help="markdown output file")
     args = parser.parse_args(argv)
 
     robot = SpaceRobot.from_urdf("planar_dual_arm")
-    if args.npz:
+    if args.scenario:
+        path = _scenario_path(args.scenario)
+        source = f"`{args.scenario}`'s search-only plan (seed 0), planned in this run"
+    elif args.npz:
         with np.load(args.npz) as data:
             path = PathEvaluator(data["t"], data["q"], data["qd"], data["qdd"])
         source = f"`{args.npz}`"
@@ -226,14 +262,20 @@ def main(argv=None) -> str:
         "| exchange rounds | s1 | max jerk / limit | largest θ̈ jump [rad/s²] |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    t_opt = None
-    for grid in (path.t.size, 2 * path.t.size):  # the two sizes show toppra's grid error
+    # toppra's answer moves with its grid: double it until the duration changes by less
+    # than TOPPRA_CONVERGED; the gaps below are to the last (finest) grid
+    t_opt, grid = None, path.t.size
+    for _ in range(TOPPRA_DOUBLINGS):
         t_grid, elapsed = _median_time(lambda g=grid: toppra_duration(path, limits, g), args.runs)
+        converged = t_opt is not None and abs(t_grid / t_opt - 1) <= TOPPRA_CONVERGED
         t_opt = t_grid
         lines.append(
             f"| toppra (seidel, {grid} gridpoints) | – | {t_grid:.4f} | – | {elapsed:.3f} | – | – "
             "| – | – | – |"
         )
+        if converged:
+            break
+        grid *= 2
     cases = [(k, False) for k in (5, 10, 20, 40)] + [(20, True)]
     for k, jerk in cases:
         res, elapsed = _median_time(
@@ -246,10 +288,12 @@ def main(argv=None) -> str:
             f"| {res.iterations} | {res.rounds} | {res.s1:.3g} | {res.jerk_ratio:.3g} "
             f"| {res.acceleration_jump:.3g} |"
         )
+    state = "converged" if converged else "NOT converged"
     lines += [
         "",
-        "Gap relative to toppra on the finer grid. Retime to a prescribed duration (k = 10), "
-        f"then resample at dt = 0.01 s ({path.t.size}-knot path):",
+        f"Gap relative to toppra on the finest grid ({state}: within "
+        f"{100 * TOPPRA_CONVERGED:g} % of the grid before). Retime to a prescribed duration "
+        f"(k = 10), then resample at dt = 0.01 s ({path.t.size}-knot path):",
         "",
         "| duration [s] | time_scale [s] | retime_samples [s] | total [s] "
         "| retime_samples with robot.project [s] |",
