@@ -26,6 +26,11 @@ Conventions (read these before comparing with the paper):
   prints the second term over (a_r t + b_r)²; differentiating (16) gives the cube
   used here (checked against finite differences in the tests).
 
+Joint torques (``torque``, a :data:`TorqueMap`): for a robot whose torques are
+Ā(θ) θ̈ + c(θ, θ̇) with c quadratic in θ̇ (free floating, zero momentum, no gravity),
+the retimed torque is τ = (P ρ - Q a_r)/ρ³ with P = Ā θ'' + c(θ, θ') and Q = Ā θ', the
+form of θ_ττ above, so |τ| ≤ τ_max is one more limit of the same solve.
+
 Segment boundaries and the jerk: s is only C0 at interior boundaries, so θ_ττ jumps
 there by Δ = -θ'(t_r)(a_r - a_{r-1})/ρ_r³ (the paper's design). In continuous time
 the jerk is an impulse at a boundary; in the discrete model, resampled at spacing
