@@ -436,6 +436,8 @@ class _Settings:
     max_scale: float
     torque: TorqueMap | None = None
     joint_names: Sequence[str] | None = None
+    # the check grid of these settings, built once (:func:`_grid`)
+    check_grid: _Grid | None = None
 
 
 def _settings(
@@ -575,6 +577,14 @@ class _Grid:
 
 
 def _grid(cfg: _Settings) -> _Grid:
+    """The check grid of ``cfg`` with the path (and torques) on it, built on first use:
+    a failed solve's explanation and its minimum-time solve reuse it."""
+    if cfg.check_grid is None:
+        cfg.check_grid = _check_grid(cfg)
+    return cfg.check_grid
+
+
+def _check_grid(cfg: _Settings) -> _Grid:
     times, segs = _solver_grid(cfg)
     same = segs[1:] == segs[:-1]
     lo, hi = times[:-1][same], times[1:][same]
