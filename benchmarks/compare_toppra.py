@@ -207,20 +207,11 @@ def _scenario_path(name: str) -> PathEvaluator:
     from dataclasses import replace
 
     from reactionless_pin.pipeline import prepare
-    from reactionless_pin.planner import plan
     from reactionless_pin.scenario import load_scenario
 
     scenario = load_scenario(name)
-    prepared = prepare(scenario)
     settings = replace(scenario.planner, optimize=False, seed=0)
-    traj = plan(
-        prepared.robot,
-        scenario.start,
-        prepared.capture,
-        prepared.limits,
-        settings=settings,
-        collision=prepared.collision,
-    ).trajectory
+    traj = prepare(scenario).plan(scenario.start, settings).trajectory
     return PathEvaluator(traj.t, traj.q, traj.qd, traj.qdd)
 
 

@@ -36,7 +36,7 @@ from suite import quality  # noqa: E402
 
 from reactionless_pin.errors import ReactionlessError  # noqa: E402
 from reactionless_pin.pipeline import prepare  # noqa: E402
-from reactionless_pin.planner import _assemble, _Search, plan  # noqa: E402
+from reactionless_pin.planner import _assemble, _Search  # noqa: E402
 from reactionless_pin.scenario import builtin_scenarios, load_scenario  # noqa: E402
 
 ABLATIONS = ("search + optimization", "search only", "paper (2° start)", "steering alone")
@@ -91,14 +91,7 @@ def run(name: str, ablation: str) -> dict:
             trajectory = steering_alone(prepared, scenario)
         else:
             settings = settings_for(ablation, scenario.planner)
-            trajectory = plan(
-                robot,
-                scenario.start,
-                prepared.capture,
-                limits,
-                settings=settings,
-                collision=collision,
-            ).trajectory
+            trajectory = prepared.plan(scenario.start, settings).trajectory
     except ReactionlessError as exc:
         return {"ablation": ablation, "time": time.perf_counter() - t0, "error": str(exc)[:80]}
     elapsed = time.perf_counter() - t0

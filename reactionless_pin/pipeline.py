@@ -6,12 +6,14 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
+import numpy as np
+
 from . import __version__
 from .capture import CaptureState, solve_capture
 from .collision import CollisionModel
 from .errors import LimitsExceeded, UnsafeTrajectory
 from .limits import Limits
-from .planner import PlanResult, plan
+from .planner import PlannerSettings, PlanResult, plan
 from .record import PlanRecord
 from .retime import retime_trajectory
 from .robot import SpaceRobot
@@ -106,13 +108,9 @@ def plan_scenario(
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     settings = sc.planner if seed is None else replace(sc.planner, seed=seed)
     p = prepare(sc)
-    result = plan(
-        p.robot,
+    result = p.plan(
         sc.start,
-        p.capture,
-        p.limits,
-        settings=settings,
-        collision=p.collision,
+        settings,
         progress=progress,
         meta=_origin(replace(sc, planner=settings), p.robot).to_dict(),
     )
@@ -140,6 +138,20 @@ class Prepared:
     limits: Limits
     capture: CaptureState
     collision: CollisionModel
+
+    def plan(self, start: np.ndarray, settings: PlannerSettings, **options) -> PlanResult:
+        """:func:`~reactionless_pin.planner.plan` from rest at ``start`` [rad] to this
+        capture state, within these limits and collision model; ``options`` (progress,
+        meta) go to it. The result is not checked (:func:`verify_trajectory` does)."""
+        return plan(
+            self.robot,
+            start,
+            self.capture,
+            self.limits,
+            settings=settings,
+            collision=self.collision,
+            **options,
+        )
 
 
 def prepare(sc: Scenario) -> Prepared:
