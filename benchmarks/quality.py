@@ -98,7 +98,7 @@ def run(name: str, ablation: str) -> dict:
     if trajectory is None:
         return {"ablation": ablation, "time": elapsed, "error": "steering failed or collided"}
     report = trajectory.check(robot, limits=limits, collision=collision)
-    row = quality(robot, trajectory, prepared.capture.com, limits, Path("."))
+    row = quality(robot, trajectory, prepared.capture.com, limits, None)  # no witness
     ok = report.limits_ok and report.collision_free is not False
     return row | {"ablation": ablation, "time": elapsed, "ok": bool(ok)}
 

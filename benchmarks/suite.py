@@ -117,9 +117,10 @@ def run_one(path: Path, overrides: dict) -> dict:
 STOP_SPEED, STOP_MARGIN = 1e-3, 0.3
 
 
-def quality(robot, traj, com, limits, folder: Path) -> dict:
-    """Duration [s], duration / witness duration, joint path length [rad], peak
-    |τ|/τ_max, ∫|τ|² dt [N² m² s] and the number of interior-stop samples."""
+def quality(robot, traj, com, limits, folder: Path | None) -> dict:
+    """Duration [s], duration / witness duration (the witness in ``folder``; None for a
+    problem without one), joint path length [rad], peak |τ|/τ_max, ∫|τ|² dt [N² m² s] and
+    the number of interior-stop samples."""
     import numpy as np
 
     from reactionless_pin.freefloating import FreeFloatingModel, affine_torques
@@ -128,8 +129,9 @@ def quality(robot, traj, com, limits, folder: Path) -> dict:
     tau2 = np.sum(tau**2, axis=1)
     stopped = np.all(np.abs(traj.qd) < STOP_SPEED, axis=1)
     interior = (traj.t > STOP_MARGIN) & (traj.t < traj.t[-1] - STOP_MARGIN)
-    witness = folder / "witness.npz"
-    witness_duration = float(np.load(witness)["t"][-1]) if witness.exists() else None
+    witness = None if folder is None else folder / "witness.npz"
+    has_witness = witness is not None and witness.exists()
+    witness_duration = float(np.load(witness)["t"][-1]) if has_witness else None
     return {
         "duration": float(traj.duration),
         "witness_ratio": None if witness_duration is None else traj.duration / witness_duration,
