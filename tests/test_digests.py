@@ -34,14 +34,21 @@ KEYS = ("t", "q", "qd", "qdd")
 
 
 def cpu() -> str:
-    """This machine's CPU: architecture and model name (the key of the stored digests)."""
+    """This machine's CPU: architecture, model name and, where the CPU has AVX-512, the
+    tag ``avx512`` (the key of the stored digests). Model names can hide the difference
+    that matters: two machines both called "AMD EPYC", one with AVX2 only and one with
+    AVX-512, run different OpenBLAS kernels and plan different bits."""
+    model, flags = None, ""
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return f"{platform.machine()} {line.split(':', 1)[1].strip()}"
+            if line.startswith("model name") and model is None:
+                model = line.split(":", 1)[1].strip()
+            elif line.startswith("flags") and not flags:
+                flags = line
     except OSError:
         pass
-    return f"{platform.machine()} {platform.processor() or 'unknown CPU'}"
+    name = f"{platform.machine()} {model or platform.processor() or 'unknown CPU'}"
+    return f"{name} avx512" if " avx512f" in flags else name
 
 
 def digests(name: str) -> dict[str, str]:
