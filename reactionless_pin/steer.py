@@ -69,6 +69,9 @@ COARSE_MARGIN = 0.03
 BOUND_MARGIN = 1e-6
 #: Largest fraction of a rate limit the initial guess may use on the chosen horizon.
 GUESS_USAGE = 0.6
+#: Guesses whose usage of the limits is within this fraction of the least usage count
+#: as equally good when no horizon's guess fits GUESS_USAGE (the shortest is taken).
+USAGE_SLACK = 0.01
 #: Weight ε of the velocity term of the objective [1/(rad/s)²].
 VELOCITY_WEIGHT = 1e-2
 #: Fraction of the horizon over which the loop's phase rate ramps up (and down).
@@ -765,12 +768,15 @@ class _Steering:
         # the guess keeps the state's own rates at its end: allow at least those
         lim, end = self.limits, self.end
         own = max(np.max(np.abs(end.w) / lim.velocity), np.max(np.abs(end.a) / lim.acceleration))
-        fits = (
-            _usage(_guess(self.start, end, N, self.H, self.loop), lim, self.H)
-            <= max(GUESS_USAGE, own)
-            for N in HORIZONS
-        )
-        first = next((i for i, ok in enumerate(fits) if ok), len(HORIZONS) - 1)
+        usage = [
+            _usage(_guess(self.start, end, N, self.H, self.loop), lim, self.H) for N in HORIZONS
+        ]
+        # None may fit: a moving state's own rates sweep a long quintic as far as they
+        # slow a short one, so that the usage levels off (or grows again) above them.
+        # Then the shortest horizon whose guess uses the limits least.
+        fits = [i for i, u in enumerate(usage) if u <= max(GUESS_USAGE, own)]
+        least = min(usage) * (1.0 + USAGE_SLACK)
+        first = fits[0] if fits else next(i for i, u in enumerate(usage) if u <= least)
         return list(HORIZONS[first : first + self.settings.attempts])
 
     def solve(self) -> SteerResult:

@@ -20,10 +20,14 @@ from reactionless_pin.limits import Limits
 from reactionless_pin.robot import SpaceRobot
 from reactionless_pin.steer import (
     _NLP,
+    HORIZONS,
     KnotState,
     SteeringCollided,
     SteeringSolvers,
     SteerSettings,
+    _guess,
+    _Steering,
+    _usage,
     steer,
 )
 
@@ -166,6 +170,37 @@ def test_moving_tree_state(planar):
     assert np.abs(node.w).max() > 0.05 and np.abs(node.a).max() > 0.05
     result = steer(robot, limits, node, START, solvers=solvers)
     check(robot, limits, result, START, node)
+
+
+def test_a_state_no_guess_fits_starts_the_ladder_where_the_guess_uses_the_limits_least(planar):
+    """A state accelerating at 0.9 of its limit: every horizon's guess uses at least
+    that (the guess keeps the state's rates at its end), here above it by round-off, so
+    no horizon fits; the ladder starts at the shortest horizon within 1 % of the least
+    usage (it used to start at the longest, a 34 s motion that a tree node of a
+    generated problem steered for 10 s before it collided)."""
+    robot, limits, solvers = planar
+    rng = np.random.default_rng(1)
+    d = rng.normal(size=robot.n)
+    theta = START + 0.3 * d / np.linalg.norm(d)
+    w = robot.null_space_projector(theta) @ rng.normal(size=robot.n)
+    a = rng.normal(size=robot.n)
+    state = KnotState(
+        theta, 0.5 * w / np.abs(w).max(), 0.9 * limits.acceleration * a / np.abs(a).max()
+    )
+    steering = _Steering(
+        robot, limits, state, START, SteerSettings(h=H), solvers, None, float("inf")
+    )
+    usage = [
+        _usage(
+            _guess(steering.start, steering.end, N, steering.H, steering.loop), limits, steering.H
+        )
+        for N in HORIZONS
+    ]
+    assert min(usage) > 0.9  # nothing fits max(GUESS_USAGE, the state's own 0.9)
+    ladder = steering.ladder()
+    first = HORIZONS.index(ladder[0])
+    assert usage[first] <= 1.01 * min(usage) and all(u > 1.01 * min(usage) for u in usage[:first])
+    assert ladder[0] < HORIZONS[-1]
 
 
 def test_forward_time_state_and_determinism(planar):
