@@ -153,11 +153,14 @@ def _line(row: dict) -> str:
     )
 
 
-def report(rows: list[dict]) -> str:
-    """Success, planning-time distribution (successes) and failure reasons."""
+def report(rows: list[dict], budget: float) -> str:
+    """Success, planning-time distribution (successes), how many successes planned
+    within the ``budget`` [s] (the planner's time limit bounds the search; the
+    optimization after it has its own limit) and failure reasons."""
     ok = [r for r in rows if r["ok"]]
     times = sorted(r["time"] for r in ok)
     lines = [f"success {len(ok)}/{len(rows)}"]
+    lines.append(f"successes within the {budget:g} s budget: {sum(t <= budget for t in times)}")
     if times:
         q = statistics.quantiles(times, n=4) if len(times) > 1 else [times[0]] * 3
         lines.append(
@@ -176,6 +179,13 @@ def report(rows: list[dict]) -> str:
     reasons = Counter(r["reason"].split(":")[0].split(";")[0] for r in rows if not r["ok"])
     lines += [f"  {n} x {why}" for why, n in reasons.most_common()]
     return "\n".join(lines)
+
+
+def _budget(overrides: dict) -> float:
+    """The planning time budget [s] of the run's settings."""
+    from reactionless_pin.planner import PlannerSettings
+
+    return PlannerSettings(**overrides).time_limit
 
 
 def write_fragment(path: Path, rows: list[dict], args, overrides: dict) -> None:
@@ -198,7 +208,7 @@ def write_fragment(path: Path, rows: list[dict], args, overrides: dict) -> None:
         + f" --workers {args.workers}`",
         "",
         "```",
-        report(rows),
+        report(rows, _budget(overrides)),
         "```",
         "",
         "| problem | ok | planning [s] | duration [s] | duration / witness | peak τ/τ_max "
@@ -252,7 +262,7 @@ def main(argv=None) -> int:
         for row in pool.map(run_one, files, [overrides] * len(files)):
             rows.append(row)
             print(_line(row), flush=True)
-    print(report(rows))
+    print(report(rows, _budget(overrides)))
     if args.markdown:
         write_fragment(Path(args.markdown), rows, args, overrides)
     if args.out:
