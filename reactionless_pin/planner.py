@@ -39,9 +39,10 @@ solve cannot eat the budget. Steering has no clearance constraint: a steering mo
 that is exact but collides is repaired, when ``optimize`` is on, by the whole-motion
 optimization (:mod:`reactionless_pin.optimize`, linearised clearance and torque rows)
 from that motion followed by the tree path, under the same cap; the repaired motion is
-the plan. With ``exact_start=False`` the paper's
-behaviour is kept instead: the plan starts at rest anywhere within
-``goal_tolerance`` of the start.
+the plan. The first horizon whose motion collides is repaired at once: longer horizons
+sweep the same loop and mostly collide too (notes/steering.md). With
+``exact_start=False`` the paper's behaviour is kept instead: the plan starts at rest
+anywhere within ``goal_tolerance`` of the start.
 
 The capture state fixes θ and θ̇; the root's acceleration is the least-norm one
 that keeps the first interval reactionless
@@ -476,6 +477,9 @@ class _Search:
         self.steer_time = 0.0
         self.steer_cap = settings.steer_time_limit  # [s], grows when reached
         self.repairs = 0
+        # a colliding exact steering motion is repaired (clearance rows) rather than
+        # steered again on longer horizons, which mostly collide too
+        self.repairable = settings.optimize and _gives_distances(collision)
         self.motion_solvers = None  # built at the first repair (CasADi NLPs)
         #: the optimization summary of a repaired connection ({}: none)
         self.repaired: dict = {}
@@ -647,13 +651,17 @@ class _Search:
                 self.limits,
                 self.tree.states[node],
                 self.start,
-                settings=steer.SteerSettings(h=self.settings.h, target_radius=radius),
+                settings=steer.SteerSettings(
+                    h=self.settings.h,
+                    target_radius=radius,
+                    stop_at_collision=self.repairable and radius == 0.0,
+                ),
                 collision=self.valid,
                 deadline=deadline,
                 solvers=self.solvers,
             )
         except steer.SteeringCollided as exc:
-            if radius == 0.0 and self.settings.optimize:
+            if radius == 0.0 and self.repairable:
                 self.repair(node, exc.motion)
             return
         except SteeringFailed as exc:
@@ -667,8 +675,6 @@ class _Search:
         """Connect through a steering motion that collides: the whole-motion
         optimization (clearance and torque rows) from that motion followed by the tree
         path, within the steering cap; on success the search is connected."""
-        if not _gives_distances(self.collision):
-            return
         from . import optimize  # CasADi
 
         if self.motion_solvers is None:

@@ -185,6 +185,11 @@ class SteerSettings:
         coarse: Solve on a grid of spacing ≈ :data:`COARSE_SPACING` first, then
             refine on the h grid; False runs IPOPT on the h grid directly.
         attempts: Horizons tried when ``horizon`` is None.
+        stop_at_collision: Raise :class:`SteeringCollided` at the first horizon whose
+            motion collides instead of trying the longer ones, for a caller that
+            repairs the motion with clearance constraints (the planner): a longer
+            horizon of the same guess sweeps the same loop and mostly collides too
+            (notes/steering.md).
     """
 
     h: float = 0.01
@@ -194,6 +199,7 @@ class SteerSettings:
     reverse_time: bool = True
     coarse: bool = True
     attempts: int = 3
+    stop_at_collision: bool = False
 
 
 @dataclass(frozen=True)
@@ -793,6 +799,8 @@ class _Steering:
             except _OutOfTime:
                 raise
             except SteeringCollided as exc:
+                if self.settings.stop_at_collision:
+                    raise
                 failure, collided = exc, collided or exc
             except SteeringFailed as exc:
                 failure = exc

@@ -355,6 +355,13 @@ def test_collision_checker_sees_every_knot_and_rejects(planar):
     motion = info.value.motion
     assert np.array_equal(motion.theta, blocked.calls[0])
     assert motion.residual <= 1e-9 and motion.reactionless_residual <= 1e-12
+    # a caller that repairs colliding motions stops at the first one
+    first = Recorder(7)
+    with pytest.raises(SteeringCollided) as info:
+        settings = SteerSettings(stop_at_collision=True)
+        steer(robot, limits, state, START, settings=settings, collision=first, solvers=solvers)
+    assert len(first.calls) == 1
+    assert np.array_equal(info.value.motion.theta, motion.theta)
 
 
 def test_solvers_of_another_robot_are_refused(planar, spatial):
