@@ -12,6 +12,7 @@ ORDER = [
     "plan.md",
     "plan_search.md",
     "suite.md",
+    "suite_second.md",
     "quality.md",
     "clearance.md",
     "toppra.md",

@@ -9,7 +9,7 @@ Each problem is planned with :class:`~reactionless_pin.planner.PlannerSettings`
 ignored, so that every problem sees the same settings) on the pipeline's path:
 scenario, robot, capture, collision model, :func:`~reactionless_pin.planner.plan`,
 then the independent check of the trajectory. A run succeeds when the plan
-passes the check (limits with effort, base rate ≤ 1e-9 rad/s, start error ≤ 1e-9
+passes the check (limits with effort, base rate ≤ 1e-12 rad/s, start error ≤ 1e-9
 rad, collision-free at the samples). Per plan it records the quality of the
 motion: duration, duration over the suite's witness duration (``witness.npz`` of
 a generated problem), joint path length, peak |τ|/τ_max, ∫|τ|² dt, and interior
@@ -32,8 +32,9 @@ from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-#: Acceptance of a plan [rad/s], [rad] (DESIGN.md's guarantees, with room for round-off).
-BASE_RATE_TOL = 1e-9
+#: Acceptance of a plan [rad/s], [rad]: DESIGN.md's bound on the base rate at the samples,
+#: and issue 13's on the distance of the first sample to the start.
+BASE_RATE_TOL = 1e-12
 START_TOL = 1e-9
 
 
@@ -96,6 +97,8 @@ def run_one(path: Path, overrides: dict) -> dict:
     )
     summary = result.summary()
     row.update(
+        base_rate=report.max_base_rate,
+        start_error=report.start_error,
         ok=bool(ok),
         reason="" if ok else "check failed: " + " ".join(report.format().split())[:160],
         time=result.elapsed,
@@ -167,12 +170,17 @@ def report(rows: list[dict], budget: float) -> str:
             f"planning time of successes [s]: median {statistics.median(times):.2f}, "
             f"quartiles {q[0]:.2f}-{q[2]:.2f}, max {times[-1]:.2f}"
         )
-    for key, label in (("witness_ratio", "duration / witness"), ("peak_effort", "peak |τ|/τ_max")):
+    for key, label in (
+        ("witness_ratio", "duration / witness"),
+        ("peak_effort", "peak |τ|/τ_max"),
+        ("base_rate", "base rate at the samples [rad/s]"),
+        ("start_error", "start error [rad]"),
+    ):
         values = sorted(r[key] for r in ok if r.get(key) is not None)
         if values:
             lines.append(
-                f"{label} of successes: median {statistics.median(values):.3f}, "
-                f"max {values[-1]:.3f}"
+                f"{label} of successes: median {statistics.median(values):.3g}, "
+                f"max {values[-1]:.3g}"
             )
     stops = sum(1 for r in ok if r.get("interior_stops"))
     lines.append(f"plans with an interior stop: {stops}/{len(ok)}")

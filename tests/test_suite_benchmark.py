@@ -30,6 +30,8 @@ def test_the_suite_benchmark_plans_three_generated_problems(tmp_path):
         assert float(r["duration"]) > 0 and float(r["witness_ratio"]) > 0
         assert 0 < float(r["peak_effort"]) <= 1.0
         assert int(r["interior_stops"]) >= 0
+        # DESIGN.md's bound at the samples, and an exact start
+        assert float(r["base_rate"]) <= 1e-12 and float(r["start_error"]) <= 1e-9
     text = fragment.read_text()
     assert "success 3/3" in text and "Machine:" in text
     assert "successes within the 60 s budget: 3" in text
