@@ -479,8 +479,10 @@ def test_a_colliding_steering_motion_is_repaired_into_the_plan(
     from reactionless_pin.collision import CollisionModel
 
     real = steering.steer
+    asked = []
 
     def colliding(*args, **kwargs):
+        asked.append(kwargs["settings"].stop_at_collision)
         motion = real(*args, **kwargs)
         raise steering.SteeringCollided(0.0, "collision at knot 1 (test)", motion)
 
@@ -495,8 +497,31 @@ def test_a_colliding_steering_motion_is_repaired_into_the_plan(
         collision=model,
     )
     assert result.repairs >= 1 and result.optimization["connection"] == "repaired"
+    # a planner that repairs asks steering to stop at the first colliding horizon
+    assert asked and all(asked)
     assert result.steer == {}
     traj = result.trajectory
     assert traj.duration == pytest.approx(result.optimization["duration"])
     report = traj.check(planar_robot, limits=planar_limits, start=TABLE1_START, collision=model)
     assert report.limits_ok and report.collision_free and report.start_error <= 1e-9
+
+
+def test_without_the_optimization_steering_tries_longer_horizons_after_a_collision(
+    monkeypatch, planar_robot, planar_limits, capture
+):
+    """With ``optimize`` off a colliding steering motion cannot be repaired, so steering
+    goes on to its longer horizons (``stop_at_collision`` False)."""
+    from reactionless_pin import steer as steering
+    from reactionless_pin.collision import CollisionModel
+
+    real, asked = steering.steer, []
+
+    def recording(*args, **kwargs):
+        asked.append(kwargs["settings"].stop_at_collision)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(steering, "steer", recording)
+    model = CollisionModel.from_robot(planar_robot, margin=0.01)
+    settings = PlannerSettings(seed=0, optimize=False)
+    plan(planar_robot, TABLE1_START, capture, planar_limits, settings=settings, collision=model)
+    assert asked and not any(asked)
