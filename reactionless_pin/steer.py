@@ -70,7 +70,8 @@ BOUND_MARGIN = 1e-6
 #: Largest fraction of a rate limit the initial guess may use on the chosen horizon.
 GUESS_USAGE = 0.6
 #: Guesses whose usage of the limits is within this fraction of the least usage count
-#: as equally good when no horizon's guess fits GUESS_USAGE (the shortest is taken).
+#: as equally good when no horizon's guess fits max(GUESS_USAGE, the state's own usage):
+#: the shortest of them is taken.
 USAGE_SLACK = 0.01
 #: Weight ε of the velocity term of the objective [1/(rad/s)²].
 VELOCITY_WEIGHT = 1e-2
