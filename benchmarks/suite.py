@@ -205,7 +205,8 @@ def write_fragment(path: Path, rows: list[dict], args, overrides: dict) -> None:
         return "–" if value is None else format(value, fmt)
 
     lines = [
-        f"## Planner on a generated suite (`benchmarks/suite.py`, {overrides or 'defaults'})",
+        f"## Planner on a generated suite{_seeds(args.paths)} (`benchmarks/suite.py`, "
+        f"{overrides or 'defaults'})",
         "",
         f"Machine: {machine_line()}",
         "",
@@ -233,6 +234,16 @@ def write_fragment(path: Path, rows: list[dict], args, overrides: dict) -> None:
             + " |"
         )
     path.write_text("\n".join(lines) + "\n")
+
+
+def _seeds(paths: list[str]) -> str:
+    """ ", seed S" (", seeds S, T") of the suite folders among ``paths``, or ""."""
+    seeds = [
+        str(json.loads((Path(p) / "suite.json").read_text())["seed"])
+        for p in paths
+        if (Path(p) / "suite.json").exists()
+    ]
+    return f", seed{'s' if len(seeds) > 1 else ''} {', '.join(seeds)}" if seeds else ""
 
 
 def _provenance(paths: list[str]) -> list[str]:

@@ -35,6 +35,7 @@ def test_the_suite_benchmark_plans_three_generated_problems(tmp_path):
     text = fragment.read_text()
     assert "success 3/3" in text and "Machine:" in text
     assert "successes within the 60 s budget: 3" in text
+    assert "## Planner on a generated suite, seed 12 (" in text
     assert all(f"| {f.name} | yes |" in text for f in folders)
 
 
