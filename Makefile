@@ -47,7 +47,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/quality.py
 	$(BIN)/python benchmarks/compare_ompl.py
 	$(BIN)/python benchmarks/batch_dask.py
-	rm -rf out/suite-0 && $(BIN)/reactionless generate --count 50 --seed 0 --out out/suite-0
+	mkdir -p out && rm -rf out/suite-0 && $(BIN)/reactionless generate --count 50 --seed 0 --out out/suite-0
 	$(BIN)/python benchmarks/suite.py out/suite-0 --workers 2 --markdown benchmarks/results/suite.md
 	rm -rf out/suite-1 && $(BIN)/reactionless generate --count 50 --seed 1 --out out/suite-1
 	$(BIN)/python benchmarks/suite.py out/suite-1 --workers 2 --markdown benchmarks/results/suite_second.md
