@@ -204,13 +204,14 @@ def write_fragment(path: Path, rows: list[dict], args, overrides: dict) -> None:
     def cell(value, fmt):
         return "–" if value is None else format(value, fmt)
 
+    suites = _suites(args.paths)
     lines = [
-        f"## Planner on a generated suite{_seeds(args.paths)} (`benchmarks/suite.py`, "
+        f"## Planner on a generated suite{_seeds(suites)} (`benchmarks/suite.py`, "
         f"{overrides or 'defaults'})",
         "",
         f"Machine: {machine_line()}",
         "",
-        *_provenance(args.paths),
+        *_provenance(suites),
         f"Command: `.venv/bin/python benchmarks/suite.py {' '.join(args.paths)}"
         + (f" --set {' '.join(args.set)}" if args.set else "")
         + (f" --only {' '.join(args.only)}" if args.only else "")
@@ -236,28 +237,27 @@ def write_fragment(path: Path, rows: list[dict], args, overrides: dict) -> None:
     path.write_text("\n".join(lines) + "\n")
 
 
-def _seeds(paths: list[str]) -> str:
-    """ ", seed S" (", seeds S, T") of the suite folders among ``paths``, or ""."""
-    seeds = [
-        str(json.loads((Path(p) / "suite.json").read_text())["seed"])
-        for p in paths
-        if (Path(p) / "suite.json").exists()
-    ]
+def _suites(paths: list[str]) -> list[tuple[Path, dict]]:
+    """The suite folders among ``paths`` with their index (``suite.json``)."""
+    indexes = [(p, p / "suite.json") for p in map(Path, paths)]
+    return [(p, json.loads(index.read_text())) for p, index in indexes if index.exists()]
+
+
+def _seeds(suites: list[tuple[Path, dict]]) -> str:
+    """ ", seed S" (", seeds S, T") of the suites, or ""."""
+    seeds = [str(suite["seed"]) for _, suite in suites]
     return f", seed{'s' if len(seeds) > 1 else ''} {', '.join(seeds)}" if seeds else ""
 
 
-def _provenance(paths: list[str]) -> list[str]:
-    """How each suite folder was generated (its ``suite.json``), as fragment lines."""
+def _provenance(suites: list[tuple[Path, dict]]) -> list[str]:
+    """How each suite folder was generated, as fragment lines."""
     lines = []
-    for p in map(Path, paths):
-        index = p / "suite.json"
-        if index.exists():
-            suite = json.loads(index.read_text())
-            lines += [
-                f"Suite: `reactionless generate --count {suite['count']} --seed {suite['seed']} "
-                f"--out {p}`",
-                "",
-            ]
+    for p, suite in suites:
+        lines += [
+            f"Suite: `reactionless generate --count {suite['count']} --seed {suite['seed']} "
+            f"--out {p}`",
+            "",
+        ]
     return lines
 
 
