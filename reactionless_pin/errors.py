@@ -291,3 +291,52 @@ class InfeasibleDuration(InputError):
             f"duration {self.requested:.6g} s is infeasible{extra}: the shortest reachable "
             f"under these limits is {self.minimum:.6g} s; ask for at least that"
         )
+
+
+class DurationNotFound(SolverError):
+    """No scaling of the requested duration was found, and none is proved impossible.
+
+    The time scaling is a nonconvex program: its minimum-time solve is a local
+    minimum. A duration between the proved lower bound (the convex program without
+    the jerk limit) and the shortest scaling found is "not found" (exit code 1), not
+    bad input.
+
+    Attributes:
+        requested: The requested duration [s].
+        bound: The proved lower bound of every scaling's duration [s].
+        shortest: The shortest duration a scaling was found for [s].
+    """
+
+    def __init__(self, requested: float, bound: float, shortest: float, detail: str = ""):
+        self.requested = float(requested)
+        self.bound = float(bound)
+        self.shortest = float(shortest)
+        extra = f" ({detail})" if detail else ""
+        super().__init__(
+            f"no scaling of duration {self.requested:.6g} s found{extra}: the shortest found is "
+            f"{self.shortest:.6g} s, the limits allow no less than {self.bound:.6g} s (proved "
+            f"without the jerk limit); ask for at least {self.shortest:.6g} s, or use more "
+            f"segments (-k)"
+        )
+
+
+class CaptureNotFound(SolverError):
+    """No capture configuration was found, and none is proved not to exist.
+
+    The capture configuration is found by a local solve; its failure is "not found"
+    (exit code 1). :class:`CaptureUnreachable` (exit code 2) is kept for a request a
+    bound proves impossible (beyond the arms' reach, a velocity the joint velocity
+    limits cannot produce).
+
+    Attributes:
+        residual: What remains unsatisfied at the best configuration found.
+        which: What could not be met, e.g. ``"position of arm1_ee"``.
+        hint: What to change.
+    """
+
+    def __init__(self, residual: float, which: str, hint: str = ""):
+        self.residual = float(residual)
+        self.which = which
+        self.hint = hint
+        msg = f"no capture configuration found: {which} misses by {self.residual:.3g}"
+        super().__init__(f"{msg}; {hint}" if hint else msg)
