@@ -16,7 +16,13 @@ local and world axes of the base coincide.
 from __future__ import annotations
 
 import importlib.resources
-from collections.abc import Sequence
+import os
+import re
+import sys
+import tempfile
+import threading
+from collections.abc import Iterator, Sequence
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -77,6 +83,54 @@ def resolve_urdf(name_or_path: str | Path, relative_to: Path | None = None) -> P
         f"not found (looked at {path}); give a path to a .urdf file or a built-in robot: "
         f"{', '.join(builtin_robots())}",
     )
+
+
+#: Serialises the redirection of file descriptor 2 between threads (:func:`_stderr_captured`).
+_STDERR_LOCK = threading.Lock()
+#: A diagnostic line of urdfdom (the C++ URDF parser under Pinocchio), e.g.
+#: ``Error:   Joint [j] is of type REVOLUTE but it does not specify limits``.
+_URDFDOM_LINE = re.compile(r"^\s*(?:Error|Warning):\s*(\S.*)$", re.MULTILINE)
+
+
+@contextmanager
+def _stderr_captured(into: list[str]) -> Iterator[None]:
+    """File descriptor 2 redirected to a temporary file for the block, then restored.
+
+    urdfdom prints its diagnostics of a URDF that does not parse on the process's
+    stderr, several lines with its source locations, before Pinocchio raises; the
+    command line's rule is one line per error. After the block (also when it
+    raises), ``into`` holds the text written to fd 2 meanwhile. A lock keeps two
+    threads from redirecting at once; output of another thread during the block
+    lands in the file too, so the block should be one library call. Where fd 2
+    cannot be redirected (closed, or no temporary file), nothing is and ``into``
+    stays empty.
+    """
+    with _STDERR_LOCK, ExitStack() as stack:
+        try:
+            sink = stack.enter_context(tempfile.TemporaryFile())
+            if sys.stderr is not None:  # None when Python started without fd 2
+                sys.stderr.flush()
+            saved = os.dup(2)
+        except (OSError, ValueError):  # no temporary file, fd 2 closed, sys.stderr closed
+            yield
+            return
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            into.append(sink.read().decode(errors="replace"))
+
+
+def _parse_failure(exc: Exception, diagnostics: list[str]) -> str:
+    """One line on why a URDF did not parse: urdfdom's first diagnostic, else Pinocchio's text."""
+    found = _URDFDOM_LINE.search("".join(diagnostics))
+    if found:
+        return " ".join(found.group(1).split())
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
 
 
 def builtin_robots() -> list[str]:
@@ -170,11 +224,13 @@ class SpaceRobot:
             NoNullSpace: No joint velocity leaves the base attitude unchanged.
         """
         urdf = resolve_urdf(path)
+        diagnostics: list[str] = []
         try:
-            model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
+            with _stderr_captured(diagnostics):
+                model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
         except Exception as exc:  # Pinocchio raises RuntimeError / ValueError
-            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            raise RobotError(urdf, f"does not parse: {first}") from exc
+            why = _parse_failure(exc, diagnostics)
+            raise RobotError(urdf, f"does not parse: {why}; fix the file or give another") from exc
         return cls(model, urdf, planar=planar)
 
     @staticmethod

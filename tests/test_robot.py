@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
+from reactionless_pin.cli import main
 from reactionless_pin.errors import FrameNotFound, NoNullSpace, RobotError
 from reactionless_pin.robot import (
     BUILTIN_ROBOTS,
@@ -256,6 +258,39 @@ def test_bad_urdf(tmp_path, text, match):
     path.write_text(text)
     with pytest.raises(RobotError, match=match):
         SpaceRobot.from_urdf(path)
+
+
+#: URDFs urdfdom rejects, each with the words of its first diagnostic (which it prints on fd 2).
+UNPARSABLE = [
+    (
+        '<robot name="x"><link name="a"/><joint name="j" type="revolute"><parent link="a"/>'
+        "</joint></robot>",
+        "Joint [j] is of type REVOLUTE but it does not specify limits",
+    ),
+    ("plain garbage", "XML_ERROR_PARSING_TEXT"),
+]
+
+
+@pytest.mark.parametrize("text, why", UNPARSABLE, ids=["no limits", "not xml"])
+def test_unparsable_urdf_names_urdfdoms_reason_and_keeps_stderr_quiet(tmp_path, capfd, text, why):
+    path = tmp_path / "bad.urdf"
+    path.write_text(text)
+    with pytest.raises(RobotError, match="does not parse") as caught:
+        SpaceRobot.from_urdf(path)
+    assert why in str(caught.value) and "\n" not in str(caught.value)
+    os.write(2, b"after the parse\n")  # fd 2 is restored: this reaches the real stderr
+    assert capfd.readouterr().err == "after the parse\n"
+
+
+@pytest.mark.parametrize("text, why", UNPARSABLE, ids=["no limits", "not xml"])
+def test_unparsable_urdf_on_the_command_line_is_one_line_and_exit_2(tmp_path, capfd, text, why):
+    path = tmp_path / "bad.urdf"
+    path.write_text(text)
+    assert main(["info", str(path)]) == 2
+    out, err = capfd.readouterr()
+    assert out == ""
+    assert err.count("\n") == 1 and err.startswith(f"reactionless: error: URDF {path}: does not")
+    assert why in err
 
 
 def test_missing_urdf_lists_builtins():
