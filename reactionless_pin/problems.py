@@ -1162,6 +1162,9 @@ def write_problem(problem: Problem, folder: str | Path) -> Path:
 
     Returns:
         The folder.
+
+    Raises:
+        InputError: The folder cannot be created.
     """
     comment = _comment(problem.name, problem.seed, problem.family, problem.witness.joint_names)
     return _write_files(
@@ -1170,11 +1173,27 @@ def write_problem(problem: Problem, folder: str | Path) -> Path:
 
 
 def _write_files(folder: Path, urdf: str, toml: str, witness: Trajectory) -> Path:
-    folder.mkdir(parents=True, exist_ok=True)
+    _make_folder(folder)
     atomic_write(folder / URDF_FILE, lambda handle: handle.write(urdf.encode()))
     atomic_write(folder / SCENARIO_FILE, lambda handle: handle.write(toml.encode()))
     _save_reproducibly(witness, folder / WITNESS_FILE)
     return folder
+
+
+def _make_folder(folder: Path) -> None:
+    """Create ``folder`` and its parents if missing.
+
+    Raises:
+        InputError: It cannot be created (a parent that is a file, read-only or a
+            pseudo file system such as /proc), with the operating system's reason.
+    """
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(
+            f"cannot create the output folder {folder} ({exc.strerror or exc}); "
+            f"pick a folder you can write to"
+        ) from exc
 
 
 def _save_reproducibly(trajectory: Trajectory, path: Path) -> None:
@@ -1370,14 +1389,14 @@ def write_suite(
         The problem folders, in index order.
 
     Raises:
-        InputError: count < 1 or a bad seed.
+        InputError: count < 1, a bad seed, or a folder that cannot be created.
         GenerationFailed: A problem found no verified candidate.
     """
     settings = settings or GeneratorSettings()
     plan = family_plan(count, settings)
     seed = _check_seed(seed, "suite")
     folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
+    _make_folder(folder)
     paths, rows = [], []
     for i, family in enumerate(plan):
         name = f"{i:03d}-{family.tag}"

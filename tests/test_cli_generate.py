@@ -10,6 +10,7 @@ import pytest
 
 from reactionless_pin import problems
 from reactionless_pin.cli import main
+from reactionless_pin.errors import InputError
 from reactionless_pin.problems import (
     INDEX_FILE,
     SCENARIO_FILE,
@@ -93,6 +94,21 @@ def test_bad_input_exits_2_with_one_line_and_changes_nothing(tmp_path, capsys, a
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("reactionless: error: ") and needle in err
     assert _listing(tmp_path) == before
+
+
+def test_an_output_folder_that_cannot_be_created_is_bad_input(capfd):
+    """/proc takes no new folder (even for root): one line naming the folder and the fix."""
+    assert main(["generate", "--count", "2", "--out", "/proc/reactionless-suite"]) == 2
+    out, err = capfd.readouterr()
+    assert out == "" and err.count("\n") == 1
+    assert err.startswith("reactionless: error: cannot create the output folder ")
+    assert "/proc/reactionless-suite" in err and "pick an --out in a folder you can write" in err
+    assert not Path("/proc/reactionless-suite").exists()
+
+
+def test_the_library_names_a_folder_it_cannot_create():
+    with pytest.raises(InputError, match="cannot create the output folder /proc/reactionless"):
+        problems.write_suite("/proc/reactionless-suite", 1, 0)
 
 
 def test_a_failed_generation_leaves_nothing(tmp_path, capsys, monkeypatch):
