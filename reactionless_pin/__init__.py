@@ -14,9 +14,9 @@ layer          modules
 =============  ===============================================================
 foundation     errors, files, boxqp, ipopt, knots, limits, obstacles
 model          robot, robot_data, symbolic, compose, collision, freefloating
-record         record, trajectory, exchange
+record         record, verdict, trajectory, exchange
 planning       capture, extend, steer, collocation, refine, optimize, planner
-timing         timescale, retime
+timing         timescale, topp, retime
 simulation     dynamics, simulate
 scenario       scenario
 orchestration  pipeline, problems, batch, template

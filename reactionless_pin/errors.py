@@ -340,3 +340,22 @@ class CaptureNotFound(SolverError):
         self.hint = hint
         msg = f"no capture configuration found: {which} misses by {self.residual:.3g}"
         super().__init__(f"{msg}; {hint}" if hint else msg)
+
+
+class CheckFailed(SolverError):
+    """A computed trajectory fails a gate of its own check (other than a limit or the
+    clearance, which raise :class:`LimitsExceeded` and :class:`UnsafeTrajectory`).
+
+    Attributes:
+        failed: Each failed gate by key, e.g. ``"base_rate_between"``, with its figure and
+            bound: ``{key: (value, bound)}``.
+        reason: The failed gates in one line, as the check report states them.
+    """
+
+    def __init__(self, failed: Mapping[str, tuple[float, float]], reason: str):
+        self.failed = {key: (float(v), float(b)) for key, (v, b) in failed.items()}
+        self.reason = reason
+        super().__init__(
+            f"the result fails its own check: {reason}; nothing was written (plan with another "
+            f"seed, or report it: the toolkit's own plans are meant to pass)"
+        )

@@ -11,7 +11,7 @@ import numpy as np
 from . import __version__
 from .capture import CaptureState, solve_capture
 from .collision import CollisionModel
-from .errors import LimitsExceeded, UnsafeTrajectory
+from .errors import CheckFailed, LimitsExceeded, UnsafeTrajectory
 from .limits import Limits
 from .planner import PlannerSettings, PlanResult, plan
 from .record import PlanRecord
@@ -26,7 +26,8 @@ from .scenario import (
     scenario_to_dict,
     validate_against,
 )
-from .trajectory import CheckReport, Trajectory
+from .trajectory import LIMIT_GATES, CheckReport, Trajectory
+from .verdict import Tolerances
 
 __all__ = [
     "Outcome",
@@ -207,10 +208,12 @@ def verify_trajectory(
 ) -> CheckReport:
     """The independent check (:meth:`Trajectory.check`), which a result must pass.
 
-    A trajectory the toolkit computed is handed out only if it passes: within
-    every limit on its samples and their finite differences, and (with a
-    collision model) no sample closer than the margin, e.g. a retimed sample
-    between the planned knots.
+    A trajectory the toolkit computed is handed out only if it passes every gate
+    of the verdict at the toolkit's own bounds: reactionless at the samples
+    (≤ 1e-12 rad/s) and between them (≤ 1e-6 rad/s), its samples consistent,
+    within every limit on its samples and their finite differences, at rest at the
+    start and exactly at the capture state, and (with a collision model) no sample
+    or interpolated midpoint closer than the margin.
 
     Args:
         trajectory: The computed trajectory.
@@ -219,27 +222,34 @@ def verify_trajectory(
         collision: The collision model; clearance is not checked if None.
 
     Returns:
-        The report (it passed).
+        The report (it passed every gate at the toolkit's own bounds,
+        :meth:`~reactionless_pin.verdict.Tolerances.own`).
 
     Raises:
         UnsafeTrajectory: A sample comes closer to a collision than the margin.
         LimitsExceeded: A limit is exceeded (each one named with its ratio).
+        CheckFailed: Another gate fails (named, with its figure and bound): the base
+            rate at or between the samples, the attitude, the consistency of the
+            samples, the start or the capture state.
         InputError: No limits given or recorded; the robot does not match.
     """
-    report = trajectory.check(robot, limits=limits, collision=collision)
-    if report.collision_free is False:
+    report = trajectory.check(
+        robot, limits=limits, collision=collision, tolerances=Tolerances.own()
+    )
+    if report.ok:
+        return report
+    failed = {g.key: g for g in report.failed}
+    if "clearance" in failed:
         raise UnsafeTrajectory(report.min_clearance, report.clearance_pair, collision.margin)
-    if not report.limits_ok:
-        ratios = {
-            "velocity": report.max_velocity_ratio,
-            "acceleration": report.max_acceleration_ratio,
-            "acceleration (finite differences)": report.max_acceleration_ratio_fd,
-            "jerk (finite differences)": report.max_jerk_ratio_fd,
-            f"joint torque (effort) of {report.effort_joint}": report.max_effort_ratio or 0.0,
+    limits_failed = [failed[key] for key in LIMIT_GATES if key in failed]
+    if limits_failed:
+        exceeded = {
+            g.label if g.key != "effort" else f"joint torque (effort) of {g.where}": g.value
+            for g in limits_failed
+            if g.key != "joint_limits"
         }
-        exceeded = {name: ratio for name, ratio in ratios.items() if ratio > 1.0}
-        raise LimitsExceeded(exceeded, not report.within_joint_limits)
-    return report
+        raise LimitsExceeded(exceeded, "joint_limits" in failed)
+    raise CheckFailed({k: (g.value, g.bound) for k, g in failed.items()}, report.reason())
 
 
 def _origin(sc: Scenario, robot: SpaceRobot) -> PlanRecord:

@@ -39,6 +39,10 @@ another program may have none).
 ``original``        path of the trajectory file before retiming: absolute, or
                     relative to the current folder or to the retimed file's
                     folder (the first that exists)
+``tolerances``      {base_rate, base_rate_between, attitude,
+                    velocity_consistency, base_position, state}: the bounds of
+                    the verdict the trajectory was held to (``Tolerances``);
+                    ``reactionless check`` uses them
 ==================  =========================================================
 
 A JSON ``null`` counts as absent. Keys the record does not know are kept aside
@@ -64,6 +68,7 @@ from .files import json_default
 from .limits import Limits, urdf_effort
 from .obstacles import ObstacleSpec, obstacle_from_dict
 from .robot import SpaceRobot
+from .verdict import Tolerances
 
 if TYPE_CHECKING:
     from .capture import CaptureState
@@ -199,6 +204,8 @@ class PlanRecord(_Table):
         planning_time: Planning time [s].
         time_scaling: The scaling of a retimed trajectory.
         original: Path of the trajectory before retiming.
+        tolerances: The bounds of the verdict it was held to
+            (:class:`~reactionless_pin.verdict.Tolerances`, by name).
         extra: Keys this version does not know, as read.
     """
 
@@ -217,6 +224,7 @@ class PlanRecord(_Table):
     planning_time: float | None = _entry("number")
     time_scaling: TimeScalingRecord | None = _entry(TimeScalingRecord)
     original: str | None = _entry("text")
+    tolerances: dict[str, Any] | None = _entry("object")
 
     # ------------------------------------------------------------ construction
     @classmethod
@@ -229,13 +237,15 @@ class PlanRecord(_Table):
         limits: Limits,
         knot_spacing: float,
     ) -> PlanRecord:
-        """What the planner knows of a plan: start [rad], capture state, COM [m], limits, h [s]."""
+        """What the planner knows of a plan: start [rad], capture state, COM [m], limits, h [s],
+        and the bounds of the verdict its plans are held to (:meth:`Tolerances.own`)."""
         return cls(
             start=tuple(np.asarray(start, dtype=float).tolist()),
             capture=CaptureRecord.of(capture),
             com=tuple(np.asarray(com, dtype=float).tolist()),
             bounds=LimitsRecord.of(limits),
             knot_spacing=float(knot_spacing),
+            tolerances=Tolerances.own().to_dict(),
         )
 
     def merged(self, other: PlanRecord) -> PlanRecord:

@@ -34,12 +34,21 @@ from .files import atomic_write
 from .freefloating import FreeFloatingModel, affine_torques
 from .limits import Limits
 from .record import PlanRecord, check_joints
+from .verdict import (
+    LIMIT_RTOL,
+    Gate,
+    Tolerances,
+    acceleration_residual,
+    base_rates,
+    between_times,
+    integrated_attitudes,
+    interpolant,
+    rotation_angles,
+    velocity_residual,
+)
 
 #: Largest sample spacing the contract allows [s].
 MAX_SPACING = 0.01
-#: Relative excess over an effort limit that counts as round-off: the torques are
-#: recomputed by RNEA from the saved samples, so ~1e-12 relative is their noise.
-EFFORT_RTOL = 1e-9
 #: Keys every trajectory file has; the others (``qd``, ``qdd``, ``base``, ``meta``) may
 #: be missing in a file another program wrote.
 REQUIRED_KEYS = ("t", "q", "joint_names")
@@ -299,6 +308,17 @@ class Trajectory:
             raise TrajectoryFileError(where, "joint_names", "must not contain NUL characters")
 
     # ----------------------------------------------------------------- check
+    def tolerances(self) -> Tolerances:
+        """The verdict's bounds for this file: the recorded ones, else the toolkit's own
+        (:meth:`Tolerances.own`) for a file it planned or retimed, else the defaults for a
+        file of another program (:meth:`Tolerances.foreign`)."""
+        record = self.record
+        if record.tolerances is not None:
+            return Tolerances.from_dict(record.tolerances)
+        if record.knot_spacing is not None or record.time_scaling is not None:
+            return Tolerances.own()
+        return Tolerances.foreign()
+
     def check(
         self,
         robot,
@@ -307,13 +327,21 @@ class Trajectory:
         start: np.ndarray | None = None,
         capture: tuple[np.ndarray, np.ndarray] | None = None,
         collision=None,
+        tolerances: Tolerances | None = None,
+        unchecked_clearance: str = "no scenario; give --scenario",
     ) -> CheckReport:
-        """Verify the trajectory against the physics and the limits.
+        """Verify the trajectory against the physics and the limits: the verdict.
 
-        The base twist at every sample is recomputed from the generalized
-        momentum of the base, ``M_bb v_b + M_bθ θ̇ = 0`` with M the CRBA mass
-        matrix (zero initial momentum, no external force), independently of the
-        reaction matrix used by the planner; the attitude is integrated from it.
+        Every promise is a gate (:class:`~reactionless_pin.verdict.Gate`) and the
+        report is ok only if every gate that could be checked holds. Computed from the
+        saved positions, not trusted from the saved derivatives: the base twist from
+        the full momentum equations (the CRBA base block, independently of the
+        reaction matrix the planner uses) at the samples and on the cubic Hermite
+        interpolant between them; the velocities and accelerations against the
+        positions' finite differences; the base pose against the one the joint motion
+        implies (the fixed COM, eq. 4, and the integrated attitude); every limit on the
+        saved derivatives and on the finite differences, leaving rest included; the
+        start and capture states; the clearance at the samples and between them.
 
         Args:
             robot: The robot; its joint names must match the file's.
@@ -321,8 +349,10 @@ class Trajectory:
             start: Start configuration [rad]; the record's if None.
             capture: Capture (θ [rad], θ̇ [rad/s]); the record's if None.
             collision: Optional :class:`~reactionless_pin.collision.CollisionModel`;
-                the minimum clearance over the samples and the pair attaining it
-                are reported, and a clearance below its margin fails the check.
+                without one the clearance gate is reported as not checked.
+            tolerances: The gates' bounds; :meth:`tolerances` if None.
+            unchecked_clearance: Why the clearance is not checked when
+                ``collision`` is None (said in the report).
 
         Returns:
             The report.
@@ -333,63 +363,219 @@ class Trajectory:
         """
         self.match_robot(robot)
         limits = limits or self.record.limits(robot)
-        report = CheckReport(**self._motion_fields(robot), **self._limit_fields(limits))
-        report.max_effort_ratio, report.effort_joint = self._effort_peak(robot, limits)
-        if report.max_effort_ratio is not None and report.max_effort_ratio > 1.0 + EFFORT_RTOL:
-            report.limits_ok = False
-        report.notes = self.notes
-        report.start_error, report.capture_error = self._end_errors(start, capture)
-        if collision is not None:
-            worst = self._worst_clearance(robot, collision)
-            report.min_clearance = float(worst.distance)
-            report.clearance_pair = tuple(worst.pair)
-            report.collision_free = bool(worst.distance >= collision.margin)
-        return report
+        tol = tolerances or self.tolerances()
+        motion = _MotionMeasures.of(self, robot)
+        gates = [
+            *self._reaction_gates(motion, tol),
+            *self._consistency_gates(robot, motion, limits, tol),
+            *self._limit_gates(robot, limits),
+            *self._state_gates(start, capture, tol),
+            self._clearance_gate(robot, collision, unchecked_clearance),
+        ]
+        return CheckReport.of(self, motion, gates, tol)
 
-    def _motion_fields(self, robot) -> dict[str, Any]:
-        """Sampling, base rates and attitude (CRBA momentum), consistency of q and qd, rest."""
-        omega = self.base_angular_velocity(robot)
-        rates = np.abs(omega).max(axis=0)
-        dt = np.diff(self.t)
-        qd_fd = np.diff(self.q, axis=0) / dt[:, None]
-        qd_mid = 0.5 * (self.qd[1:] + self.qd[:-1])
-        return {
-            "samples": int(self.t.size),
-            "duration": self.duration,
-            "max_spacing": float(dt.max()),
-            "max_base_rate": float(rates.max()),
-            "base_rate_xyz": [float(r) for r in rates],
-            "attitude_change": float(_integrated_attitude_change(self.t, omega)),
-            "max_position_fd_error": float(np.abs(qd_fd - qd_mid).max()),
-            "start_speed": float(np.abs(self.qd[0]).max()),
-            "start_acceleration": float(np.abs(self.qdd[0]).max()),
-        }
+    def _reaction_gates(self, motion: _MotionMeasures, tol: Tolerances) -> list[Gate]:
+        """The base rate at the samples and between them, and the attitude change."""
+        at, between = motion.rate_at, motion.rate_between
+        k, j = int(np.argmax(at)), int(np.argmax(between))
+        return [
+            Gate.at_most(
+                "base_rate",
+                "base rate at samples",
+                at[k],
+                tol.base_rate,
+                "rad/s",
+                where=f"t = {self.t[k]:.3f} s",
+            ),
+            Gate.at_most(
+                "base_rate_between",
+                "base rate between samples",
+                between[j],
+                tol.base_rate_between,
+                "rad/s",
+                where=f"t = {motion.t_between[j]:.3f} s",
+                note="cubic Hermite interpolant at 1/4, 1/2, 3/4 of every interval",
+            ),
+            Gate.at_most(
+                "attitude",
+                "attitude change",
+                motion.attitude_change,
+                tol.attitude,
+                "rad",
+                note="largest over the motion",
+            ),
+        ]
 
-    def _limit_fields(self, limits: Limits) -> dict[str, Any]:
-        """Ratios to the limits, on the samples and on their finite differences."""
-        dt = np.diff(self.t)
-        acc_fd = np.diff(self.qd, axis=0) / dt[:, None]
-        jerk_fd = np.diff(self.qdd, axis=0) / dt[:, None]
-        # At rest before t = 0: the acceleration jumps from 0 to qdd[0] there.
-        jerk_start = np.abs(self.qdd[0]) / dt[0]
-        out = {
-            "max_velocity_ratio": _ratio(self.qd, limits.velocity),
-            "max_acceleration_ratio": max(_ratio(self.qdd, limits.acceleration), 0.0),
-            "max_acceleration_ratio_fd": _ratio(acc_fd, limits.acceleration),
-            "max_jerk_ratio_fd": max(
-                _ratio(jerk_fd, limits.jerk), float(np.max(jerk_start / limits.jerk))
+    def _consistency_gates(
+        self, robot, motion: _MotionMeasures, limits: Limits, tol: Tolerances
+    ) -> list[Gate]:
+        """The saved qd, qdd and base pose against the positions (not applicable to what
+        the file lacked and was computed)."""
+        gates = []
+        if "qd" in self.derived:
+            gates.append(Gate.unchecked("qd_consistency", "qd against q", "rad/s", "qd computed"))
+        else:
+            res = velocity_residual(self.t, self.q, self.qd, self.qdd)
+            gates.append(
+                Gate.at_most(
+                    "qd_consistency",
+                    "qd against q",
+                    res.max(),
+                    tol.velocity_consistency,
+                    "rad/s",
+                    where=self._where(res, interval=True),
+                    note="cubic Hermite rule",
+                )
+            )
+        if "qdd" in self.derived:
+            gates.append(Gate.unchecked("qdd_consistency", "qdd against qd", "", "qdd computed"))
+        else:
+            h = np.diff(self.t)[:, None]
+            res = acceleration_residual(self.t, self.qd, self.qdd) / (limits.jerk * h)
+            gates.append(
+                Gate.at_most(
+                    "qdd_consistency",
+                    "qdd against qd",
+                    res.max(),
+                    1.0 + LIMIT_RTOL,
+                    "of jerk limit x spacing",
+                    where=self._where(res, interval=True),
+                    note="trapezoid rule",
+                )
+            )
+        if "base" in self.derived:
+            why = "base computed from the COM"
+            gates.append(Gate.unchecked("base_position", "base position", "m", why))
+            gates.append(Gate.unchecked("base_attitude", "base attitude", "rad", why))
+            return gates
+        com = self.com(robot)
+        saved = _rotations(self.base[:, 3:7])
+        expected = np.array(
+            [com - r @ robot.com_offset(q) for r, q in zip(saved, self.q, strict=True)]
+        )
+        error = np.linalg.norm(self.base[:, :3] - expected, axis=1)
+        relative = np.einsum("ji,njk->nik", saved[0], saved)
+        mismatch = rotation_angles(np.einsum("nji,njk->nik", motion.attitudes, relative))
+        k, j = int(np.argmax(error)), int(np.argmax(mismatch))
+        gates.append(
+            Gate.at_most(
+                "base_position",
+                "base position",
+                error[k],
+                tol.base_position,
+                "m",
+                where=f"t = {self.t[k]:.3f} s",
+                note="against the fixed COM (eq. 4)",
+            )
+        )
+        gates.append(
+            Gate.at_most(
+                "base_attitude",
+                "base attitude",
+                mismatch[j],
+                tol.attitude,
+                "rad",
+                where=f"t = {self.t[j]:.3f} s",
+                note="against the integrated attitude",
+            )
+        )
+        return gates
+
+    def _limit_gates(self, robot, limits: Limits) -> list[Gate]:
+        """Velocity, acceleration, jerk (saved and finite differences, leaving rest
+        included), joint position limits and joint torques."""
+        dt = np.diff(self.t)[:, None]
+        rest = np.zeros((1, len(self.joint_names)))
+        velocity = np.vstack([np.abs(self.qd), np.abs(np.diff(self.q, axis=0)) / dt])
+        # At rest before t = 0: the velocity and the acceleration jump from 0 there.
+        acc_fd = np.diff(np.vstack([rest, self.qd]), axis=0) / np.vstack([dt[:1], dt])
+        jerk_fd = np.diff(np.vstack([rest, self.qdd]), axis=0) / np.vstack([dt[:1], dt])
+        acceleration = np.vstack([np.abs(self.qdd), np.abs(acc_fd)])
+        excess = np.maximum(limits.lower - self.q, self.q - limits.upper).max(initial=0.0)
+        gates = [
+            self._ratio_gate("velocity", "velocity", velocity / limits.velocity),
+            self._ratio_gate("acceleration", "acceleration", acceleration / limits.acceleration),
+            self._ratio_gate("jerk", "jerk (finite differences)", np.abs(jerk_fd) / limits.jerk),
+            Gate.at_most(
+                "joint_limits",
+                "joint position limits",
+                max(excess, 0.0),
+                1e-12,
+                "rad",
+                note="excess beyond the limits",
             ),
-            "within_joint_limits": bool(
-                np.all(self.q >= limits.lower - 1e-12) and np.all(self.q <= limits.upper + 1e-12)
-            ),
-        }
-        # Small relative slack: the checks compare floating-point sums of the
-        # samples with the bounds, so they carry a few ulps of round-off.
-        slack = 1.0 + 1e-9
-        ratios = ("velocity_ratio", "acceleration_ratio", "acceleration_ratio_fd", "jerk_ratio_fd")
-        within = all(out[f"max_{name}"] <= slack for name in ratios)
-        out["limits_ok"] = within and out["within_joint_limits"]
-        return out
+        ]
+        peak, joint = self._effort_peak(robot, limits)
+        if peak is None:
+            gates.append(
+                Gate.unchecked("effort", "joint torque", "of limit", "no effort limit given")
+            )
+        else:
+            gates.append(Gate.ratio("effort", "joint torque", peak, where=str(joint)))
+        return gates
+
+    def _ratio_gate(self, key: str, label: str, ratios: np.ndarray) -> Gate:
+        """A limit gate on stacked ratios (rows: samples, then finite differences)."""
+        j = int(np.argmax(ratios.max(axis=0)))
+        return Gate.ratio(key, label, float(ratios.max()), where=self.joint_names[j])
+
+    def _state_gates(
+        self,
+        start: np.ndarray | None,
+        capture: tuple[np.ndarray, np.ndarray] | None,
+        tol: Tolerances,
+    ) -> list[Gate]:
+        """At rest at the start; start and capture errors when known."""
+        start_error, capture_error = self._end_errors(start, capture)
+        gates = [
+            Gate.at_most(
+                "start_rest",
+                "start at rest",
+                np.abs(self.qd[0]).max(),
+                tol.state,
+                "rad/s",
+                note="|qd| at t = 0",
+            )
+        ]
+        if start_error is None:
+            gates.append(Gate.unchecked("start_error", "start error", "rad", _NO_STATE))
+        else:
+            gates.append(Gate.at_most("start_error", "start error", start_error, tol.state, "rad"))
+        if capture_error is None:
+            for key, label, unit in _CAPTURE_GATES:
+                gates.append(Gate.unchecked(key, label, unit, _NO_STATE))
+        else:
+            for (key, label, unit), value in zip(_CAPTURE_GATES, capture_error, strict=True):
+                gates.append(Gate.at_most(key, label, value, tol.state, unit))
+        return gates
+
+    def _clearance_gate(self, robot, collision, why: str) -> Gate:
+        """The smallest clearance at the samples and at the interpolant's midpoints."""
+        if collision is None:
+            return Gate.unchecked("clearance", "clearance", "m", why)
+        mid = interpolant(self.t, self.q, self.qd)(between_times(self.t, (0.5,)))
+        states = np.empty((2 * self.t.size - 1, self.q.shape[1]))
+        states[0::2], states[1::2] = self.q, mid
+        worst = collision.min_clearance(states, self.com(robot))
+        t_worst = 0.5 * (self.t[(worst.sample) // 2] + self.t[(worst.sample + 1) // 2])
+        value = float(worst.distance)
+        return Gate(
+            "clearance",
+            "clearance",
+            value,
+            float(collision.margin),
+            "m",
+            bool(value >= collision.margin),
+            where=f"{' / '.join(worst.pair)} at t = {t_worst:.3f} s",
+            note="samples and interpolant midpoints",
+            at_least=True,
+        )
+
+    def _where(self, values: np.ndarray, *, interval: bool = False) -> str:
+        """Joint and time of the largest entry of (N or N-1, n) values."""
+        k, j = np.unravel_index(int(np.argmax(values)), values.shape)
+        t = 0.5 * (self.t[k] + self.t[k + 1]) if interval else self.t[k]
+        return f"{self.joint_names[j]} at t = {t:.3f} s"
 
     def effort_ratio(self, robot, limits: Limits) -> float | None:
         """Largest |τ|/τ_max over the samples (None without effort limits).
@@ -410,9 +596,10 @@ class Trajectory:
 
     def _end_errors(
         self, start: np.ndarray | None, capture: tuple[np.ndarray, np.ndarray] | None
-    ) -> tuple[float | None, float | None]:
-        """Distances [rad, rad/s; max-norm] of the first sample to the start and of the
-        last to the capture state (given, else recorded; None if neither)."""
+    ) -> tuple[float | None, tuple[float, float] | None]:
+        """Distances [max-norm] of the first sample to the start [rad] and of the last to
+        the capture state (position [rad], velocity [rad/s]); given, else recorded; None
+        if neither."""
         record = self.record
         if start is None and record.start is not None:
             start = np.asarray(record.start, float)
@@ -422,30 +609,17 @@ class Trajectory:
         start_error = None if start is None else float(np.abs(self.q[0] - start).max())
         capture_error = None
         if capture is not None:
-            capture_error = float(
-                max(np.abs(self.q[-1] - capture[0]).max(), np.abs(self.qd[-1] - capture[1]).max())
+            capture_error = (
+                float(np.abs(self.q[-1] - capture[0]).max()),
+                float(np.abs(self.qd[-1] - capture[1]).max()),
             )
         return start_error, capture_error
 
-    def _worst_clearance(self, robot, collision):
-        """The smallest clearance over the samples (a ``Clearance``: distance [m], pair)."""
-        com = self.com(robot)
-        return collision.min_clearance(self.q, com)
-
     def base_angular_velocity(self, robot) -> np.ndarray:
-        """Base angular velocity (N, 3) [rad/s, base frame] from the CRBA momentum equations."""
+        """Base angular velocity (N, 3) [rad/s, base frame] from the CRBA momentum equations
+        (:func:`~reactionless_pin.verdict.base_rates`)."""
         self.match_robot(robot)
-        model, data = robot.model, robot.data
-        out = np.empty((self.t.size, 3))
-        idx = np.array([model.joints[model.getJointId(n)].idx_v for n in self.joint_names])
-        for j in range(self.t.size):
-            q = robot.configuration(self.q[j], self.base[j, :3])
-            q[3:7] = self.base[j, 3:7]
-            M = pin.crba(model, data, q)
-            M = np.triu(M) + np.triu(M, 1).T
-            v_base = -np.linalg.solve(M[:6, :6], M[:6, idx] @ self.qd[j])
-            out[j] = v_base[3:6]
-        return out
+        return base_rates(robot, self.joint_names, self.q, self.qd)
 
     def match_robot(self, robot) -> None:
         """Raise :class:`InputError` unless the robot has exactly the file's joints, in order."""
@@ -536,21 +710,85 @@ def _read(path: Path) -> tuple[dict[str, np.ndarray], PlanRecord]:
     return arrays, PlanRecord.from_json(meta, where=str(path))
 
 
+_NO_STATE = "none recorded; give --scenario"
+_CAPTURE_GATES = (
+    ("capture_position", "capture position error", "rad"),
+    ("capture_velocity", "capture velocity error", "rad/s"),
+)
+#: The gates of the limits (:attr:`CheckReport.limits_ok`).
+LIMIT_GATES = ("velocity", "acceleration", "jerk", "joint_limits", "effort")
+
+
+@dataclass(frozen=True)
+class _MotionMeasures:
+    """The base motion a trajectory implies: rates at and between the samples, attitudes.
+
+    Attributes:
+        rate_at: Largest |ω| component at every sample (N,) [rad/s].
+        rate_between: The same at every interpolant point (K,) [rad/s].
+        t_between: Times of the interpolant points (K,) [s].
+        rate_xyz: Largest |ω| per base axis over the samples (3,) [rad/s].
+        attitudes: Integrated base rotations at the samples (N, 3, 3), from t = 0.
+        attitude_change: Largest rotation angle over the samples and points [rad].
+    """
+
+    rate_at: np.ndarray
+    rate_between: np.ndarray
+    t_between: np.ndarray
+    rate_xyz: np.ndarray
+    attitudes: np.ndarray
+    attitude_change: float
+
+    @classmethod
+    def of(cls, traj: Trajectory, robot) -> _MotionMeasures:
+        """Measure ``traj`` (its robot ``robot``) with the CRBA momentum equations."""
+        omega = base_rates(robot, traj.joint_names, traj.q, traj.qd)
+        t_between = between_times(traj.t)
+        spline = interpolant(traj.t, traj.q, traj.qd)
+        omega_between = base_rates(robot, traj.joint_names, spline(t_between), spline(t_between, 1))
+        # Samples and interpolant points in time order, for the attitude.
+        times = np.concatenate([traj.t, t_between])
+        order = np.argsort(times, kind="stable")
+        rotations = integrated_attitudes(times[order], np.vstack([omega, omega_between])[order])
+        position = np.empty(times.size, dtype=int)
+        position[order] = np.arange(times.size)
+        return cls(
+            rate_at=np.abs(omega).max(axis=1),
+            rate_between=np.abs(omega_between).max(axis=1),
+            t_between=t_between,
+            rate_xyz=np.abs(omega).max(axis=0),
+            attitudes=rotations[position[: traj.t.size]],
+            attitude_change=float(rotation_angles(rotations).max()),
+        )
+
+
+def _rotations(quaternions: np.ndarray) -> np.ndarray:
+    """Rotation matrices (N, 3, 3) of quaternions (N, 4) (qx, qy, qz, qw), normalised."""
+    out = np.empty((len(quaternions), 3, 3))
+    for j, (x, y, z, w) in enumerate(quaternions):
+        out[j] = pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
+    return out
+
+
 @dataclass
 class CheckReport:
-    """Result of :meth:`Trajectory.check`. Ratios are |value| / limit (≤ 1 is within)."""
+    """Result of :meth:`Trajectory.check`: the gates and the figures behind them.
+
+    :attr:`ok` is the verdict: every gate that could be checked holds. The flat
+    fields repeat the main figures for scripts (ratios are |value| / limit).
+    """
 
     samples: int
     duration: float
     max_spacing: float
-    max_base_rate: float  # rad/s, any axis
-    base_rate_xyz: list[float]  # rad/s per base axis
-    attitude_change: float  # rad, integrated
-    max_velocity_ratio: float
-    max_acceleration_ratio: float  # saved qdd
-    max_acceleration_ratio_fd: float  # finite differences of qd
+    max_base_rate: float  # rad/s, any axis, at the samples
+    base_rate_xyz: list[float]  # rad/s per base axis, at the samples
+    max_base_rate_between: float  # rad/s, on the interpolant between the samples
+    attitude_change: float  # rad, integrated, largest over the motion
+    max_velocity_ratio: float  # saved qd and finite differences of q
+    max_acceleration_ratio: float  # saved qdd and finite differences of qd, from rest
     max_jerk_ratio_fd: float  # finite differences of qdd, rest before t=0 included
-    max_position_fd_error: float  # |Δq/Δt - mean(qd)| [rad/s]
+    max_position_fd_error: float | None  # qd against q, cubic Hermite rule [rad/s]
     limits_ok: bool
     start_speed: float  # max |qd[0]| [rad/s]
     start_acceleration: float  # max |qdd[0]| [rad/s²]
@@ -559,63 +797,104 @@ class CheckReport:
     capture_error: float | None = None  # rad or rad/s
     min_clearance: float | None = None  # m
     clearance_pair: tuple[str, str] | None = None
-    collision_free: bool | None = None  # clearance ≥ margin at every sample
+    collision_free: bool | None = None  # clearance ≥ margin at every sample and midpoint
     max_effort_ratio: float | None = None  # |τ| / effort limit over the samples (None: no limit)
     effort_joint: str | None = None  # the joint of max_effort_ratio
     notes: list[str] = field(default_factory=list)  # Trajectory.notes: what the file lacked
+    gates: list[Gate] = field(default_factory=list)
+    tolerances: dict[str, float] = field(default_factory=dict)
+
+    @classmethod
+    def of(
+        cls, traj: Trajectory, motion: _MotionMeasures, gates: list[Gate], tol: Tolerances
+    ) -> CheckReport:
+        """The report of ``gates`` measured on ``traj``."""
+        by = {g.key: g for g in gates}
+        capture = [by[k].value for k, _, _ in _CAPTURE_GATES]
+        clearance = by["clearance"]
+        return cls(
+            samples=int(traj.t.size),
+            duration=traj.duration,
+            max_spacing=float(np.diff(traj.t).max()),
+            max_base_rate=float(motion.rate_at.max()),
+            base_rate_xyz=[float(r) for r in motion.rate_xyz],
+            max_base_rate_between=float(motion.rate_between.max()),
+            attitude_change=motion.attitude_change,
+            max_velocity_ratio=by["velocity"].value,
+            max_acceleration_ratio=by["acceleration"].value,
+            max_jerk_ratio_fd=by["jerk"].value,
+            max_position_fd_error=by["qd_consistency"].value,
+            limits_ok=all(by[k].passed is not False for k in LIMIT_GATES),
+            start_speed=float(np.abs(traj.qd[0]).max()),
+            start_acceleration=float(np.abs(traj.qdd[0]).max()),
+            within_joint_limits=bool(by["joint_limits"].passed),
+            start_error=by["start_error"].value,
+            capture_error=None if capture[0] is None else max(capture),
+            min_clearance=clearance.value,
+            clearance_pair=_pair(clearance),
+            collision_free=clearance.passed,
+            max_effort_ratio=by["effort"].value,
+            effort_joint=by["effort"].where or None,
+            notes=traj.notes,
+            gates=gates,
+            tolerances=tol.to_dict(),
+        )
 
     @property
     def ok(self) -> bool:
-        """Limits respected and, if checked, no sample closer than the margin."""
-        return self.limits_ok and self.collision_free is not False
+        """The verdict: every gate that could be checked holds."""
+        return not self.failed
+
+    @property
+    def failed(self) -> list[Gate]:
+        """The gates that do not hold."""
+        return [g for g in self.gates if g.passed is False]
+
+    def gate(self, key: str) -> Gate:
+        """The gate of this key, e.g. ``"base_rate_between"``.
+
+        Raises:
+            KeyError: No gate has that key (the message lists them).
+        """
+        for g in self.gates:
+            if g.key == key:
+                return g
+        raise KeyError(f"no gate {key!r}; gates: {', '.join(g.key for g in self.gates)}")
+
+    def reason(self) -> str:
+        """The failed gates in one line, e.g. ``"base rate between samples 1.2e-05 rad/s >
+        1e-06"``; empty when ok."""
+        parts = []
+        for g in self.failed:
+            relation = "<" if g.at_least else ">"
+            unit = "" if g.unit == "of limit" else f" {g.unit}"
+            where = f" ({g.where})" if g.where else ""
+            parts.append(f"{g.label} {g.value:.4g}{unit} {relation} {g.bound:.4g}{where}")
+        return "; ".join(parts)
 
     def to_dict(self) -> dict:
-        """JSON-serialisable dictionary."""
-        return asdict(self)
+        """JSON-serialisable dictionary (the gates as a list, with ``ok``)."""
+        return {**asdict(self), "ok": self.ok}
 
     def format(self) -> str:
-        """Human-readable multi-line report."""
+        """Human-readable report: one line per gate, then the verdict."""
         lines = [
             f"samples           {self.samples} over {self.duration:.3f} s "
             f"(max spacing {self.max_spacing:.4f} s)",
-            f"base rate         {self.max_base_rate:.3e} rad/s  (x {self.base_rate_xyz[0]:.2e}, "
-            f"y {self.base_rate_xyz[1]:.2e}, z {self.base_rate_xyz[2]:.2e})",
-            f"attitude change   {self.attitude_change:.3e} rad",
-            f"velocity          {self.max_velocity_ratio:.4f} of limit",
-            f"acceleration      {self.max_acceleration_ratio:.4f} of limit "
-            f"(finite differences {self.max_acceleration_ratio_fd:.4f})",
-            f"jerk (fin. diff.) {self.max_jerk_ratio_fd:.4f} of limit",
-            f"start at rest     |qd| {self.start_speed:.1e} rad/s, "
-            f"|qdd| {self.start_acceleration:.1e} rad/s^2",
+            *(g.line() for g in self.gates),
+            *(f"note              {note}" for note in self.notes),
         ]
-        if self.start_error is not None:
-            lines.append(f"start error       {self.start_error:.3e} rad")
-        if self.capture_error is not None:
-            lines.append(f"capture error     {self.capture_error:.3e}")
-        if self.min_clearance is not None:
-            pair = " / ".join(self.clearance_pair or ("?", "?"))
-            verdict = "" if self.collision_free else "  BELOW MARGIN"
-            lines.append(f"min clearance     {self.min_clearance:.4f} m ({pair}){verdict}")
-        if self.max_effort_ratio is not None:
-            lines.append(
-                f"joint torque      {self.max_effort_ratio:.4f} of the effort limit "
-                f"({self.effort_joint})"
-            )
-        lines += [f"note              {note}" for note in self.notes]
-        lines.append(f"limits            {'ok' if self.limits_ok else 'VIOLATED'}")
+        verdict = "ok" if self.ok else f"FAILED: {self.reason()}"
+        lines.append(f"verdict           {verdict}")
         return "\n".join(lines)
 
 
-def _ratio(values: np.ndarray, limit: np.ndarray) -> float:
-    return float(np.max(np.abs(values) / limit)) if values.size else 0.0
-
-
-def _integrated_attitude_change(t: np.ndarray, omega: np.ndarray) -> float:
-    """Rotation angle [rad] of the base after integrating ω (body frame) over t."""
-    rot = np.eye(3)
-    for j in range(t.size - 1):
-        rot = rot @ pin.exp3(0.5 * (omega[j] + omega[j + 1]) * (t[j + 1] - t[j]))
-    return float(np.linalg.norm(pin.log3(rot)))
+def _pair(gate: Gate) -> tuple[str, str] | None:
+    """The two geometries named by a clearance gate's ``where``."""
+    if gate.passed is None:
+        return None
+    first, second = gate.where.split(" at t = ")[0].split(" / ")
+    return first, second
 
 
 class _DictLayoutWriter:

@@ -232,6 +232,15 @@ def test_for_plan_records_what_the_planner_writes():
             "effort": limits.effort.tolist(),
         },
         "knot_spacing": 0.01,
+        # the verdict's bounds of the toolkit's own plans, which `reactionless check` reads
+        "tolerances": {
+            "base_rate": 1e-12,
+            "base_rate_between": 1e-6,
+            "attitude": 1e-5,
+            "velocity_consistency": 1e-3,
+            "base_position": 1e-9,
+            "state": 1e-9,
+        },
     }
     built = PlanRecord.for_plan(
         start=TABLE1_START, capture=capture, com=com, limits=limits, knot_spacing=0.01

@@ -54,10 +54,11 @@ def test_save_load_round_trip_is_bit_identical(descent, tmp_path):
 def test_check_of_a_reactionless_descent(descent, planar_robot):
     report = descent.check(planar_robot)
     assert report.max_base_rate < 1e-12  # rad/s: knots are projected exactly
-    assert report.attitude_change < 1e-12
-    assert report.limits_ok
+    # integrated along the interpolant, whose rate between the samples is at most that
+    assert report.attitude_change <= report.duration * report.max_base_rate_between
+    assert report.limits_ok and report.ok, report.format()
     assert report.start_error == 0.0 and report.start_speed == 0.0
-    assert report.max_acceleration_ratio_fd <= 1.0
+    assert report.gate("acceleration").passed  # saved and finite differences, from rest
 
 
 def test_check_detects_base_rotation_and_limit_violations(descent, planar_robot):
@@ -151,12 +152,17 @@ def test_check_without_a_recorded_com_or_limits(descent, planar_robot, planar_li
 def test_check_report_format_is_unchanged(descent, planar_robot):
     """Users parse the report's lines: their labels and order are a contract."""
     lines = descent.check(planar_robot).format().splitlines()
-    labels = [line[:18].rstrip() for line in lines]
+    labels = [line[:28].rstrip() for line in lines]
     assert labels == [
-        "samples", "base rate", "attitude change", "velocity", "acceleration",
-        "jerk (fin. diff.)", "start at rest", "start error", "joint torque", "limits",
+        "samples           " + lines[0][18:28].rstrip(),
+        "base rate at samples", "base rate between samples", "attitude change",
+        "qd against q", "qdd against qd", "base position", "base attitude",
+        "velocity", "acceleration", "jerk (finite differences)", "joint position limits",
+        "joint torque", "start at rest", "start error", "capture position error",
+        "capture velocity error", "clearance", "verdict           ok",
     ]  # fmt: skip
-    assert lines[-1] == "limits            ok"
+    assert lines[-1] == "verdict           ok"
+    assert lines[-2].endswith("not checked (no scenario; give --scenario)")
 
 
 # ---------------------------------------------------------------- files of other programs
@@ -213,7 +219,7 @@ def test_check_of_a_foreign_file_states_what_it_computed(descent, planar_robot, 
     assert lines[-3:] == [
         f"note              {DERIVED['qdd']}",
         f"note              {traj.notes[1]}",
-        f"limits            {'ok' if report.limits_ok else 'VIOLATED'}",
+        f"verdict           {'ok' if report.ok else 'FAILED: ' + report.reason()}",
     ]
 
 

@@ -5,8 +5,11 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from ..files import json_default_or_text
 
@@ -47,12 +50,23 @@ def add_limits(parser: argparse.ArgumentParser) -> None:
         )
 
 
-def given_limits(args: argparse.Namespace, traj, robot):
+def given_limits(args: argparse.Namespace, traj, robot, *, fallback=None):
     """The limits of the file, each overridden by its flag (:func:`add_limits`).
+
+    Args:
+        args: The parsed flags.
+        traj: The trajectory.
+        robot: Its robot.
+        fallback: Limits for a file that records none (e.g. ``--scenario``'s), each
+            overridden by its flag too.
 
     Raises:
         InputError: The acceleration or jerk limit is neither recorded nor given.
     """
+    if fallback is not None and traj.record.bounds is None:
+        flags = {"acceleration": args.acceleration, "jerk": args.jerk, "velocity": args.velocity}
+        given = {k: np.full(robot.n, float(v)) for k, v in flags.items() if v is not None}
+        return replace(fallback, **given)
     return traj.record.limits(
         robot, acceleration=args.acceleration, jerk=args.jerk, velocity=args.velocity
     )
