@@ -615,7 +615,13 @@ def _refine_and_check(problem: _Problem, candidate: _Motion) -> MotionResult:
     """
     robot, n = problem.robot, problem.robot.n
     t, fine, spacing, _ = fine_grid(candidate.knots, candidate.T * candidate.spacing, FINE_SPACING)
-    residual = problem.solvers.refiner.refine(fine, spacing, problem.limits)
+    # The capture state fixes the last knot's position and velocity, not its acceleration:
+    # held fixed, it forced an alternating mode on the refined accelerations (a jerk of
+    # +-1.7 rad/s^3 flipping every knot on spatial_capture) that turned the base at 4e-6
+    # rad/s between the samples; free, the refined motion reaches ~3e-9 rad/s there.
+    residual = problem.solvers.refiner.refine(
+        fine, spacing, problem.limits, free_end_acceleration=True
+    )
     theta, w, a = _split(fine, n)
     excess = _rate_excess(problem.limits, theta, w, a, spacing) if residual <= 1e-9 else None
     if excess is None or max(excess.values()) > 1.0:
