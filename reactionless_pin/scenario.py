@@ -28,6 +28,7 @@ import pinocchio as pin
 
 from .collision import CollisionModel
 from .errors import (
+    CaptureNotFound,
     CaptureUnreachable,
     CollisionError,
     FrameNotFound,
@@ -624,7 +625,7 @@ def joint_order_hints(scenario: Scenario, robot: SpaceRobot) -> Iterator[None]:
     """
     try:
         yield
-    except (CollisionError, CaptureUnreachable, LimitViolation) as exc:
+    except (CollisionError, CaptureUnreachable, CaptureNotFound, LimitViolation) as exc:
         hint = joint_order_hint(scenario, robot, _suspects(exc))
         if hint:
             exc.args = (f"{exc}{hint}",)
