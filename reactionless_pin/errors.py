@@ -276,20 +276,28 @@ class SteeringFailed(SolverError):
 
 
 class InfeasibleDuration(InputError):
-    """A requested duration cannot be met under the limits.
+    """A requested duration is proved shorter than any scaling of the path can reach.
+
+    The proof is the convex minimum-time program of the path without the jerk limit
+    (:mod:`reactionless_pin.topp`): it contains every scaling, so its minimum bounds
+    theirs from below. A duration above that bound that the local solve still misses is
+    :class:`DurationNotFound` (exit code 1), not this.
 
     Attributes:
         requested: The requested duration [s].
-        minimum: The shortest reachable duration [s] for these limits and segments.
+        bound: The proved lower bound of every scaling's duration [s].
+        detail: The limits that set the bound (may be empty).
     """
 
-    def __init__(self, requested: float, minimum: float, detail: str = ""):
+    def __init__(self, requested: float, bound: float, detail: str = ""):
         self.requested = float(requested)
-        self.minimum = float(minimum)
-        extra = f" ({detail})" if detail else ""
+        self.bound = float(bound)
+        self.detail = detail
+        extra = f"; {detail}" if detail else ""
         super().__init__(
-            f"duration {self.requested:.6g} s is infeasible{extra}: the shortest reachable "
-            f"under these limits is {self.minimum:.6g} s; ask for at least that"
+            f"no scaling of this path reaches {self.requested:.6g} s; the limits allow no less "
+            f"than {self.bound:.6g} s (proved without the jerk limit{extra}); ask for a longer "
+            f"duration"
         )
 
 

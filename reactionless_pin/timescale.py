@@ -54,18 +54,26 @@ mean adjacent segment length)². It vanishes for a single linear rate, so when t
 is feasible the result has no acceleration jump at all; otherwise it bends only
 where the limits force it, which keeps the jerk impulses at the boundaries as small
 as the limits allow.
+
+A duration :func:`time_scale` does not reach. The program is nonconvex and solved
+locally, so its minimum-time solve is a local minimum, not a proof. The proof is
+:mod:`reactionless_pin.topp`: the convex minimum-time program of the same path without
+the jerk limit, which contains every scaling. Below its bound the duration is refused
+as impossible (:class:`~reactionless_pin.errors.InfeasibleDuration`, exit code 2);
+between the bound and the shortest scaling the minimum-time solve finds it is "not
+found" (:class:`~reactionless_pin.errors.DurationNotFound`, exit code 1).
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
 
-from .errors import InfeasibleDuration, InputError, SolverError
+from .errors import DurationNotFound, InfeasibleDuration, InputError, SolverError
 from .ipopt import nlpsol
 from .knots import defects
 from .limits import Limits
@@ -102,7 +110,9 @@ TorqueMap = Callable[[np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.
 
 
 class TimeScalingFailed(SolverError):
-    """IPOPT did not find a scaling, or its scaling violates the limits on the check grid.
+    """IPOPT did not find a scaling, or its scaling violates the limits on the check grid
+    (or :mod:`reactionless_pin.topp`'s profile violates its constraints: ``status``
+    "reachability").
 
     Attributes:
         status: IPOPT return status.
@@ -993,9 +1003,12 @@ def time_scale(
             size, s1=None for a path that does not start at rest, k = 2 with s1 given,
             c ≤ 0 in velocity_constraint, or an end velocity (fixed by s2, or s1)
             beyond the velocity limits.
-        InfeasibleDuration: The duration is shorter than the minimum this family
-            reaches (computed by :func:`minimum_time_scaling`); it carries it.
-        TimeScalingFailed: IPOPT failed for a duration above the minimum, or the
+        InfeasibleDuration: The duration is below the proved lower bound of every
+            scaling of the path (:func:`~reactionless_pin.topp.minimum_duration_bound`,
+            without the jerk limit); it carries the bound and the limits that set it.
+        DurationNotFound: The duration is above that bound but below the shortest the
+            minimum-time solve (:func:`minimum_time_scaling`) finds; it carries both.
+        TimeScalingFailed: IPOPT failed for a duration above the shortest found, or the
             dense-grid check found a violation.
     """
     if not (np.isfinite(duration) and duration > 0):
@@ -1021,18 +1034,55 @@ def time_scale(
 
 
 def _explain_failure(cfg: _Settings, duration: float, result: TimeScaling) -> None:
-    """Raise why no scaling of ``duration`` [s] was found, from the minimum-time solve.
+    """Raise why no scaling of ``duration`` [s] was found: proved impossible, or not found.
+
+    The proof is :func:`~reactionless_pin.topp.minimum_duration_bound` of the same path,
+    limits (relaxed by the check's tolerance, so that it bounds every scaling the check
+    accepts), end values and positivity bound, without the jerk limit (and without
+    ``velocity_constraint``: fewer constraints keep it a lower bound). Only when the
+    duration is above it is the minimum-time solve asked for the shortest it finds.
 
     Raises:
-        InfeasibleDuration: The duration is below the minimum (which it carries).
-        TimeScalingFailed: Otherwise, with what to change.
+        InfeasibleDuration: The duration is below the proved bound (which it carries,
+            with the limits that set it).
+        DurationNotFound: The duration is between the bound and the shortest scaling the
+            minimum-time solve finds (both carried, with the limits that set the latter).
+        TimeScalingFailed: Otherwise (or when the bound's program itself has no
+            solution), with what to change.
     """
+    from .topp import NoTimeScaling, minimum_duration_bound  # topp imports this module
+
+    loose = 1.0 + VIOLATION_TOL
+    lim = cfg.limits
+    try:
+        bound = minimum_duration_bound(
+            cfg.path,
+            replace(
+                lim,
+                acceleration=lim.acceleration * loose,
+                velocity=lim.velocity * loose,
+                effort=lim.effort * loose,
+            ),
+            s1=cfg.s1,
+            s2=cfg.s2,
+            torque=cfg.torque,
+            max_scale=cfg.max_scale,
+            joint_names=cfg.joint_names,
+        )
+    except NoTimeScaling as exc:
+        raise TimeScalingFailed(
+            result.status, result.max_violation, f"{exc.why}; check the path against the limits"
+        ) from exc
+    if duration < bound.bound:
+        named = [name for name, share in bound.active.items() if share >= 0.1] or [bound.binding]
+        raise InfeasibleDuration(duration, bound.bound, f"set by {', '.join(named)}")
     fastest = _solve(cfg, None)
+    k = cfg.boundaries.size
     if _ok(fastest) and duration < fastest.T:
-        detail = f"k = {cfg.boundaries.size}; the minimum is set by {_binding(cfg, fastest)}"
-        raise InfeasibleDuration(duration, fastest.T, detail)
+        detail = f"k = {k}; the shortest found is set by {_binding(cfg, fastest)}"
+        raise DurationNotFound(duration, bound.bound, fastest.T, detail)
     detail = (
-        f"duration {duration:.6g} s, minimum {fastest.T:.6g} s for k = {cfg.boundaries.size}; a "
+        f"duration {duration:.6g} s, minimum {fastest.T:.6g} s for k = {k}; a "
         f"duration far above the path's own ({cfg.path.duration:.6g} s) needs a steep slow-down "
         f"before the fixed end speed: use more segments or a shorter duration"
         if _ok(fastest)

@@ -262,7 +262,7 @@ def test_retime_command(tmp_path, planned, capsys):
     capsys.readouterr()
     assert main(["retime", str(out), "--duration", "0.5", "--out", str(tmp_path / "x.npz")]) == 2
     err = capsys.readouterr().err
-    assert "shortest reachable" in err and not (tmp_path / "x.npz").exists()
+    assert "(proved without the jerk limit" in err and not (tmp_path / "x.npz").exists()
     assert main(["retime", str(out), "--duration", "-1", "--out", str(tmp_path / "x.npz")]) == 2
     assert (
         main(["retime", str(out), "--duration", "12", "-k", "1", "--out", str(tmp_path / "x.npz")])

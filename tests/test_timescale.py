@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from reactionless_pin.errors import InfeasibleDuration, InputError
+from reactionless_pin.errors import DurationNotFound, InfeasibleDuration, InputError
 from reactionless_pin.limits import Limits
 from reactionless_pin.robot import SpaceRobot
 from reactionless_pin.timescale import (
@@ -315,11 +315,34 @@ def test_minimum_duration_is_tight(path, limits, fastest):
     assert slightly_longer.max_violation <= 1e-6
 
 
-def test_duration_below_minimum_raises(path, limits, fastest):
+@pytest.fixture(scope="module")
+def bound(path, limits):
+    """The proved lower bound of the path's duration (topp, without the jerk limit)."""
+    from reactionless_pin.topp import minimum_duration_bound
+
+    return minimum_duration_bound(path, limits)
+
+
+def test_a_duration_below_the_proved_bound_is_infeasible(path, limits, bound):
     with pytest.raises(InfeasibleDuration) as info:
-        time_scale(path, 0.98 * fastest.T, limits, k=6)
-    assert abs(info.value.minimum - fastest.T) <= 1e-6 * fastest.T
-    assert f"{fastest.T:.6g}" in str(info.value)
+        time_scale(path, 0.98 * bound.bound, limits, k=6)
+    # The refusal's bound is the same program on the limits relaxed by the check's
+    # tolerance (1e-6 relative), which moves it by at most that much.
+    assert info.value.bound == pytest.approx(bound.bound, rel=2e-6)
+    text = str(info.value)
+    assert f"{info.value.bound:.6g} s (proved without the jerk limit" in text
+    assert "set by the acceleration of joint " in text and "\n" not in text
+
+
+def test_a_duration_between_the_bound_and_the_shortest_found_is_not_found(
+    path, limits, fastest, bound
+):
+    assert bound.bound < fastest.T
+    with pytest.raises(DurationNotFound) as info:
+        time_scale(path, (bound.bound + fastest.T) / 2, limits, k=6)
+    assert info.value.shortest == pytest.approx(fastest.T, rel=1e-12)  # the same solve
+    assert info.value.bound == pytest.approx(bound.bound, rel=2e-6)
+    assert f"{fastest.T:.6g}" in str(info.value) and f"{info.value.bound:.6g}" in str(info.value)
 
 
 @pytest.mark.parametrize(
@@ -412,11 +435,13 @@ def test_single_segment_k2_solves_or_fails_cleanly(planar_robot):
     path = PathEvaluator(
         t, *(np.array([getattr(k, f) for k in knots]) for f in ("theta", "w", "a"))
     )
-    # The descent starts at the acceleration limit: only slowing down is feasible.
+    # The descent starts at the acceleration limit: only slowing down is feasible for a
+    # linear rate with s2 = 1; without the jerk limit the path could be faster.
     scaling = time_scale(path, 1.2 * path.duration, limits, k=2)
     assert scaling.k == 2 and abs(scaling.T - 1.2 * path.duration) < 1e-9
-    with pytest.raises(InfeasibleDuration):
+    with pytest.raises(DurationNotFound) as info:
         time_scale(path, 0.9 * path.duration, limits, k=2)
+    assert info.value.bound < 0.9 * path.duration < info.value.shortest
 
 
 def _rnea_torques(robot, q, qd, qdd):
@@ -462,8 +487,17 @@ def test_torque_limits_hold_on_the_retimed_samples(robot, path, torque_limited):
     assert ratio.max() >= 0.99, "the effort limits do not bind: nothing was tested"
 
 
-def test_a_duration_below_the_torque_limited_minimum_names_the_effort(path, torque_limited):
+def test_a_refused_duration_names_the_effort_that_sets_it(path, torque_limited):
+    """Below the torque-limited bound the proof names the effort; between it and the
+    shortest scaling found, the minimum-time solve does."""
+    from reactionless_pin.topp import minimum_duration_bound
+
     _, limited, torque, slower = torque_limited
-    with pytest.raises(InfeasibleDuration, match="the effort of joint ") as info:
-        time_scale(path, 0.95 * slower.T, limited, k=10, torque=torque)
-    assert info.value.minimum == pytest.approx(slower.T, rel=1e-6)
+    bound = minimum_duration_bound(path, limited, torque=torque).bound
+    assert bound < slower.T
+    with pytest.raises(InfeasibleDuration, match="set by the effort of joint ") as info:
+        time_scale(path, 0.95 * bound, limited, k=10, torque=torque)
+    assert info.value.bound == pytest.approx(bound, rel=2e-6)  # the check's tolerance
+    with pytest.raises(DurationNotFound, match="set by the effort of joint ") as found:
+        time_scale(path, (bound + slower.T) / 2, limited, k=10, torque=torque)
+    assert found.value.shortest == pytest.approx(slower.T, rel=1e-12)  # the same solve
