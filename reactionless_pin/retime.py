@@ -71,9 +71,14 @@ def retime_trajectory(
 
     Raises:
         InputError: duration ≤ 0, k < 2, or limits missing.
-        InfeasibleDuration: ``duration`` is shorter than the minimum (stated, with the
-            limits that set it, e.g. the effort of a joint).
-        TimeScalingFailed: IPOPT failed.
+        InfeasibleDuration: ``duration`` is below the proved lower bound of every
+            scaling of the path (:mod:`~reactionless_pin.topp`, without the jerk limit),
+            stated with the limits that set it, e.g. the acceleration of a joint (exit
+            code 2: bad input).
+        DurationNotFound: ``duration`` is above that bound but below the shortest
+            scaling the minimum-time solve finds; both are stated, with the limits that
+            set the latter (exit code 1: not found, since that solve is local).
+        TimeScalingFailed: IPOPT failed (exit code 1).
     """
     limits = limits or traj.record.limits(robot)
     # The scaling meets its limits to a relative 1e-8 on its check grid: solve

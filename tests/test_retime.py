@@ -7,16 +7,20 @@ The path is planned like the paper's: stopping within 2° of the start
 
 from __future__ import annotations
 
+import re
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from reactionless_pin.capture import solve_capture
+from reactionless_pin.cli import main
 from reactionless_pin.errors import InfeasibleDuration
 from reactionless_pin.planner import PlannerSettings, plan
-from reactionless_pin.retime import retime_trajectory
+from reactionless_pin.retime import retime_trajectory, torque_map
 from reactionless_pin.timescale import TimeScalingFailed, as_path
+from reactionless_pin.topp import minimum_duration_bound
+from reactionless_pin.trajectory import Trajectory
 
 from .conftest import TABLE1_CAPTURE, TABLE1_EE_VELOCITY, TABLE1_START
 
@@ -64,10 +68,10 @@ def test_fig9_retiming(paper_path, planar_robot, planar_limits, target):
     assert replace(traj.record, time_scaling=None) == paper_path.record
 
 
-def test_shorter_than_the_minimum_is_refused_with_the_minimum(paper_path, planar_robot):
+def test_shorter_than_the_proved_bound_is_refused_with_the_bound(paper_path, planar_robot):
     with pytest.raises(InfeasibleDuration) as info:
         retime_trajectory(planar_robot, paper_path, 1.0, k=20)
-    assert 1.0 < info.value.minimum < paper_path.duration
+    assert 1.0 < info.value.bound < paper_path.duration
 
 
 def _rnea_torques(robot, traj):
@@ -100,3 +104,68 @@ def test_retiming_enforces_the_effort_limits(paper_path, planar_robot):
     assert "effort" in within.scaling.violations
     ratio = np.abs(_rnea_torques(planar_robot, within.trajectory)) / limits.effort
     assert ratio.max() <= 1.0 + 1e-6  # the scaling's accuracy on its check grid
+
+
+# ------------------------------------------------------- the command's exit codes
+# On planar_table1's plan (the built-in scenario, seed 0, optimized): its shortest
+# retiming passes the check (the paper path's above does not: its acceleration jumps at
+# the segment boundaries exceed the jerk limit on finite differences).
+@pytest.fixture(scope="module")
+def table1(tmp_path_factory):
+    """planar_table1's plan, saved, and the proved lower bound of its duration."""
+    from reactionless_pin.pipeline import plan_scenario
+
+    outcome = plan_scenario("planar_table1")
+    traj, robot = outcome.trajectory, outcome.robot
+    path = tmp_path_factory.mktemp("table1") / "plan.npz"
+    traj.save(path)
+    torque = torque_map(robot, traj.com(robot))
+    return path, minimum_duration_bound(traj, traj.record.limits(robot), torque=torque).bound
+
+
+def _retime(source, out, *options):
+    return main(["retime", str(source), *options, "--out", str(out)])
+
+
+@pytest.fixture(scope="module")
+def shortest(table1, tmp_path_factory):
+    """``retime --min-duration`` (k = 10, jerk limited): the local solve's best, written."""
+    out = tmp_path_factory.mktemp("shortest") / "min.npz"
+    assert _retime(table1[0], out, "--min-duration") == 0
+    return Trajectory.load(out)
+
+
+def _quoted(pattern: str, text: str) -> float:
+    match = re.search(pattern, text)
+    assert match, text
+    return float(match.group(1))
+
+
+def test_min_duration_writes_the_shortest_scaling_found(table1, shortest):
+    source, bound = table1
+    assert bound < shortest.duration < Trajectory.load(source).duration
+    assert shortest.record.time_scaling.k == 10
+
+
+def test_below_the_proved_bound_exits_2_naming_it(table1, tmp_path, capsys):
+    source, bound = table1
+    assert _retime(source, tmp_path / "r.npz", "--duration", f"{0.95 * bound:.6f}") == 2
+    err = capsys.readouterr().err
+    # Printed to 6 digits, computed on the solver's limits (within 1e-6 of the recorded).
+    quoted = _quoted(r"no less than ([0-9.]+) s \(proved without the jerk limit", err)
+    assert quoted == pytest.approx(bound, rel=1e-5)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_between_the_bound_and_the_shortest_found_exits_1_quoting_both(
+    table1, shortest, tmp_path, capsys
+):
+    source, bound = table1
+    requested = (bound + shortest.duration) / 2
+    assert _retime(source, tmp_path / "r.npz", "--duration", f"{requested:.6f}") == 1
+    err = capsys.readouterr().err
+    assert _quoted(r"the shortest found is ([0-9.]+) s", err) == pytest.approx(
+        shortest.duration, rel=1e-5
+    )
+    assert _quoted(r"no less than ([0-9.]+) s", err) == pytest.approx(bound, rel=1e-5)
+    assert list(tmp_path.iterdir()) == []

@@ -3,6 +3,12 @@
 The retimed trajectory must pass the independent check (limits and, with the
 recorded scenario's collision model, clearance) before it is written: exit code
 1 with a one-line reason and no file otherwise.
+
+A duration T that no scaling is found for: exit code 2 only with a proof, when T is
+below the lower bound of every scaling of the path (the convex minimum-time program
+without the jerk limit, :mod:`reactionless_pin.topp`); exit code 1 when T lies
+between that bound and the shortest scaling the local minimum-time solve finds (both
+are printed). ``--min-duration`` writes that shortest scaling found. No file either way.
 """
 
 from __future__ import annotations
