@@ -1039,8 +1039,9 @@ def _explain_failure(cfg: _Settings, duration: float, result: TimeScaling) -> No
     The proof is :func:`~reactionless_pin.topp.minimum_duration_bound` of the same path,
     limits (relaxed by the check's tolerance, so that it bounds every scaling the check
     accepts), end values and positivity bound, without the jerk limit (and without
-    ``velocity_constraint``: fewer constraints keep it a lower bound). Only when the
-    duration is above it is the minimum-time solve asked for the shortest it finds.
+    ``velocity_constraint``: fewer constraints keep it a lower bound). The minimum-time
+    solve checks it independently: a scaling it finds shorter than the bound would
+    disprove it, and nothing is refused on it then.
 
     Raises:
         InfeasibleDuration: The duration is below the proved bound (which it carries,
@@ -1048,7 +1049,7 @@ def _explain_failure(cfg: _Settings, duration: float, result: TimeScaling) -> No
         DurationNotFound: The duration is between the bound and the shortest scaling the
             minimum-time solve finds (both carried, with the limits that set the latter).
         TimeScalingFailed: Otherwise (or when the bound's program itself has no
-            solution), with what to change.
+            solution, or a scaling found is shorter than it), with what to change.
     """
     from .topp import NoTimeScaling, minimum_duration_bound  # topp imports this module
 
@@ -1073,11 +1074,19 @@ def _explain_failure(cfg: _Settings, duration: float, result: TimeScaling) -> No
         raise TimeScalingFailed(
             result.status, result.max_violation, f"{exc.why}; check the path against the limits"
         ) from exc
+    fastest = _solve(cfg, None)
+    k = cfg.boundaries.size
+    if _ok(fastest) and bound.bound > fastest.T:
+        raise TimeScalingFailed(
+            result.status,
+            result.max_violation,
+            f"the lower bound {bound.bound:.6g} s exceeds the scaling found for k = {k}, "
+            f"{fastest.T:.6g} s: the bound's discretisation is too coarse for this path, report "
+            f"it; the minimum-time scaling (--min-duration) stands",
+        )
     if duration < bound.bound:
         named = [name for name, share in bound.active.items() if share >= 0.1] or [bound.binding]
         raise InfeasibleDuration(duration, bound.bound, f"set by {', '.join(named)}")
-    fastest = _solve(cfg, None)
-    k = cfg.boundaries.size
     if _ok(fastest) and duration < fastest.T:
         detail = f"k = {k}; the shortest found is set by {_binding(cfg, fastest)}"
         raise DurationNotFound(duration, bound.bound, fastest.T, detail)

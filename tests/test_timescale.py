@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -345,6 +346,21 @@ def test_a_duration_between_the_bound_and_the_shortest_found_is_not_found(
     assert f"{fastest.T:.6g}" in str(info.value) and f"{info.value.bound:.6g}" in str(info.value)
 
 
+def test_a_bound_that_a_scaling_beats_refuses_nothing(monkeypatch, path, limits, fastest):
+    """The minimum-time solve checks the bound: one above a scaling found is not a proof."""
+    from reactionless_pin import topp
+
+    solve = topp.minimum_duration_bound
+
+    def inflated(*args, **kwargs):
+        found = solve(*args, **kwargs)
+        return replace(found, bound=1.01 * fastest.T)
+
+    monkeypatch.setattr(topp, "minimum_duration_bound", inflated)
+    with pytest.raises(TimeScalingFailed, match="exceeds the scaling found"):
+        time_scale(path, 0.99 * fastest.T, limits, k=6)
+
+
 @pytest.mark.parametrize(
     "kwargs",
     [
@@ -465,8 +481,6 @@ def _rnea_torques(robot, q, qd, qdd):
 def torque_limited(robot, path, limits):
     """The fastest scaling without effort limits, its peak torques, and the fastest with
     every joint's effort limited to 0.7 of that peak."""
-    from dataclasses import replace
-
     from reactionless_pin.retime import torque_map
 
     free = replace(limits, effort=np.full(robot.n, np.inf))
