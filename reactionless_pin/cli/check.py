@@ -87,6 +87,19 @@ def _recorded(traj, robot) -> dict:
     return {"collision": collision, "unchecked_clearance": "no scenario; give --scenario"}
 
 
+def _same_robot(a, b) -> bool:
+    """The same joints and the same kinematics and inertias (two files of one model agree)."""
+    if a.joint_names != b.joint_names or a.model.nv != b.model.nv:
+        return False
+    if a.urdf_path.resolve() == b.urdf_path.resolve():
+        return True
+    inertias = [(a.model.inertias[i], b.model.inertias[i]) for i in range(a.model.njoints)]
+    placements = [
+        (a.model.jointPlacements[i], b.model.jointPlacements[i]) for i in range(1, a.model.njoints)
+    ]
+    return all(x.isApprox(y) for x, y in inertias + placements)
+
+
 def _scenario_options(args: argparse.Namespace, robot) -> dict:
     """Start, capture state, collision model and limits of ``--scenario``, for ``robot``.
 
@@ -99,12 +112,13 @@ def _scenario_options(args: argparse.Namespace, robot) -> dict:
 
     sc = load_scenario(args.scenario)
     prepared = prepare(sc)
-    if prepared.robot.joint_names != robot.joint_names:
+    if not _same_robot(prepared.robot, robot):
         raise ScenarioError(
             str(args.scenario),
             "robot",
-            f"has joints {prepared.robot.joint_names}, the trajectory {robot.joint_names}; "
-            f"give the scenario of this trajectory",
+            f"is {prepared.robot.urdf_path.name} (joints {prepared.robot.joint_names}), the "
+            f"trajectory's robot {robot.urdf_path.name} (joints {robot.joint_names}); give the "
+            f"scenario of this trajectory",
         )
     cap = prepared.capture
     return {
