@@ -26,9 +26,16 @@ dual (:func:`reactionless_pin.boxqp.project`, the QP being the projection of -g
 onto {A x = b} ∩ box; its point is accepted only if it also keeps the torque rows),
 and only if that fails too is a Farkas certificate of emptiness of {A x = b} ∩ box
 sought (:func:`reactionless_pin.boxqp.certify_empty`; empty without the torque rows
-is empty with them). A step is
-*infeasible* only with such a proof (or crossing bounds); without one it is
-*unresolved*. :class:`QPStats` counts each outcome.
+is empty with them).
+
+What a refusal proves. A step is *infeasible* only when its bounds cross: the box of
+the acceleration, jerk, velocity and position limits is empty, whatever R, so no
+acceleration at all is admissible (a proof about the exact step). A Farkas
+certificate proves less: that the QP of one pass, with R frozen at the knot the
+previous pass reached, is empty; the exact step, with R at the knot it reaches
+itself, differs from it by O(h² |∂R|) and is not excluded. Such a step is
+*unresolved*, as is one with neither a verified point nor a proof. :class:`QPStats`
+counts each outcome, the certified linearisations apart.
 
 The edge runs in whatever time direction the caller integrates (the model is
 time-reversible); the planner integrates in reverse time.
@@ -85,10 +92,15 @@ class QPStats:
         rejected: ProxQP points that failed the verification.
         fallbacks: QPs whose verified point came from the exact dual solver
             after ProxQP's point was rejected.
-        proven_infeasible: Steps proven to have no admissible acceleration
-            (crossing bounds, or a verified Farkas certificate).
-        unresolved: Steps with neither a verified point nor a proof (including
-            an exact null-space projection that left a limit).
+        proven_infeasible: Steps proven to have no admissible acceleration: their
+            bounds cross (a proof about the exact step, whatever R).
+        linearisation_infeasible: Steps stopped by a verified Farkas certificate that
+            the QP of one pass (R frozen at the knot the previous pass reached) is
+            empty: a proof about that linearisation, not about the step; these steps
+            are counted in ``unresolved`` too.
+        unresolved: Steps with neither a verified point nor a proof about the exact
+            step (including an exact null-space projection that left a limit, and
+            the certified linearisations).
         inexact: Verified ProxQP points used as they are, because the active-set
             solve from them did not settle (these steps may differ in their last
             bits between runs).
@@ -98,16 +110,21 @@ class QPStats:
     rejected: int = 0
     fallbacks: int = 0
     proven_infeasible: int = 0
+    linearisation_infeasible: int = 0
     unresolved: int = 0
     inexact: int = 0
 
 
 class _NoStep(Exception):
-    """No admissible acceleration was found; ``reason`` is INFEASIBLE or UNRESOLVED."""
+    """No admissible acceleration was found; ``reason`` is INFEASIBLE or UNRESOLVED.
 
-    def __init__(self, reason: str):
+    ``certified``: a Farkas certificate proved the pass's linearised QP empty.
+    ``repeats``: the outcome does not depend on the target (:attr:`Edge.repeats`).
+    """
+
+    def __init__(self, reason: str, certified: bool = False, repeats: bool = False):
         super().__init__(reason)
-        self.reason = reason
+        self.reason, self.certified, self.repeats = reason, certified, repeats
 
 
 @dataclass(frozen=True)
@@ -136,15 +153,23 @@ class Edge:
     Attributes:
         theta, w, a: Arrays (m, n) of the knots reached.
         stopped: Why integration ended early ("" if all steps were taken):
-            "infeasible" (proven: no acceleration keeps the velocity reactionless
-            within the limits), "unresolved" (no admissible acceleration found,
-            none proven absent) or "collision".
+            "infeasible" (proven: the bounds of the next acceleration cross, so no
+            acceleration is within the limits), "unresolved" (no admissible
+            acceleration found, none proven absent for the exact step; a
+            linearised QP certified empty included) or "collision".
+        repeats: The stop does not depend on the target: an edge from the last
+            state (the start, for an empty edge) toward any target stops at its
+            first knot the same way. True for crossing bounds and for a
+            certificate in the first pass, whose QP (the box, and R at the knot
+            that holding the current acceleration reaches) the target does not
+            enter.
     """
 
     theta: np.ndarray
     w: np.ndarray
     a: np.ndarray
     stopped: str = ""
+    repeats: bool = False
 
     def __len__(self) -> int:
         return len(self.theta)
@@ -256,10 +281,12 @@ class Extender:
         if x is not None and self._keeps_torques(x, torque):
             self.stats.fallbacks += 1
             return x
-        if boxqp.certify_empty(A, b, lo, hi, tol, slack=_BOX_TOL) is not None:
-            self.stats.proven_infeasible += 1
-            raise _NoStep(INFEASIBLE)
         self.stats.unresolved += 1
+        if boxqp.certify_empty(A, b, lo, hi, tol, slack=_BOX_TOL) is not None:
+            # no point the verification accepts exists for this R; the step's own R,
+            # at the knot it reaches, is another: not a proof about the step
+            self.stats.linearisation_infeasible += 1
+            raise _NoStep(UNRESOLVED, certified=True)
         raise _NoStep(UNRESOLVED)
 
     def _admissible(self, x, A, b, tol, lo, hi, torque) -> bool:
@@ -349,15 +376,21 @@ class Extender:
         lo, hi = self._bounds(step, state.a)
         if np.any(lo > hi):
             self.stats.proven_infeasible += 1
-            raise _NoStep(INFEASIBLE)
+            raise _NoStep(INFEASIBLE, repeats=True)
         x = np.clip(state.a, lo, hi)
         torque = self._torque_rows(step, x)
         # R is evaluated at the knot the solution reaches, which depends on the
         # solution only through h²/6 x: a fixed point that contracts by ~h²|∂R|
         # per pass, so a few warm-started passes reach the test of _FIXED_POINT.
-        for _ in range(_RELINEARISATIONS):
+        for k in range(_RELINEARISATIONS):
             R = self.robot.reaction_matrix(step.position(x))
-            x_new = self._solve(R, step.w, w_req, lo, hi, torque)
+            try:
+                x_new = self._solve(R, step.w, w_req, lo, hi, torque)
+            except _NoStep as exc:
+                # the first pass's QP does not involve the target (w_req enters the
+                # cost only): its certificate would be found again for any target
+                exc.repeats = exc.certified and k == 0
+                raise
             converged = np.abs(x_new - x).max() <= _FIXED_POINT * (1.0 + np.abs(x).max())
             x = x_new
             if converged:
@@ -396,16 +429,16 @@ class Extender:
             The edge (possibly empty when the very first knot is inadmissible).
         """
         steps = self.steps if steps is None else steps
-        knots, stopped = [], ""
+        knots, stopped, repeats = [], "", False
         current = state
         for _ in range(steps):
             try:
                 current = self._step(current, target)
             except _NoStep as exc:
-                stopped = exc.reason
+                stopped, repeats = exc.reason, exc.repeats
                 break
             knots.append(current)
-        edge = Edge(*(self._stack(knots, key) for key in ("theta", "w", "a")), stopped)
+        edge = Edge(*(self._stack(knots, key) for key in ("theta", "w", "a")), stopped, repeats)
         if valid is not None and len(edge):
             bad = valid(edge.theta)
             if bad is not None:

@@ -181,9 +181,58 @@ def test_infeasible_when_no_acceleration_can_stop_before_the_limit(planar_robot)
     theta[0] = planar_robot.upper[0] - 1e-4
     w = planar_robot.project(theta, np.array([0.5, 0, 0, 0, 0, 0]))
     edge = ext.extend(KnotState(theta, w, np.zeros(6)), theta + 1.0)
-    assert edge.stopped == "infeasible"
+    assert edge.stopped == "infeasible" and edge.repeats  # whatever the target
     assert np.all(edge.theta <= planar_robot.upper)
     assert ext.stats.proven_infeasible == 1 and ext.stats.unresolved == 0
+    assert ext.stats.linearisation_infeasible == 0
+
+
+def test_a_certified_linearisation_is_unresolved_while_the_exact_step_exists(planar_robot):
+    """The Farkas certificate proves the QP of one pass empty, R frozen at the knot that
+    holding the current acceleration reaches; the step's own R is at the knot it reaches.
+    Built backward from a step that exists: at θ₁ the column of joint 3 in R vanishes,
+    so w₁ = joint 3 alone is reactionless there, reached with a₁ = 0 from a = -1 rad/s²
+    on joint 3 (jerk room 1 rad/s² on joint 3, 1e-9 on the others). The frozen R, at the
+    knot a = -1 reaches (1.7e-5 rad away on joint 3), has that column nonzero, and the
+    narrow box cannot make up the difference: certified empty, although a₁ = 0 is an
+    exact step. The step is "unresolved", not "infeasible"."""
+    from scipy.optimize import brentq
+
+    from reactionless_pin.knots import Step
+    from reactionless_pin.limits import SOLVER_TIGHTENING
+
+    theta1 = TABLE1_CAPTURE.copy()
+
+    def column3(q):
+        theta1[1] = q
+        return planar_robot.reaction_matrix(theta1)[0, 2]
+
+    theta1[1] = brentq(column3, 2.0, 3.0, xtol=1e-15)
+    w1 = planar_robot.project(theta1, np.array([0, 0, 0.5, 0, 0, 0]))
+    h, a1, a = 0.01, np.zeros(6), np.array([0, 0, -1.0, 0, 0, 0])
+    theta, minus_w = advance(theta1, -w1, a1, a, h)  # the model run backward (knots.py)
+    keep = 1.0 - SOLVER_TIGHTENING
+    jerk = np.where(np.arange(6) == 2, 1.0, 1e-9) / (h * keep)  # tightened room per step
+    limits = Limits.build(6, 10.0, jerk, None, planar_robot.lower, planar_robot.upper)
+    ext = Extender(planar_robot, limits)
+    state = KnotState(theta, -minus_w, a)
+    # the exact step exists: a₁ = 0 is within the (tightened) bounds and reactionless to
+    # round-off (|R| |w| ≈ 40 kg m²/s; measured 2e-32)
+    lo, hi = ext._bounds(Step.from_knot(state.theta, state.w, state.a, h), state.a)
+    assert np.all(lo <= a1) and np.all(a1 <= hi)
+    reached, w_reached = advance(state.theta, state.w, state.a, a1, h)
+    R = planar_robot.reaction_matrix(reached)
+    assert abs(R @ w_reached).max() <= 1e-14 * np.abs(R).max() * np.abs(w_reached).max()
+    # ... and the QP of the first pass is certified empty
+    edge = ext.extend(state, TABLE1_START, steps=1)
+    assert len(edge) == 0 and edge.stopped == "unresolved"
+    assert edge.repeats  # the first pass: the target does not enter its QP
+    stats = ext.stats
+    assert stats.linearisation_infeasible == 1 and stats.unresolved == 1
+    assert stats.proven_infeasible == 0
+    # the same certificate, whatever the target
+    assert len(ext.extend(state, -TABLE1_START, steps=1)) == 0
+    assert ext.stats.linearisation_infeasible == 2
 
 
 def _peak_torques(robot, knots) -> np.ndarray:
