@@ -51,8 +51,15 @@ acceleration the reactionless constraint at the capture speed can need more than
 the jerk limit allows, and the tree could not even start.
 
 The search stops only with a plan, when the time or node budget is spent, when
-no node of the tree admits a step (proven by the extend step), or in the paper's
-setting as above. The returned trajectory runs in forward time: rest at t = 0,
+no node is left to extend, or in the paper's setting as above. A node dies only on
+a proof about the step it would take: its bounds cross, whatever the target
+(:data:`~reactionless_pin.extend.INFEASIBLE`); or when its first knot collides. A
+step whose linearised QP is certified empty is *unresolved*, and its node stays:
+it is extended again, unless the certificate came from the first pass, whose QP
+the target does not enter (:attr:`~reactionless_pin.extend.Edge.repeats`): every
+extension would repeat it, so the node is *parked* (kept, counted, not extended
+again), and a search that ends with parked nodes stops with "no step found", not
+with "dead end". The returned trajectory runs in forward time: rest at t = 0,
 capture at the end. Same seed, same trajectory: no decision depends on the clock
 except the budget and the steering caps, so a plan found without reaching either
 is the same on any machine.
@@ -123,6 +130,9 @@ ADVICE = {
     "dead end": "no tree node admits a collision-free step within the limits: relax the jerk "
     "or acceleration limits, check the capture velocity, or clear the obstacles the capture "
     "motion runs into",
+    "no step found": "no step was found from any node left: at some, the extend step's QP was "
+    "certified empty for R frozen at the knot reached (a linearisation: the exact step is not "
+    "proved impossible); relax the jerk or acceleration limits or check the capture velocity",
 }
 
 
@@ -214,13 +224,17 @@ class PlanResult:
         discarded: Connections whose plan broke an effort limit that the whole-motion
             optimization could not repair; the search went on after each.
         infeasible: Extensions stopped because no admissible acceleration
-            existed (proven by the extend step).
+            existed (proven for the exact step: its bounds cross).
         unresolved: Extensions stopped without an admissible acceleration or a
-            proof that none exists.
+            proof that none exists for the exact step (a linearised QP certified
+            empty included: ``qp.linearisation_infeasible`` counts those steps).
         steer_attempts: Steering solves attempted.
         steer_time: Wall time spent steering [s] (repairs included).
         repairs: Whole-motion optimizations tried from a steering motion that collided
             (:meth:`_Search.repair`).
+        parked: Nodes not extended again because their next step's first linearised
+            QP, which the target does not enter, was certified empty (module
+            docstring); not dead ends.
         elapsed: Planning time [s].
         best_distance: Closest the tree came to the start [rad, max-norm].
         start_error: Distance of the trajectory's first sample to the start [rad, max-norm].
@@ -251,6 +265,7 @@ class PlanResult:
     start_error: float
     qp: QPStats = field(default_factory=QPStats)
     repairs: int = 0
+    parked: int = 0
     steer: dict = field(default_factory=dict)
     optimization: dict = field(default_factory=dict)
 
@@ -265,8 +280,8 @@ class _Tree:
     """Nodes with their incoming edges; positions kept in one array for nearest queries.
 
     ``open_goal[i]``: the goal-directed descent from node i is still to be tried;
-    ``alive[i]``: node i admits a collision-free step (not a dead end); ``score[i]``: its
-    connection score [rad]; ``tried[i]``: steering was attempted from it.
+    ``alive[i]``: node i is extended further (not a dead end, not parked); ``score[i]``:
+    its connection score [rad]; ``tried[i]``: steering was attempted from it.
     """
 
     def __init__(self, root: KnotState, score: float, capacity: int = 1024):
@@ -474,6 +489,7 @@ class _Search:
         self.best_norm = float(np.linalg.norm(root.theta - start))
         self.iterations = self.explorations = self.steer_attempts = 0
         self.rejected = self.infeasible = self.unresolved = self.discarded = 0
+        self.parked = 0
         self.steer_time = 0.0
         self.steer_cap = settings.steer_time_limit  # [s], grows when reached
         self.repairs = 0
@@ -557,7 +573,7 @@ class _Search:
         target = self.rng.uniform(*self.box)
         node = tree.nearest(target, tree.alive)
         if node is None:
-            raise self.failed("dead end")
+            raise self.failed("no step found" if self.parked else "dead end")
         return node, target, False
 
     def extend(self, node: int, target: np.ndarray, to_goal: bool) -> tuple[int | None, bool]:
@@ -573,9 +589,14 @@ class _Search:
             # No first knot. The step's feasible set does not depend on the target, and
             # neither, to within h³ j_max / 3 [rad], does the first knot's position
             # (θ_1 = θ + h w + h²/3 a + h²/6 a_1 with |a_1 - a| ≤ j_max h): a node whose
-            # first knot collides would only collide again.
+            # first knot collides would only collide again. A proof about the step
+            # (crossing bounds) ends the node; a certificate about the linearisation
+            # does not, but one that repeats for every target parks it.
             if edge.stopped in (INFEASIBLE, COLLISION):
                 self.tree.alive[node] = False
+            elif edge.repeats:
+                self.tree.alive[node] = False
+                self.parked += 1
             if to_goal:
                 self.bias.record(improved=False)
             return None, False
@@ -803,6 +824,7 @@ def plan(
         start_error=start_error,
         qp=search.extender.stats,
         repairs=search.repairs,
+        parked=search.parked,
         steer=_steer_summary(steer_result),
         optimization=optimization,
     )

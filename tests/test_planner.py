@@ -46,15 +46,17 @@ def test_table1_meets_every_guarantee(table1_plan, planar_robot, planar_limits, 
         start=TABLE1_START,
         capture=(capture.theta, capture.theta_dot),
     )
-    # Base rate re-derived from the CRBA base block (independent of R): round-off.
-    assert report.max_base_rate <= 1e-6 and report.attitude_change <= 1e-5
+    # Base rate re-derived from the CRBA base block (independent of R): round-off at the
+    # samples (DESIGN: <= 1e-12 rad/s), <= 1e-6 rad/s between them.
+    assert report.max_base_rate <= 1e-12 and report.max_base_rate_between <= 1e-6
+    assert report.attitude_change <= 1e-5
     # Exact start at rest (steering), capture state exactly the tree's root.
-    assert report.start_error <= 1e-6
+    assert report.start_error <= 1e-9
     assert np.array_equal(traj.qd[0], np.zeros(6)) and np.array_equal(traj.qdd[0], np.zeros(6))
-    assert report.capture_error <= 1e-8
+    assert report.capture_error <= 1e-9
     # Limits on the saved samples and their finite differences (rest before t = 0).
     assert report.limits_ok, report.format()
-    assert report.max_acceleration_ratio_fd <= 1.0 + 1e-9
+    assert report.ok, report.format()
     assert report.max_jerk_ratio_fd <= 1.0 + 1e-9
     # The file contract: forward time, spacing ≤ 0.01 s, base pose from the fixed COM.
     assert traj.t[0] == 0.0 and np.diff(traj.t).max() <= 0.01 + 1e-12
@@ -89,7 +91,7 @@ def test_random_sampling_with_lower_goal_bias(planar_robot, planar_limits, captu
         settings=PlannerSettings(seed=3, goal_bias=0.5),
     )
     report = result.trajectory.check(planar_robot, limits=planar_limits)
-    assert report.limits_ok and report.max_base_rate <= 1e-6 and report.start_error <= 1e-6
+    assert report.ok and report.max_base_rate <= 1e-12 and report.start_error <= 1e-9
 
 
 class FakeBall:
@@ -222,16 +224,95 @@ def test_node_budget_has_its_own_advice(planar_robot, planar_limits, capture):
     assert "planner.max_nodes" in str(info.value)
 
 
-def test_a_tree_that_cannot_grow_is_a_dead_end(planar_robot, capture):
-    """Limits that no step from the capture state can meet: proven, not a budget failure."""
+def test_a_capture_that_left_a_joint_limit_is_a_dead_end(planar_robot, planar_limits):
+    """Joint 1 captured 1e-6 rad below its upper limit, moving away from it: the motion
+    came from beyond the limit. The root's first step backward cannot stop before the
+    limit (its bounds cross: a proof about the step), so the tree cannot grow."""
+    theta = TABLE1_CAPTURE.copy()
+    theta[0] = planar_robot.upper[0] - 1e-6
+    theta_dot = planar_robot.project(theta, np.array([-1.0, 0, 0, 0, 0, 0]))
+    theta_dot *= 0.05 / abs(theta_dot[0])  # reactionless, joint 1 at -0.05 rad/s
+    leaving = solve_capture(
+        planar_robot, TABLE1_START, FRAMES, joints=theta, joint_velocity=theta_dot
+    )
+    settings = PlannerSettings(connect_radius=1e-6)
+    with pytest.raises(PlanningFailed) as info:
+        plan(planar_robot, TABLE1_START, leaving, planar_limits, settings=settings)
+    assert info.value.reason == "dead end" and info.value.nodes == 1
+    assert "limits" in info.value.advice
+
+
+def test_a_root_whose_linearised_step_is_certified_empty_is_parked_not_dead(
+    planar_robot, capture, monkeypatch
+):
+    """Limits no step from the capture state meets (1e-9 rad/s², rad/s³): the first pass's
+    QP is certified empty, which proves nothing about the exact step. The root stays in
+    the tree; since that QP does not involve the target, it is not extended again
+    (parked), and the search stops with "no step found", not "dead end"."""
+    from reactionless_pin import planner
     from reactionless_pin.limits import Limits
 
+    searches = []
+    monkeypatch.setattr(planner, "_Search", _recording(planner._Search, searches))
     tiny = Limits.for_robot(planar_robot, 1e-9, 1e-9)  # rad/s², rad/s³
     settings = PlannerSettings(connect_radius=1e-6)
     with pytest.raises(PlanningFailed) as info:
         plan(planar_robot, TABLE1_START, capture, tiny, settings=settings)
-    assert info.value.reason == "dead end" and info.value.nodes == 1
-    assert "limits" in info.value.advice
+    assert info.value.reason == "no step found" and info.value.nodes == 1
+    assert "not proved impossible" in info.value.advice
+    (search,) = searches
+    assert search.parked == 1 and search.infeasible == 0 and search.unresolved == 1
+    stats = search.extender.stats
+    assert stats.linearisation_infeasible == 1 and stats.proven_infeasible == 0
+    assert not search.tree.alive[0]  # not extended again ...:
+    assert search.tree.size == 1  # ... but kept: the root is still the tree
+
+
+def _recording(cls, found: list):
+    """A subclass of the planner's _Search that appends each instance to ``found``."""
+
+    class Recorded(cls):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            found.append(self)
+
+    return Recorded
+
+
+@pytest.mark.parametrize("repeats", [False, True])
+def test_an_unresolved_step_keeps_its_node_unless_it_repeats_for_every_target(
+    planar_robot, planar_limits, capture, monkeypatch, repeats
+):
+    """The root's first extension stops with a linearised QP certified empty. From a later
+    pass (its R depends on the target: repeats False) the root is extended again; from
+    the first pass (repeats True) it is parked. Neither is counted as proven."""
+    from reactionless_pin import extend, planner
+
+    real, calls = extend.Extender._step, []
+
+    def first_certified(self, state, target):
+        calls.append(state.theta.copy())
+        if len(calls) == 1:
+            self.stats.unresolved += 1
+            self.stats.linearisation_infeasible += 1
+            raise extend._NoStep(extend.UNRESOLVED, certified=True, repeats=repeats)
+        return real(self, state, target)
+
+    monkeypatch.setattr(extend.Extender, "_step", first_certified)
+    searches = []
+    monkeypatch.setattr(planner, "_Search", _recording(planner._Search, searches))
+    settings = PlannerSettings(connect_radius=1e-6, max_nodes=3)
+    with pytest.raises(PlanningFailed) as info:
+        plan(planar_robot, TABLE1_START, capture, planar_limits, settings=settings)
+    (search,) = searches
+    assert search.infeasible == 0 and search.unresolved == 1
+    extended_from_root = sum(np.array_equal(theta, capture.theta) for theta in calls)
+    if repeats:
+        assert info.value.reason == "no step found" and search.parked == 1
+        assert extended_from_root == 1 and search.tree.size == 1
+    else:
+        assert info.value.reason == "node limit" and search.parked == 0
+        assert extended_from_root >= 2 and search.tree.parent[1] == 0
 
 
 class Wall:
@@ -295,12 +376,16 @@ def test_counters_are_reported(table1_plan):
         "rejected",
         "fallbacks",
         "proven_infeasible",
+        "linearisation_infeasible",
         "unresolved",
         "inexact",
     }
     assert qp["inexact"] == 0  # every step's answer came from the active-set solve
     assert qp["solves"] >= table1_plan.nodes - 1  # at least one QP per knot of the tree
     assert qp["fallbacks"] <= qp["rejected"]
+    # no step of this plan was refused, proved or not
+    assert summary["infeasible"] == summary["unresolved"] == summary["parked"] == 0
+    assert qp["proven_infeasible"] == qp["linearisation_infeasible"] == 0
     assert summary["steer_attempts"] >= 1 and summary["steer_time"] > 0
     assert 0 <= summary["explorations"] <= summary["iterations"]
 
