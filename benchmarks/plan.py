@@ -53,10 +53,11 @@ def run(name: str, seeds: int, search_only: bool = False) -> dict:
         rows.append(
             {
                 "seed": seed,
-                "ok": report.limits_ok,
+                "ok": report.ok,
                 "time": outcome.plan.elapsed,
                 "nodes": outcome.plan.nodes,
                 "rate": report.max_base_rate,
+                "rate_between": report.max_base_rate_between,
                 "attitude": report.attitude_change,
                 "start": report.start_error,
                 "capture": report.capture_error,

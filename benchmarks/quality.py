@@ -38,6 +38,7 @@ from reactionless_pin.errors import ReactionlessError  # noqa: E402
 from reactionless_pin.pipeline import prepare  # noqa: E402
 from reactionless_pin.planner import _assemble, _Search  # noqa: E402
 from reactionless_pin.scenario import builtin_scenarios, load_scenario  # noqa: E402
+from reactionless_pin.verdict import Tolerances  # noqa: E402
 
 ABLATIONS = ("search + optimization", "search only", "paper (2° start)", "steering alone")
 
@@ -97,10 +98,12 @@ def run(name: str, ablation: str) -> dict:
     elapsed = time.perf_counter() - t0
     if trajectory is None:
         return {"ablation": ablation, "time": elapsed, "error": "steering failed or collided"}
-    report = trajectory.check(robot, limits=limits, collision=collision)
+    # the library's verdict at the toolkit's own bounds, as plan and the suites apply it
+    report = trajectory.check(
+        robot, limits=limits, collision=collision, tolerances=Tolerances.own()
+    )
     row = quality(robot, trajectory, prepared.capture.com, limits, None)  # no witness
-    ok = report.limits_ok and report.collision_free is not False
-    return row | {"ablation": ablation, "time": elapsed, "ok": bool(ok)}
+    return row | {"ablation": ablation, "time": elapsed, "ok": report.ok, "why": report.reason()}
 
 
 def table(rows_by_scenario: dict[str, list[dict]]) -> str:
@@ -120,7 +123,7 @@ def table(rows_by_scenario: dict[str, list[dict]]) -> str:
             lines.append(
                 f"| {name} | {r['ablation']} | {r['duration']:.2f} | {r['path_length']:.2f} | "
                 f"{r['peak_effort']:.3f} | {r['torque_squared']:.4g} | {r['time']:.2f} | "
-                f"{'yes' if r['ok'] else 'no'} |"
+                f"{'yes' if r['ok'] else 'no: ' + r['why']} |"
             )
     return "\n".join(lines)
 

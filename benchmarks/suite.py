@@ -9,8 +9,11 @@ Each problem is planned with :class:`~reactionless_pin.planner.PlannerSettings`
 ignored, so that every problem sees the same settings) on the pipeline's path:
 scenario, robot, capture, collision model, :func:`~reactionless_pin.planner.plan`,
 then the independent check of the trajectory. A run succeeds when the plan
-passes the check (limits with effort, base rate ≤ 1e-12 rad/s, start error ≤ 1e-9
-rad, collision-free at the samples). Per plan it records the quality of the
+passes the library's verdict at the toolkit's own bounds
+(:func:`~reactionless_pin.pipeline.verify_trajectory`: every gate of
+:meth:`~reactionless_pin.trajectory.Trajectory.check`, among them the base rate ≤ 1e-12
+rad/s at the samples and ≤ 1e-6 between them, the start error ≤ 1e-9 rad, the limits
+with effort, the clearance at the samples and between them). Per plan it records the quality of the
 motion: duration, duration over the suite's witness duration (``witness.npz`` of
 a generated problem), joint path length, peak |τ|/τ_max, ∫|τ|² dt, and interior
 stops (samples more than 0.3 s from either end where every joint is slower than
@@ -31,11 +34,6 @@ import time
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
-
-#: Acceptance of a plan [rad/s], [rad]: DESIGN.md's bound on the base rate at the samples,
-#: and issue 13's on the distance of the first sample to the start.
-BASE_RATE_TOL = 1e-12
-START_TOL = 1e-9
 
 
 def scenarios(paths: list[str], only: list[str]) -> list[Path]:
@@ -67,6 +65,7 @@ def run_one(path: Path, overrides: dict) -> dict:
     from reactionless_pin.pipeline import prepare
     from reactionless_pin.planner import PlannerSettings, plan
     from reactionless_pin.scenario import load_scenario
+    from reactionless_pin.verdict import Tolerances
 
     row = {"problem": path.parent.name, "ok": False, "time": None, "reason": ""}
     t0 = time.perf_counter()
@@ -87,20 +86,17 @@ def run_one(path: Path, overrides: dict) -> dict:
         row.update(reason=" ".join(str(exc).split())[:160], time=getattr(exc, "elapsed", None))
         row.update(nodes=getattr(exc, "nodes", None), best=getattr(exc, "best_distance", None))
         return row
-    report = result.trajectory.check(robot, limits=limits, collision=collision)
-    row.update(quality(robot, result.trajectory, capture.com, limits, path.parent))
-    ok = (
-        report.limits_ok
-        and report.max_base_rate <= BASE_RATE_TOL
-        and report.start_error <= START_TOL
-        and report.collision_free is not False
+    report = result.trajectory.check(
+        robot, limits=limits, collision=collision, tolerances=Tolerances.own()
     )
+    row.update(quality(robot, result.trajectory, capture.com, limits, path.parent))
     summary = result.summary()
     row.update(
         base_rate=report.max_base_rate,
+        base_rate_between=report.max_base_rate_between,
         start_error=report.start_error,
-        ok=bool(ok),
-        reason="" if ok else "check failed: " + " ".join(report.format().split())[:160],
+        ok=report.ok,
+        reason="" if report.ok else "check failed: " + report.reason()[:160],
         time=result.elapsed,
         nodes=result.nodes,
         best=result.best_distance,
@@ -174,6 +170,7 @@ def report(rows: list[dict], budget: float) -> str:
         ("witness_ratio", "duration / witness"),
         ("peak_effort", "peak |τ|/τ_max"),
         ("base_rate", "base rate at the samples [rad/s]"),
+        ("base_rate_between", "base rate between the samples [rad/s]"),
         ("start_error", "start error [rad]"),
     ):
         values = sorted(r[key] for r in ok if r.get(key) is not None)

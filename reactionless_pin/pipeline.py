@@ -104,7 +104,11 @@ def plan_scenario(
         PlanningFailed: The planner ran out of budget.
         UnsafeTrajectory: The (retimed) result comes closer to a collision than the margin.
         LimitsExceeded: The (retimed) result exceeds a limit on its samples.
-        InfeasibleDuration: ``[timing] duration`` is below the minimum reachable.
+        InfeasibleDuration: ``[timing] duration`` is below the proved lower bound of
+            every scaling (exit code 2).
+        DurationNotFound: ``[timing] duration`` is above that bound but below the
+            shortest scaling found (exit code 1).
+        CheckFailed: The (retimed) result fails another gate of the verdict.
     """
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     settings = sc.planner if seed is None else replace(sc.planner, seed=seed)

@@ -22,12 +22,14 @@ the saved samples.
 
 from __future__ import annotations
 
+import zipfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from scipy.interpolate import CubicSpline
 
 from .errors import TrajectoryFileError
 from .files import atomic_write
@@ -56,9 +58,10 @@ _KEYS = ("t", "q", "qd", "qdd", "base", "joint_names", "meta")
 
 #: What :attr:`Trajectory.notes` says of a key that a file lacked and that was computed.
 DERIVED = {
-    "qd": "qd is not in the file: computed from q by finite differences (second-order "
-    "central, one-sided at the ends; numpy.gradient)",
-    "qdd": "qdd is not in the file: computed from qd by finite differences (second-order "
+    "qd": "qd is not in the file: computed from q as the derivative of the cubic spline "
+    "through the samples (not-a-knot ends; scipy.interpolate.CubicSpline)",
+    "qdd": "qdd is not in the file: computed as the second derivative of the cubic spline "
+    "through q if qd is computed too, else from qd by finite differences (second-order "
     "central, one-sided at the ends; numpy.gradient)",
     "base": "base is not in the file: recomputed from the fixed centre of mass (eq. 4; the "
     "recorded COM, else the base at the origin at t = 0), the base attitude held",
@@ -265,11 +268,15 @@ class Trajectory:
                 "is missing, and no robot is given to recompute it from the COM; "
                 "pass the robot (--robot URDF)",
             )
-        edge = 2 if t.size >= 3 else 1
-        if "qd" in derived:
-            traj.qd = np.gradient(q, t, axis=0, edge_order=edge)
+        # The cubic spline: exact for the planner's C² piecewise cubics but near the ends
+        # (whose error decays by 2 - √3 an interval), O(h⁴) for a smooth motion.
+        spline = CubicSpline(t, q, axis=0) if "qd" in derived else None
+        if spline is not None:
+            traj.qd = spline(t, 1)
         if "qdd" in derived:
-            traj.qdd = np.gradient(traj.qd, t, axis=0, edge_order=edge)
+            edge = 2 if t.size >= 3 else 1
+            qdd = spline(t, 2) if spline is not None else None
+            traj.qdd = qdd if qdd is not None else np.gradient(traj.qd, t, axis=0, edge_order=edge)
         if "base" in derived:
             check_joints(robot, joint_names)
             com = record.com if record.com is not None else robot.com_offset(q[0])
@@ -679,6 +686,13 @@ def _read(path: Path) -> tuple[dict[str, np.ndarray], PlanRecord]:
     """
     if not path.is_file():
         raise TrajectoryFileError(path, "", "does not exist; give the path of a trajectory file")
+    if not zipfile.is_zipfile(path):
+        raise TrajectoryFileError(
+            path,
+            "",
+            "is not an .npz file (a zip archive of .npy arrays, as numpy.savez writes); give a "
+            "trajectory file written by `reactionless plan` or numpy.savez",
+        )
     try:
         # Our own handle: numpy leaves the file open when the zip is corrupt.
         with path.open("rb") as handle, np.load(handle, allow_pickle=False) as data:
@@ -694,7 +708,8 @@ def _read(path: Path) -> tuple[dict[str, np.ndarray], PlanRecord]:
     except TrajectoryFileError:
         raise
     except Exception as exc:
-        raise TrajectoryFileError(path, "", f"is not a readable .npz file: {exc}") from exc
+        why = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise TrajectoryFileError(path, "", f"is not a readable .npz file: {why}") from exc
     for key, value in arrays.items():
         # numpy hands back the raw bytes of a member that is not a .npy array.
         if not isinstance(value, np.ndarray):

@@ -49,8 +49,10 @@ def planned(tmp_path_factory):
 def test_plan_builtin_writes_the_contract_and_reports(planned):
     out, summary = planned
     traj = Trajectory.load(out)
-    assert summary["check"]["limits_ok"] and summary["check"]["max_base_rate"] <= 1e-6
-    assert summary["planner"]["start_error"] <= 1e-6 and summary["planner"]["nodes"] > 1
+    # DESIGN's bounds for own plans (round-off of exactly reactionless knots; exact ends)
+    assert summary["check"]["ok"] and summary["check"]["max_base_rate"] <= 1e-12
+    assert summary["check"]["max_base_rate_between"] <= 1e-6
+    assert summary["planner"]["start_error"] <= 1e-9 and summary["planner"]["nodes"] > 1
     record = traj.record
     assert record.seed == 0 and record.scenario_table["name"] == "planar-table1"
     assert None not in (record.version, record.urdf, record.planning_time, record.settings)
@@ -61,7 +63,8 @@ def test_check_command(planned):
     out, _ = planned
     proc = run_cli("check", str(out))
     assert proc.returncode == 0, proc.stderr
-    assert "base rate" in proc.stdout and "limits            ok" in proc.stdout
+    assert "base rate at samples" in proc.stdout
+    assert proc.stdout.splitlines()[-1] == "verdict           ok"
     report = json.loads(run_cli("check", str(out), "--json", "--robot", URDF).stdout)
     assert report["start_error"] == 0.0 and report["min_clearance"] > 0
 
@@ -138,9 +141,10 @@ jerk = 8.0
     from reactionless_pin.robot import SpaceRobot
 
     report = traj.check(SpaceRobot.from_urdf(urdf))
-    assert report.max_base_rate <= 1e-6 and report.attitude_change <= 1e-5
-    assert report.start_error <= 1e-6 and report.start_speed == 0.0
-    assert report.capture_error <= 1e-8 and report.limits_ok
+    assert report.ok, report.format()  # DESIGN's bounds: the plan records them
+    assert report.max_base_rate <= 1e-12 and report.attitude_change <= 1e-5
+    assert report.start_error <= 1e-9 and report.start_speed == 0.0
+    assert report.capture_error <= 1e-9
 
 
 BAD_SCENARIOS = {

@@ -30,7 +30,7 @@ def test_export_import_round_trip(planned, tmp_path, capsys):
         assert np.abs(getattr(a, key) - getattr(b, key)).max() <= 1e-12
     # The imported file records the robot, not the limits: check it with them given.
     assert main(["check", str(back), "--acceleration", "1", "--jerk", "10"]) == 0
-    assert "limits            ok" in capsys.readouterr().out
+    assert "verdict           ok" in capsys.readouterr().out
 
 
 def test_export_ros(planned, tmp_path):

@@ -52,7 +52,7 @@ def test_check_and_simulate_from_the_command_line(tmp_path, planned):
     assert proc.returncode == 0, proc.stderr
     ignored = "metadata keys this toolkit does not read are ignored: generator, units"
     assert f"note              {ignored}" in proc.stdout
-    assert proc.stdout.splitlines()[-1] == "limits            ok"
+    assert proc.stdout.splitlines()[-1] == "verdict           ok"
     torques = tmp_path / "torques.npz"
     proc = run("simulate", str(path), "--robot", "planar_dual_arm", "--torques-out", str(torques))
     assert proc.returncode == 0, proc.stderr
@@ -65,15 +65,18 @@ def test_t_q_and_names_only(tmp_path, planned, capsys):
     code = main(["check", str(path), "--robot", "planar_dual_arm", "--acceleration", "1",
                  "--jerk", "10", "--json"])  # fmt: skip
     report = json.loads(capsys.readouterr().out)
-    assert code == (0 if report["limits_ok"] else 1)
+    assert code == 0 and report["ok"], report  # the spline's velocities of a reactionless plan
     assert [note.split(":")[0] for note in report["notes"]] == [
         "qd is not in the file",
         "qdd is not in the file",
         "base is not in the file",
         "metadata keys this toolkit does not read are ignored",
     ]
-    # Finite differences of a reactionless motion: the base rate is their error, small.
-    assert report["max_base_rate"] <= 1e-5
+    # The spline's derivative of a reactionless motion: the base rate is its error, within
+    # the foreign default of 1e-6 rad/s.
+    assert report["max_base_rate"] <= 1e-6
+    skipped = {g["key"] for g in report["gates"] if g["passed"] is None}
+    assert {"qd_consistency", "qdd_consistency", "base_position", "clearance"} <= skipped
 
 
 def test_replay_and_plot(tmp_path, planned, capsys):
@@ -94,3 +97,11 @@ def test_a_malformed_contracted_field_exits_2_naming_it(tmp_path, planned, capsy
              meta=np.array(json.dumps({"limits": {"max_velocity": 2.0}})))  # fmt: skip
     assert main(["check", str(path), "--robot", "planar_dual_arm"]) == 2
     assert "'meta.limits.acceleration' is missing" in capsys.readouterr().err
+
+
+def test_a_file_that_is_not_an_npz_is_one_line_and_exit_2(tmp_path, capsys):
+    path = tmp_path / "notes.npz"
+    path.write_text("not an archive")
+    assert main(["check", str(path), "--robot", "planar_dual_arm"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "is not an .npz file" in err and "pickle" not in err

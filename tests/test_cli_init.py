@@ -17,7 +17,7 @@ def test_init_writes_a_template_that_plans(tmp_path, capsys):
     traj = tmp_path / "traj.npz"
     assert main(["plan", str(out), "--out", str(traj), "--json", "--quiet"]) == 0
     summary = json.loads(capsys.readouterr().out)
-    assert summary["check"]["limits_ok"] and summary["check"]["max_base_rate"] <= 1e-6
+    assert summary["check"]["ok"] and summary["check"]["max_base_rate"] <= 1e-12
     assert main(["check", str(traj)]) == 0
 
 

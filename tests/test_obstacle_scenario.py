@@ -84,8 +84,9 @@ def test_the_plan_goes_around_with_the_margin(outcome, scenario):
     report = outcome.report
     assert report.ok, report.format()
     assert report.min_clearance >= scenario.collision.margin
-    assert report.max_base_rate <= 1e-6 and report.attitude_change <= 1e-5
-    assert report.start_error <= 1e-6 and report.capture_error <= 1e-8
+    assert report.max_base_rate <= 1e-12 and report.max_base_rate_between <= 1e-6
+    assert report.attitude_change <= 1e-5
+    assert report.start_error <= 1e-9 and report.capture_error <= 1e-9
     assert outcome.plan.rejected > 0  # the obstacle did cut extensions
 
 

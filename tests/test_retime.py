@@ -56,7 +56,8 @@ def test_fig9_retiming(paper_path, planar_robot, planar_limits, target):
     assert scaling.max_violation <= 1e-6
     report = traj.check(planar_robot, limits=planar_limits)
     assert report.max_acceleration_ratio <= 1.0 and report.max_velocity_ratio <= 1.0
-    assert report.max_base_rate <= 1e-6 and report.start_speed == 0.0
+    # velocities projected exactly onto the null space: round-off at the samples
+    assert report.max_base_rate <= 1e-12 and report.start_speed == 0.0
     # The geometric path is unchanged: every retimed sample is the original path at t(τ).
     original = as_path(paper_path)
     theta, _, _ = original(scaling.t_of_tau(traj.t))

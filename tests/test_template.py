@@ -54,7 +54,7 @@ def assert_plans_as_written(path):
     assert np.abs(cap.joints - scenario.start).max() > 0.05  # it does move
     outcome = plan_scenario(scenario)
     report = outcome.report
-    assert report.ok and report.max_base_rate <= 1e-6 and report.start_error <= 1e-6
+    assert report.ok and report.max_base_rate <= 1e-12 and report.start_error <= 1e-9
     assert report.capture_error <= 1e-9
     return outcome
 

@@ -132,8 +132,12 @@ def test_contract_violations(tmp_path, overrides, match):
 def test_not_an_npz(tmp_path):
     path = tmp_path / "x.npz"
     path.write_text("hello")
-    with pytest.raises(TrajectoryFileError, match="not a readable"):
+    with pytest.raises(TrajectoryFileError, match=r"is not an .npz file \(a zip archive") as err:
         Trajectory.load(path)
+    assert "pickle" not in str(err.value)  # numpy's advice about pickled data is not ours
+    np.save(tmp_path / "one.npy", np.zeros(3))
+    with pytest.raises(TrajectoryFileError, match="is not an .npz file"):
+        Trajectory.load(tmp_path / "one.npy")
     with pytest.raises(TrajectoryFileError, match="does not exist"):
         Trajectory.load(tmp_path / "missing.npz")
 
@@ -186,12 +190,14 @@ def test_a_file_with_t_q_and_names_only_is_completed(descent, planar_robot, tmp_
     traj, robot = open_trajectory(path, "planar_dual_arm")
     assert traj.derived == ("qd", "qdd", "base") and robot.joint_names == traj.joint_names
     h, jerk = 0.01, 10.0
-    # Second-order differences of q, whose third derivative is bounded by the jerk limit:
-    # off by at most h^2 jerk / 3 (the one-sided end formula; h^2 jerk / 6 inside).
-    assert np.abs(traj.qd - descent.qd).max() <= h**2 * jerk / 3 * (1 + 1e-9)
-    # qdd differentiates again across jumps of the jerk (up to 2 x 10 rad/s^3 between
-    # knots): off by O(h x jump) inside, 5 % of the 1 rad/s^2 limit.
-    assert np.abs(traj.qdd[1:-1] - descent.qdd[1:-1]).max() <= 0.05
+    # The cubic spline through the knots of a C2 piecewise cubic is that cubic but for its
+    # not-a-knot ends, whose error shrinks by 2 - sqrt(3) ~ 0.27 an interval inward: at
+    # the ends within what the third derivative (the jerk limit) allows a cubic over 2 h,
+    # and 20 intervals in, 0.27^20 ~ 3e-12 of that.
+    error = np.abs(traj.qd - descent.qd).max(axis=1)
+    assert error.max() <= h**2 * jerk / 3
+    assert error[20:-20].max() <= 1e-11  # rad/s: 3e-12 x 3e-4 plus round-off
+    assert np.abs(traj.qdd - descent.qdd).max(axis=1)[20:-20].max() <= 1e-9
     # No recorded COM: the base at the origin at t = 0; then it moves as the COM demands.
     np.testing.assert_allclose(traj.base[0], [0, 0, 0, 0, 0, 0, 1], atol=1e-15)
     np.testing.assert_allclose(
