@@ -658,7 +658,8 @@ def _within_velocity_limits(
     A, b = _stacked(robot, theta, frames, v)
     limit = robot.velocity_limit
     norms = np.linalg.norm(A, axis=1)
-    # a zero row has b = 0 here: capture_velocity refused the other case
+    # a zero row's b is within capture_velocity's accepted residual: dropped, the rows
+    # left constrain less (a certificate for them holds for all)
     A, b, norms = A[norms > 0], b[norms > 0], norms[norms > 0]
     An, bn = A / norms[:, None], b / norms
     lo, hi = -_LIMIT_KEEP * limit, _LIMIT_KEEP * limit
