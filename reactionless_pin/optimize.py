@@ -34,11 +34,14 @@ from .refine import FineRefiner, fine_grid
 from .robot import SpaceRobot
 from .steer import SteeringSolvers, initial_motion
 from .symbolic import SymbolicRobot
+from .verdict import Tolerances, interval_rates
 
 #: Largest sample spacing of the result [s] (the trajectory file's).
 FINE_SPACING = 0.01
 _SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 _STOPPED = "User_Requested_Stop"
+#: The verdict's bound of the base rate between the samples of an own plan [rad/s].
+RATE_BETWEEN = Tolerances.own().base_rate_between
 
 
 class OptimizationFailed(SolverError):
@@ -638,6 +641,7 @@ def _refine_and_check(problem: _Problem, candidate: _Motion) -> MotionResult:
     effort_ratio = _check_effort(problem, theta, w, a, candidate)
     for j in range(1, len(theta) - 1):
         w[j] = robot.project(theta[j], w[j])
+    _check_rate_between(problem, t, theta, w)
     e_theta, e_w = defects(theta, w, a, spacing[:, None])
     return MotionResult(
         t=t,
@@ -653,6 +657,28 @@ def _refine_and_check(problem: _Problem, candidate: _Motion) -> MotionResult:
         reactionless_residual=_reactionless_residual(robot, theta, w),
         effort_ratio=effort_ratio,
     )
+
+
+def _check_rate_between(problem: _Problem, t, theta, w) -> None:
+    """Raise unless the base turns between the fine knots within the verdict's bound
+    (:data:`RATE_BETWEEN`), as the check measures it on the saved samples.
+
+    The refinement makes R w vanish at the knots; between them the cubic leaves the null
+    space by O(h²) and by what its accelerations carry across it (notes/verdict.md). The
+    round is retried like one that leaves a limit; when no round passes, the best
+    verified motion so far, else the search's plan (smooth at the knot spacing), is kept.
+
+    Raises:
+        _Retry: The rate between the knots exceeds the bound.
+    """
+    robot = problem.robot
+    rate = float(interval_rates(robot, list(robot.joint_names), t, theta, w).max())
+    if rate > RATE_BETWEEN:
+        raise _Retry(
+            f"the refined motion turns the base at {rate:.3g} rad/s between its samples, "
+            f"above the verdict's {RATE_BETWEEN:g} rad/s",
+            None,
+        )
 
 
 def _rate_excess(limits: Limits, theta, w, a, spacing) -> dict[str, float]:

@@ -263,3 +263,13 @@ def acceleration_residual(t: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.
     """
     h = np.diff(t)[:, None]
     return np.abs(np.diff(qd, axis=0) - h / 2 * (qdd[1:] + qdd[:-1])) / h
+
+
+def interval_rates(robot, joint_names: list[str], t, q, qd) -> np.ndarray:
+    """Largest |ω| component [rad/s] of every interval (N−1,) on the cubic Hermite
+    interpolant of the samples, at the :data:`BETWEEN` fractions: what the gate of the
+    base rate between the samples measures, interval by interval."""
+    times = between_times(t)
+    spline = interpolant(t, q, qd)
+    omega = base_rates(robot, joint_names, spline(times), spline(times, 1))
+    return np.abs(omega).max(axis=1).reshape(len(t) - 1, len(BETWEEN)).max(axis=1)
