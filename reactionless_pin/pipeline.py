@@ -99,7 +99,10 @@ def plan_scenario(
 
     Raises:
         ScenarioError: The scenario is invalid.
-        CaptureUnreachable: The capture state cannot be attained.
+        CaptureUnreachable: The capture state is proved unattainable (a bound or an
+            exact refusal at the given configuration; exit code 2).
+        CaptureNotFound: The local solve found no capture configuration, or none at
+            which the velocity is attainable (exit code 1).
         CollisionError: The start or capture configuration is in collision.
         PlanningFailed: The planner ran out of budget.
         UnsafeTrajectory: The (retimed) result comes closer to a collision than the margin.
@@ -165,7 +168,10 @@ def prepare(sc: Scenario) -> Prepared:
     Raises:
         ScenarioError: The scenario does not fit its robot (joints, frames).
         RobotError: The URDF does not load.
-        CaptureUnreachable: The capture state cannot be attained.
+        CaptureUnreachable: The capture state is proved unattainable (a bound or an
+            exact refusal at the given configuration; exit code 2).
+        CaptureNotFound: The local solve found no capture configuration, or none at
+            which the velocity is attainable (exit code 1).
         LimitViolation: The start or capture state lies outside the joint limits.
         CollisionError: The start or capture configuration is in collision.
 
@@ -187,7 +193,10 @@ def capture_state(sc: Scenario, robot: SpaceRobot) -> CaptureState:
     """The capture state a scenario describes (:func:`~reactionless_pin.capture.solve_capture`).
 
     Raises:
-        CaptureUnreachable: The capture state cannot be attained.
+        CaptureUnreachable: The capture state is proved unattainable (a bound or an
+            exact refusal at the given configuration; exit code 2).
+        CaptureNotFound: The local solve found no capture configuration, or none at
+            which the velocity is attainable (exit code 1).
         LimitViolation: It lies outside the joint limits.
     """
     cap = sc.capture
