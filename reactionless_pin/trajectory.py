@@ -401,7 +401,7 @@ class Trajectory:
                 tol.base_rate_between,
                 "rad/s",
                 where=f"t = {motion.t_between[j]:.3f} s",
-                note="cubic Hermite interpolant at 1/4, 1/2, 3/4 of every interval",
+                note="Hermite interpolant, 1/4 1/2 3/4 of each interval",
             ),
             Gate.at_most(
                 "attitude",
@@ -445,7 +445,7 @@ class Trajectory:
                     "qdd against qd",
                     res.max(),
                     1.0 + LIMIT_RTOL,
-                    "of jerk limit x spacing",
+                    "of j_max h",
                     where=self._where(res, interval=True),
                     note="trapezoid rule",
                 )
@@ -472,7 +472,7 @@ class Trajectory:
                 tol.base_position,
                 "m",
                 where=f"t = {self.t[k]:.3f} s",
-                note="against the fixed COM (eq. 4)",
+                note="vs the fixed COM, eq. 4",
             )
         )
         gates.append(
@@ -483,7 +483,7 @@ class Trajectory:
                 tol.attitude,
                 "rad",
                 where=f"t = {self.t[j]:.3f} s",
-                note="against the integrated attitude",
+                note="vs the integrated attitude",
             )
         )
         return gates
@@ -574,7 +574,7 @@ class Trajectory:
             "m",
             bool(value >= collision.margin),
             where=f"{' / '.join(worst.pair)} at t = {t_worst:.3f} s",
-            note="samples and interpolant midpoints",
+            note="samples and midpoints",
             at_least=True,
         )
 

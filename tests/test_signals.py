@@ -131,7 +131,7 @@ def test_retime_to_an_infeasible_duration(workdir):
     for out in ("retimed.npz", "old.npz"):
         result = run(workdir, "retime", "traj.npz", "--duration", "0.05", "--out", out)
         assert_failed_cleanly(result, 2, before, workdir)
-        assert "infeasible" in result.stderr
+        assert "the limits allow no less than" in result.stderr  # the proved bound
 
 
 @pytest.mark.parametrize(
@@ -169,8 +169,12 @@ def _cpu_seconds(pid: int) -> float:
 @pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="needs Linux /proc")
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_interrupted_planner_exits_promptly_and_writes_nothing(tmp_path, signum):
-    # Slow limits and goal_bias 0.3: the planner runs for its whole 60 s budget.
-    text = scenario_text(time_limit="60.0", goal_bias="0.3")
+    # Slow limits, goal_bias 0.3, no steering and no optimization: the search runs for its
+    # whole 60 s budget. (With steering it now plans in 3 s, since an extend step is
+    # refused only on a proof about the step itself; and an IPOPT solve, which CasADi
+    # interrupts with a warning of its own on stderr, would be what the signal meets.)
+    planner = "0.3\nexact_start = false\noptimize = false"
+    text = scenario_text(time_limit="60.0", goal_bias=planner)
     text = text.replace("acceleration = 1.0", "acceleration = 0.05")
     (tmp_path / "slow.toml").write_text(text.replace("jerk = 10.0", "jerk = 0.2"))
     before = listing(tmp_path)

@@ -57,6 +57,9 @@ def test_the_quality_benchmark_compares_four_ways_to_plan_table1(tmp_path):
         "steering alone",
     ]
     for r in rows:
-        assert r[-1] == "yes" and float(r[2]) > 0 and float(r[4]) <= 1.0, r
+        assert float(r[2]) > 0 and float(r[4]) <= 1.0, r
+        # the paper's setting stops within 2 degrees of the start: the verdict says so
+        paper = r[1] == "paper (2° start)"
+        assert r[-1].startswith("no: start error") if paper else r[-1] == "yes", r
     # the optimization shortens the search's plan
     assert float(rows[0][2]) < float(rows[1][2])
