@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test wheel-test lint bench fuzz clean
+.PHONY: demo test wheel-test lint bench fuzz notebooks clean
 
 $(STAMP): pyproject.toml setup.py
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -29,6 +29,12 @@ test: $(STAMP)
 # The built wheel in a fresh venv outside the checkout: plans, checks, a notebook (a few minutes).
 wheel-test:
 	PYTHON=$(PYTHON) bash .ci/wheel-test
+
+# Execute the notebooks in place, in a fresh kernel of this venv, and store their outputs
+# (minutes of CPU; commit the notebooks afterwards). tests/test_notebooks.py checks that the
+# stored notebooks carry the outputs of such a run.
+notebooks: $(STAMP)
+	$(BIN)/python -m tests.test_notebooks
 
 lint: $(STAMP)
 	$(BIN)/ruff check --fix reactionless_pin tests benchmarks
