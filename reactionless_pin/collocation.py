@@ -9,13 +9,18 @@ is polynomial in τ:
     θ_{k+1} - θ_k - H_k w_k - H_k² (a_k/3 + a_{k+1}/6) = 0
     w_{k+1} - w_k - H_k (a_k + a_{k+1})/2 = 0
     R(θ_k) w_k = 0                                                      (eq. 2)
+    R(θ_c) a_N + Ṙ(θ_c, θ̇_c) θ̇_c = 0                 (eq. 2 differentiated, at capture)
     |w_k| ≤ v,  |a_k| ≤ a_max,  lower ≤ θ_k ≤ upper          (variable bounds; eq. 9)
     |a_{k+1} - a_k| ≤ j H_k                                             (eq. 10)
     ±(γ a_k + G w_k / τ + (D θ_k + β) / τ²) ≤ τ_i                         (joint torques)
     ∇d(θ̄)ᵀ θ(σ) ≥ margin - d(θ̄) + ∇d(θ̄)ᵀ θ̄(σ)                         (clearance)
 
 Knot 0 is the start at rest (θ_s, 0, 0) and knot N the capture state (θ_c, θ̇_c, a_N),
-so both ends hold exactly. The torques τ = Ā θ̈ + c of the free-floating robot and
+so both ends hold exactly. A motion that stays reactionless up to the capture has
+d/dt (R θ̇) = 0 there too, which fixes m components of a_N (linear: θ_c and θ̇_c are
+given); without it the refined fine knots carry an alternating acceleration that turns
+the base between them, growing towards the capture (notes/verdict.md). At the start
+(θ̇ = 0, a_0 = 0) it holds already. The torques τ = Ā θ̈ + c of the free-floating robot and
 the signed distances d are linearised at a reference motion (θ̄, θ̄̇, θ̄̈) and passed as
 parameters: E torque rows per knot and K clearance rows per segment, θ(σ) the
 segment's cubic at the fraction σ, linear in the segment's knots for a given τ. A
@@ -68,8 +73,8 @@ def torque_width(n: int) -> int:
 class ParameterLayout:
     """Names, sizes and order of the NLP's parameter vector."""
 
-    def __init__(self, n: int, N: int, E: int, K: int):
-        self.n, self.N, self.E, self.K = n, N, E, K
+    def __init__(self, n: int, N: int, E: int, K: int, m: int):
+        self.n, self.N, self.E, self.K, self.m = n, N, E, K, m
         self.sizes = {
             "start": n,
             "theta_end": n,
@@ -81,6 +86,8 @@ class ParameterLayout:
             "smoothness": 1,
             "torque": N * E * torque_width(n),
             "clearance": N * K * (n + CLEARANCE_EXTRA),
+            "end_reaction": m * n,
+            "end_drift": m,
         }
         self.size = sum(self.sizes.values())
 
@@ -95,15 +102,17 @@ class ParameterLayout:
         out["jerk_weight"] = ca.reshape(out["jerk_weight"], n, N)
         out["torque"] = ca.reshape(out["torque"], torque_width(n), N * self.E)
         out["clearance"] = ca.reshape(out["clearance"], n + CLEARANCE_EXTRA, N * self.K)
+        out["end_reaction"] = ca.reshape(out["end_reaction"], self.m, n)
         return out
 
     def pack(self, values: dict) -> np.ndarray:
         """The parameter vector from arrays; row tables are (rows, coefficients), matrices
-        (n, N) are packed column-major."""
+        (n, N) and (m, n) are packed column-major."""
         parts = []
         for name, size in self.sizes.items():
             value = np.asarray(values[name], dtype=float)
-            parts.append(value.T.ravel() if name == "jerk_weight" else value.ravel())
+            by_column = name in ("jerk_weight", "end_reaction")
+            parts.append(value.T.ravel() if by_column else value.ravel())
             if parts[-1].size != size:
                 raise ValueError(f"parameter {name}: {parts[-1].size} values, expected {size}")
         return np.concatenate(parts)
@@ -128,7 +137,7 @@ class MotionNLP:
         n, m = sym.n, (1 if sym.robot.planar else 3)
         self.N, self.n, self.E, self.K = N, n, E, K
         self.nx = 1 + 3 * n * (N - 1) + n
-        self.layout = ParameterLayout(n, N, E, K)
+        self.layout = ParameterLayout(n, N, E, K, m)
         self.first = 2 * n * N  # the R w rows follow the model rows
         rest = _RestFunctions(self.layout, self.nx, self.first, m * (N - 1))
         self.lbg, self.ubg = rest.lbg, rest.ubg
@@ -206,7 +215,8 @@ class _RestFunctions:
 
 
 def _constraints(Th, W, A, tau, par, N: int):
-    """Every row but R w = 0, with its bounds: model, jerk, torque, clearance."""
+    """Every row but R w = 0, with its bounds: model, jerk, torque, clearance, and the
+    reaction rate's derivative at the capture."""
     n = Th.shape[0]
     H_ref = par["t_ref"] * ca.repmat(par["spacing"], n, 1)  # (n, N) reference segment durations
     H = tau * H_ref
@@ -226,6 +236,9 @@ def _constraints(Th, W, A, tau, par, N: int):
     if K:
         rows.append(_clearance_rows(Th, W, A, tau, par["clearance"], N, K))
         bounds.append((0.0, np.inf, N * K))
+    m = par["end_reaction"].shape[0]
+    rows.append(par["end_reaction"] @ A[:, N] + par["end_drift"])  # d/dt (R θ̇) = 0 at capture
+    bounds.append((0.0, 0.0, m))
     lbg = np.concatenate([np.full(c, lo) for lo, _, c in bounds])
     ubg = np.concatenate([np.full(c, hi) for _, hi, c in bounds])
     return ca.vertcat(*rows), lbg, ubg

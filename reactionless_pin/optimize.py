@@ -23,6 +23,7 @@ import math
 import time
 from dataclasses import dataclass, field, replace
 
+import casadi as ca
 import numpy as np
 
 from .collocation import CLEARANCE_EXTRA, MotionNLP, torque_width
@@ -173,6 +174,11 @@ class MotionSolvers:
         self.symbolic = SymbolicRobot(robot) if symbolic is None else symbolic
         self.dynamics = FreeFloatingModel(robot)
         self.refiner = FineRefiner(self.symbolic)
+        th, w = ca.SX.sym("theta", robot.n), ca.SX.sym("w", robot.n)
+        rw = self.symbolic.reaction(th) @ w / self.symbolic.reaction_scale
+        self.reaction_rate = ca.Function(
+            "reaction_rate", [th, w], [ca.jacobian(rw, w), ca.jacobian(rw, th) @ w]
+        )
         self.steering = SteeringSolvers(robot, self.symbolic)
         self.build_time = 0.0
         self._built: dict = {}
@@ -437,6 +443,8 @@ def _solve_round(problem: _Problem, reference: _Motion) -> _Motion:
     torque = _torque_table(problem, reference)
     clearance = _clearance_table(problem, reference)
     nlp = problem.solvers.nlp(N, torque.shape[0] // N, clearance.shape[0] // N)
+    # d/dt (R θ̇) = R a + (∂(R θ̇)/∂θ) θ̇ = 0 at the capture, linear in a_N (scaled as R w)
+    end_reaction, end_drift = problem.solvers.reaction_rate(problem.theta_end, problem.w_end)
     values = {
         "start": problem.start,
         "theta_end": problem.theta_end,
@@ -448,6 +456,8 @@ def _solve_round(problem: _Problem, reference: _Motion) -> _Motion:
         "smoothness": [problem.settings.smoothness],
         "torque": torque,
         "clearance": clearance,
+        "end_reaction": np.asarray(end_reaction),
+        "end_drift": np.asarray(end_drift).ravel(),
     }
     lbx, ubx = _variable_bounds(problem, reference, nlp)
     x0 = np.clip(nlp.pack(1.0, knots), lbx, ubx)
@@ -618,13 +628,7 @@ def _refine_and_check(problem: _Problem, candidate: _Motion) -> MotionResult:
     """
     robot, n = problem.robot, problem.robot.n
     t, fine, spacing, _ = fine_grid(candidate.knots, candidate.T * candidate.spacing, FINE_SPACING)
-    # The capture state fixes the last knot's position and velocity, not its acceleration:
-    # held fixed, it forced an alternating mode on the refined accelerations (a jerk of
-    # +-1.7 rad/s^3 flipping every knot on spatial_capture) that turned the base at 4e-6
-    # rad/s between the samples; free, the refined motion reaches ~3e-9 rad/s there.
-    residual = problem.solvers.refiner.refine(
-        fine, spacing, problem.limits, free_end_acceleration=True
-    )
+    residual = problem.solvers.refiner.refine(fine, spacing, problem.limits)
     theta, w, a = _split(fine, n)
     excess = _rate_excess(problem.limits, theta, w, a, spacing) if residual <= 1e-9 else None
     if excess is None or max(excess.values()) > 1.0:

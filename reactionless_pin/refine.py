@@ -81,23 +81,13 @@ class FineRefiner:
         block = ca.densify(ca.jacobian(rw, ca.vertcat(th, w)))
         self.block = ca.Function("rw_jacobian", [th, w], [block])
 
-    def refine(
-        self,
-        knots: np.ndarray,
-        spacing: np.ndarray,
-        limits: Limits,
-        *,
-        free_end_acceleration: bool = False,
-    ) -> float:
+    def refine(self, knots: np.ndarray, spacing: np.ndarray, limits: Limits) -> float:
         """Move the interior knots (K+1, 3n), in place, onto the equations.
 
         Args:
-            knots: Fine knots; the first and the last are kept (but for the last one's
-                acceleration if ``free_end_acceleration``).
+            knots: Fine knots; the first and the last are kept.
             spacing: The K interval lengths [s].
             limits: Limits that scale the step metric (:func:`step_metric`).
-            free_end_acceleration: Let the last knot's acceleration move too (the
-                capture state fixes only its position and velocity).
 
         Returns:
             The largest equation residual left (model defects [rad/s], scaled R w).
@@ -105,8 +95,6 @@ class FineRefiner:
         n, K = self.n, knots.shape[0] - 1
         model = model_jacobian(spacing, n)
         metric = step_metric(spacing, n, limits)
-        if free_end_acceleration:
-            model, metric = _with_end_acceleration(model, metric, spacing, n, limits)
         value, block = self.value.map(K - 1), self.block.map(K - 1)
         h = spacing[:, None]
         floor = 50 * np.finfo(float).eps * (1.0 + np.abs(knots[:, :n]).max()) / spacing.min()
@@ -123,16 +111,10 @@ class FineRefiner:
             fresh = solve is None or not contracting
             if fresh:
                 blocks = np.asarray(block(theta[1:-1].T, w[1:-1].T))
-                rows = _knot_blocks(blocks, K - 1, n, self.m)
-                if free_end_acceleration:
-                    rows = sp.hstack([rows, sp.csr_matrix((rows.shape[0], n))])
-                J = sp.vstack([model, rows]).tocsr()
+                J = sp.vstack([model, _knot_blocks(blocks, K - 1, n, self.m)]).tocsr()
                 solve = spla.splu(sp.bmat([[metric, J.T], [J, None]]).tocsc()).solve
             rhs = np.concatenate([np.zeros(metric.shape[0]), -c])
-            step = solve(rhs)[: metric.shape[0]]
-            knots[1:-1] += step[: (K - 1) * 3 * n].reshape(K - 1, 3 * n)
-            if free_end_acceleration:
-                knots[-1, 2 * n :] += step[(K - 1) * 3 * n :]
+            knots[1:-1] += solve(rhs)[: metric.shape[0]].reshape(K - 1, 3 * n)
         return residual
 
 
@@ -170,24 +152,6 @@ def step_metric(spacing: np.ndarray, n: int, limits: Limits) -> sp.csr_matrix:
     jerk = sp.kron(D, picks)
     weight = sp.diags(np.kron(1 / spacing**2, 1 / limits.jerk**2))
     return (sp.kron(sp.identity(K - 1), sp.diags(scale)) + jerk.T @ weight @ jerk).tocsr()
-
-
-def _with_end_acceleration(model, metric, spacing: np.ndarray, n: int, limits: Limits):
-    """The model Jacobian and the step metric with the last knot's acceleration a_K as n
-    more unknowns: it enters the last interval's defects (−h²/6 in e_θ, −h/2 in e_w) and
-    the metric by |δa_K / a_max|² and the last jerk term |(δa_K − δa_{K−1}) / (j_max h)|²."""
-    K, h = spacing.size, spacing[-1]
-    rows = np.arange(n)
-    column = sp.lil_matrix((2 * K * n, n))
-    column[(K - 1) * n + rows, rows] = -(h**2) / 6
-    column[(2 * K - 1) * n + rows, rows] = -h / 2
-    weight = 1 / (limits.jerk * h) ** 2
-    own = sp.diags(1 / limits.acceleration**2 + weight)
-    cross = sp.lil_matrix((metric.shape[0], n))
-    cross[metric.shape[0] - n + rows, rows] = -weight
-    model = sp.hstack([model, column.tocsr()]).tocsr()
-    metric = sp.bmat([[metric, cross.tocsr()], [cross.T.tocsr(), own]]).tocsr()
-    return model, metric
 
 
 def _knot_blocks(blocks: np.ndarray, count: int, n: int, m: int) -> sp.csr_matrix:

@@ -18,7 +18,7 @@ def problem(request):
     N, E, K = 5, 2, 2
     nlp = MotionNLP(SymbolicRobot(robot), N, E, K)
     rng = np.random.default_rng(4)
-    n = robot.n
+    n, m = robot.n, (1 if robot.planar else 3)
     values = {
         "start": rng.uniform(-1, 1, n),
         "theta_end": rng.uniform(-1, 1, n),
@@ -30,13 +30,26 @@ def problem(request):
         "smoothness": [1e-3],
         "torque": rng.normal(size=(N * E, torque_width(n))),
         "clearance": rng.normal(size=(N * K, n + CLEARANCE_EXTRA)),
+        "end_reaction": rng.normal(size=(m, n)),
+        "end_drift": rng.normal(size=m),
     }
     x = np.concatenate([[0.8], rng.normal(scale=0.5, size=nlp.nx - 1)])
-    return nlp, x, nlp.layout.pack(values)
+    return nlp, x, nlp.layout.pack(values), values
+
+
+def test_the_last_rows_are_the_reaction_rate_at_the_capture(problem):
+    """R a_N + drift = 0: the derivative of R θ̇ at the capture, in the (m, n) matrix and
+    the m values given, on the last acceleration (the last n variables)."""
+    nlp, x, p, values = problem
+    m = values["end_drift"].size
+    g = np.asarray(nlp.constraints(x, p)).ravel()
+    expected = values["end_reaction"] @ x[-nlp.n :] + values["end_drift"]
+    np.testing.assert_allclose(g[-m:], expected, rtol=1e-12, atol=1e-12)
+    assert np.all(nlp.lbg[-m:] == 0) and np.all(nlp.ubg[-m:] == 0)
 
 
 def test_the_jacobian_is_the_exact_one(problem):
-    nlp, x, p = problem
+    nlp, x, p, _ = problem
     X = ca.MX.sym("x", nlp.nx)
     exact = ca.Function("J", [X], [ca.jacobian(nlp.constraints(X, p), X)])(x)
     g, J = nlp.jacobian(x, p)
@@ -48,7 +61,7 @@ def test_the_jacobian_is_the_exact_one(problem):
 
 
 def test_the_hessian_is_the_exact_one(problem):
-    nlp, x, p = problem
+    nlp, x, p, _ = problem
     rng = np.random.default_rng(5)
     lam_f, lam_g = 0.7, rng.normal(size=nlp.lbg.size)
     X = ca.MX.sym("x", nlp.nx)

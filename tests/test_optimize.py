@@ -84,6 +84,17 @@ def test_table1_is_shorter_than_the_papers_path_and_exact(
     assert result.reactionless_residual <= 1e-12 and result.model_residual <= 1e-9
 
 
+def test_the_motion_arrives_reactionless_to_second_order(planar_robot, table1, table1_motion):
+    """d/dt (R θ̇) = R a + (dR/dt) θ̇ = 0 at the capture, with dR/dt from central differences
+    of Pinocchio's reaction matrix along θ̇ (independent of the CasADi model): the motion
+    stays reactionless up to the capture, so its last interval does not turn the base."""
+    theta, w, a = table1_motion.theta[-1], table1_motion.w[-1], table1_motion.a[-1]
+    eps = 1e-6  # central differences: error ~eps^2 times R's third derivative, round-off ~1e-10
+    R = planar_robot.reaction_matrix
+    rate = R(theta) @ a + (R(theta + eps * w) - R(theta - eps * w)) / (2 * eps) @ w
+    assert np.abs(rate).max() <= 1e-8 * np.abs(R(theta)).max()
+
+
 def test_torques_stay_within_the_urdf_effort(planar_robot, table1, table1_motion):
     traj = _trajectory(planar_robot, table1_motion, table1[0])
     torques = joint_torques(planar_robot, traj, warn=False)
