@@ -44,13 +44,16 @@ def atomic_write(
         The destination path.
 
     Raises:
-        InputError: The destination folder does not exist.
+        InputError: The destination folder does not exist or takes no new file.
     """
     path = Path(path)
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
         raise InputError(f"output folder {folder} does not exist; create it or pick another --out")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+    except OSError as exc:
+        raise _unwritable(path, folder, exc) from exc
     try:
         with os.fdopen(fd, "wb") as handle:
             write(handle)
@@ -79,7 +82,7 @@ def atomic_folder(path: str | Path) -> Iterator[Path]:
         The temporary folder to fill.
 
     Raises:
-        InputError: The parent folder does not exist.
+        InputError: The parent folder does not exist or takes no new folder.
         OutputNotEmpty: ``path`` is a file, or a folder that is not empty.
     """
     path = Path(path)
@@ -88,7 +91,10 @@ def atomic_folder(path: str | Path) -> Iterator[Path]:
         raise InputError(f"output folder {parent} does not exist; create it or pick another --out")
     if path.exists() and not (path.is_dir() and not any(path.iterdir())):
         raise OutputNotEmpty(path, "a file" if not path.is_dir() else "a folder with files")
-    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=parent))
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=parent))
+    except OSError as exc:
+        raise _unwritable(path, parent, exc) from exc
     try:
         yield tmp
         os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp creates the folder 0700
@@ -96,6 +102,14 @@ def atomic_folder(path: str | Path) -> Iterator[Path]:
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+
+
+def _unwritable(path: Path, folder: Path, exc: OSError) -> InputError:
+    """The error of an output that its folder does not take (e.g. ``/proc``, read-only)."""
+    return InputError(
+        f"cannot write the output {path} in {folder} ({exc.strerror or exc}); pick an --out "
+        f"in a folder you can write to"
+    )
 
 
 def _umask() -> int:

@@ -203,7 +203,7 @@ class _Reader:
             if name not in value and kind:
                 self.fail(f"{key}.{name}", f"missing: add {name} to {where}")
             if name not in value:
-                self.fail(name, f"missing table: add [{name}] (see DESIGN.md, Scenario file)")
+                self.fail(name, f"missing table: add [{name}] (see docs/scenario.md)")
         return value
 
     def opt(self, t: dict, key: str, read, *args, default: Any = None) -> Any:

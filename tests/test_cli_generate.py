@@ -101,7 +101,7 @@ def test_an_output_folder_that_cannot_be_created_is_bad_input(capfd):
     assert main(["generate", "--count", "2", "--out", "/proc/reactionless-suite"]) == 2
     out, err = capfd.readouterr()
     assert out == "" and err.count("\n") == 1
-    assert err.startswith("reactionless: error: cannot create the output folder ")
+    assert err.startswith("reactionless: error: cannot write the output ")
     assert "/proc/reactionless-suite" in err and "pick an --out in a folder you can write" in err
     assert not Path("/proc/reactionless-suite").exists()
 

@@ -124,3 +124,14 @@ def test_load_toml_reads_tables(tmp_path):
     path = tmp_path / "ok.toml"
     path.write_text('[planner]\nseed = 3\n"a.b" = [1.5]\n')
     assert load_toml(path, InputError) == {"planner": {"seed": 3, "a.b": [1.5]}}
+
+
+def test_an_output_its_folder_does_not_take_is_bad_input_naming_it():
+    """/proc takes no new file or folder, even for root: an InputError (exit 2) naming the
+    output and the fix, not the operating system's exception."""
+    with pytest.raises(InputError, match=r"cannot write the output /proc/x.npz in /proc \("):
+        atomic_write("/proc/x.npz", lambda handle: handle.write(b""))
+    with pytest.raises(InputError, match="pick an --out in a folder you can write to"):
+        with atomic_folder("/proc/reactionless-suite"):
+            pass
+    assert not Path("/proc/x.npz").exists()

@@ -44,12 +44,13 @@ def register(subparsers) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Write the suite; exit code 0 (failures raise and map to 1 or 2)."""
+    from ..files import atomic_folder
     from ..problems import INDEX_FILE, write_suite
 
     bar = progress_bar(args.count, " problems") if show_progress(args) else None
     try:
         with ExitStack() as stack:
-            folder = _enter_output(stack, args.out)
+            folder = stack.enter_context(atomic_folder(args.out))
             write_suite(folder, args.count, args.seed, progress=_progress(bar))
             check_interrupt()
     finally:
@@ -61,28 +62,6 @@ def run(args: argparse.Namespace) -> int:
     else:
         _print_index(args.out, index)
     return 0
-
-
-def _enter_output(stack: ExitStack, out: Path) -> Path:
-    """The temporary folder that becomes ``out`` (:func:`~reactionless_pin.files.atomic_folder`),
-    entered on ``stack``.
-
-    Raises:
-        InputError: The temporary folder cannot be created beside ``out`` (a parent
-            that is read-only, not writable by the user, or a pseudo file system such
-            as /proc): the folder is named with the operating system's reason.
-    """
-    from ..errors import InputError
-    from ..files import atomic_folder
-
-    try:
-        return stack.enter_context(atomic_folder(out))
-    except OSError as exc:
-        parent = out.parent if str(out.parent) else Path(".")
-        raise InputError(
-            f"cannot create the output folder {out}: {parent} takes no new folder "
-            f"({exc.strerror or exc}); pick an --out in a folder you can write to"
-        ) from exc
 
 
 def _progress(bar):
