@@ -131,7 +131,7 @@ def test_an_output_its_folder_does_not_take_is_bad_input_naming_it():
     output and the fix, not the operating system's exception."""
     with pytest.raises(InputError, match=r"cannot write the output /proc/x.npz in /proc \("):
         atomic_write("/proc/x.npz", lambda handle: handle.write(b""))
-    with pytest.raises(InputError, match="pick an --out in a folder you can write to"):
-        with atomic_folder("/proc/reactionless-suite"):
-            pass
+    folder = atomic_folder("/proc/reactionless-suite")
+    with pytest.raises(InputError, match="pick an --out in a folder you can write to"), folder:
+        pass
     assert not Path("/proc/x.npz").exists()
