@@ -42,6 +42,7 @@ from .verdict import (
     Tolerances,
     acceleration_residual,
     base_rates,
+    between_rates,
     between_times,
     integrated_attitudes,
     interpolant,
@@ -268,15 +269,16 @@ class Trajectory:
                 "is missing, and no robot is given to recompute it from the COM; "
                 "pass the robot (--robot URDF)",
             )
-        # The cubic spline: exact for the planner's C² piecewise cubics but near the ends
-        # (whose error decays by 2 - √3 an interval), O(h⁴) for a smooth motion.
-        spline = CubicSpline(t, q, axis=0) if "qd" in derived else None
-        if spline is not None:
+        if "qd" in derived:
+            # The cubic spline: exact for the planner's C² piecewise cubics but near the
+            # ends (whose error decays by 2 - √3 an interval), O(h⁴) for a smooth motion.
+            spline = CubicSpline(t, q, axis=0)
             traj.qd = spline(t, 1)
-        if "qdd" in derived:
+            if "qdd" in derived:
+                traj.qdd = spline(t, 2)
+        elif "qdd" in derived:
             edge = 2 if t.size >= 3 else 1
-            qdd = spline(t, 2) if spline is not None else None
-            traj.qdd = qdd if qdd is not None else np.gradient(traj.qd, t, axis=0, edge_order=edge)
+            traj.qdd = np.gradient(traj.qd, t, axis=0, edge_order=edge)
         if "base" in derived:
             check_joints(robot, joint_names)
             com = record.com if record.com is not None else robot.com_offset(q[0])
@@ -377,9 +379,9 @@ class Trajectory:
             *self._consistency_gates(robot, motion, limits, tol),
             *self._limit_gates(robot, limits),
             *self._state_gates(start, capture, tol),
-            self._clearance_gate(robot, collision, unchecked_clearance),
         ]
-        return CheckReport.of(self, motion, gates, tol)
+        clearance, pair = self._clearance_gate(robot, collision, unchecked_clearance)
+        return CheckReport.of(self, motion, [*gates, clearance], tol, pair)
 
     def _reaction_gates(self, motion: _MotionMeasures, tol: Tolerances) -> list[Gate]:
         """The base rate at the samples and between them, and the attitude change."""
@@ -556,17 +558,18 @@ class Trajectory:
                 gates.append(Gate.at_most(key, label, value, tol.state, unit))
         return gates
 
-    def _clearance_gate(self, robot, collision, why: str) -> Gate:
-        """The smallest clearance at the samples and at the interpolant's midpoints."""
+    def _clearance_gate(self, robot, collision, why: str) -> tuple[Gate, tuple[str, str] | None]:
+        """The smallest clearance at the samples and at the interpolant's midpoints, and the
+        pair attaining it (None without a collision model)."""
         if collision is None:
-            return Gate.unchecked("clearance", "clearance", "m", why)
+            return Gate.unchecked("clearance", "clearance", "m", why), None
         mid = interpolant(self.t, self.q, self.qd)(between_times(self.t, (0.5,)))
         states = np.empty((2 * self.t.size - 1, self.q.shape[1]))
         states[0::2], states[1::2] = self.q, mid
         worst = collision.min_clearance(states, self.com(robot))
         t_worst = 0.5 * (self.t[(worst.sample) // 2] + self.t[(worst.sample + 1) // 2])
         value = float(worst.distance)
-        return Gate(
+        gate = Gate(
             "clearance",
             "clearance",
             value,
@@ -577,6 +580,7 @@ class Trajectory:
             note="samples and midpoints",
             at_least=True,
         )
+        return gate, tuple(worst.pair)
 
     def _where(self, values: np.ndarray, *, interval: bool = False) -> str:
         """Joint and time of the largest entry of (N or N-1, n) values."""
@@ -758,9 +762,7 @@ class _MotionMeasures:
     def of(cls, traj: Trajectory, robot) -> _MotionMeasures:
         """Measure ``traj`` (its robot ``robot``) with the CRBA momentum equations."""
         omega = base_rates(robot, traj.joint_names, traj.q, traj.qd)
-        t_between = between_times(traj.t)
-        spline = interpolant(traj.t, traj.q, traj.qd)
-        omega_between = base_rates(robot, traj.joint_names, spline(t_between), spline(t_between, 1))
+        t_between, omega_between = between_rates(robot, traj.joint_names, traj.t, traj.q, traj.qd)
         # Samples and interpolant points in time order, for the attitude.
         times = np.concatenate([traj.t, t_between])
         order = np.argsort(times, kind="stable")
@@ -821,9 +823,15 @@ class CheckReport:
 
     @classmethod
     def of(
-        cls, traj: Trajectory, motion: _MotionMeasures, gates: list[Gate], tol: Tolerances
+        cls,
+        traj: Trajectory,
+        motion: _MotionMeasures,
+        gates: list[Gate],
+        tol: Tolerances,
+        clearance_pair: tuple[str, str] | None,
     ) -> CheckReport:
-        """The report of ``gates`` measured on ``traj``."""
+        """The report of ``gates`` measured on ``traj``; ``clearance_pair``: the two
+        geometries of the smallest clearance (None if it was not checked)."""
         by = {g.key: g for g in gates}
         capture = [by[k].value for k, _, _ in _CAPTURE_GATES]
         clearance = by["clearance"]
@@ -846,7 +854,7 @@ class CheckReport:
             start_error=by["start_error"].value,
             capture_error=None if capture[0] is None else max(capture),
             min_clearance=clearance.value,
-            clearance_pair=_pair(clearance),
+            clearance_pair=clearance_pair,
             collision_free=clearance.passed,
             max_effort_ratio=by["effort"].value,
             effort_joint=by["effort"].where or None,
@@ -902,14 +910,6 @@ class CheckReport:
         verdict = "ok" if self.ok else f"FAILED: {self.reason()}"
         lines.append(f"verdict           {verdict}")
         return "\n".join(lines)
-
-
-def _pair(gate: Gate) -> tuple[str, str] | None:
-    """The two geometries named by a clearance gate's ``where``."""
-    if gate.passed is None:
-        return None
-    first, second = gate.where.split(" at t = ")[0].split(" / ")
-    return first, second
 
 
 class _DictLayoutWriter:

@@ -265,11 +265,20 @@ def acceleration_residual(t: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.
     return np.abs(np.diff(qd, axis=0) - h / 2 * (qdd[1:] + qdd[:-1])) / h
 
 
-def interval_rates(robot, joint_names: list[str], t, q, qd) -> np.ndarray:
-    """Largest |ω| component [rad/s] of every interval (N−1,) on the cubic Hermite
-    interpolant of the samples, at the :data:`BETWEEN` fractions: what the gate of the
-    base rate between the samples measures, interval by interval."""
-    times = between_times(t)
+def between_rates(
+    robot, joint_names: list[str], t, q, qd, fractions: tuple[float, ...] = BETWEEN
+) -> tuple[np.ndarray, np.ndarray]:
+    """The base angular velocity between the samples: (times (K·m,) [s], ω (K·m, 3)
+    [rad/s, base frame]) on the cubic Hermite interpolant of q, qd at the given fractions
+    of every interval, interval by interval (:func:`between_times`, :func:`base_rates`)."""
+    times = between_times(t, fractions)
     spline = interpolant(t, q, qd)
-    omega = base_rates(robot, joint_names, spline(times), spline(times, 1))
+    return times, base_rates(robot, joint_names, spline(times), spline(times, 1))
+
+
+def interval_rates(robot, joint_names: list[str], t, q, qd) -> np.ndarray:
+    """Largest |ω| component [rad/s] of every interval (N−1,) at the :data:`BETWEEN`
+    fractions (:func:`between_rates`): what the gate of the base rate between the samples
+    measures, interval by interval."""
+    _, omega = between_rates(robot, joint_names, t, q, qd)
     return np.abs(omega).max(axis=1).reshape(len(t) - 1, len(BETWEEN)).max(axis=1)
