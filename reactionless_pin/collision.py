@@ -49,6 +49,7 @@ scenario's (x, y, z, w); this module hands fcl rotation *matrices* only.
 
 from __future__ import annotations
 
+import functools
 import heapq
 import math
 from collections.abc import Sequence
@@ -346,6 +347,29 @@ def _moved(now: tuple, then: tuple, ri: float, rj: float) -> np.ndarray:
     )
 
 
+def _keeps_exception(stop):
+    """Decorate an fcl manager callback so that what it raises reaches the query's caller.
+
+    python-fcl calls the callback from Cython, which prints and drops anything it
+    raises (a KeyboardInterrupt from a signal handler, a bug). The decorated
+    callback keeps the exception on the model, returns ``stop`` (ends the query)
+    and :meth:`CollisionModel._raise_kept` raises it once the query returns.
+    """
+
+    def decorate(callback):
+        @functools.wraps(callback)
+        def kept(self, o1, o2, data):
+            try:
+                return callback(self, o1, o2, data)
+            except BaseException as exc:  # re-raised by _raise_kept after the query
+                self._raised = exc
+                return stop
+
+        return kept
+
+    return decorate
+
+
 class CollisionModel:
     """Collision geometry of a robot and static obstacles, with fast state queries.
 
@@ -442,6 +466,7 @@ class CollisionModel:
         self._hit = False
         self._best = math.inf
         self._best_pair: tuple[int, int] | None = None
+        self._raised: BaseException | None = None  # by a callback; see _keeps_exception
         # Within first_collision: pair -> (distance, _pair_frames) at its last measurement.
         self._recent: dict[int, tuple[float, tuple]] | None = None
 
@@ -516,8 +541,10 @@ class CollisionModel:
         self._best, self._best_pair = math.inf, None
         robot = self._robot.manager
         robot.distance(None, self._distance_callback)
+        self._raise_kept()
         if self._obstacles.collide:
             robot.distance(self._obstacles.manager, None, self._distance_callback)
+            self._raise_kept()
         if self._best_pair is None:
             return Clearance(math.inf, ("", ""))
         i, j = sorted(self._best_pair)
@@ -805,8 +832,10 @@ class CollisionModel:
             robot, obstacles = self._robot.grown_manager, self._obstacles.grown_manager
             callback = self._margin_callback
         robot.collide(None, callback)
+        self._raise_kept()
         if not self._hit and obstacles is not None and self._obstacles.collide:
             robot.collide(obstacles, None, callback)
+            self._raise_kept()
         return not self._hit
 
     def _signed_distance(self, i: int, j: int, d: float | None = None) -> float:
@@ -831,6 +860,13 @@ class CollisionModel:
             d = fcl.distance(self._collide[i], self._collide[j], self._distance_request)
         return self._signed_distance(i, j, d)
 
+    def _raise_kept(self) -> None:
+        """Raise what a callback of the query that just returned raised (see _keeps_exception)."""
+        if self._raised is not None:
+            raised, self._raised = self._raised, None
+            raise raised
+
+    @_keeps_exception(stop=(True, 0.0))
     def _distance_callback(self, o1, o2, _data) -> tuple[bool, float]:
         # The distance query identifies the objects (python-fcl hands over wrappers).
         result = fcl.DistanceResult()
@@ -842,6 +878,7 @@ class CollisionModel:
                 self._best, self._best_pair = d, (i, j)
         return False, max(self._best, _PRUNE_FLOOR)
 
+    @_keeps_exception(stop=True)
     def _margin_callback(self, o1, o2, _data) -> bool:
         result = fcl.CollisionResult()
         if fcl.collide(o1, o2, self._collision_request, result):  # grown shapes touch
@@ -876,6 +913,7 @@ class CollisionModel:
         self._recent[p] = (d, frames)
         return d < self.margin
 
+    @_keeps_exception(stop=True)
     def _collide_callback(self, o1, o2, _data) -> bool:
         result = fcl.CollisionResult()
         if fcl.collide(o1, o2, self._collision_request, result):

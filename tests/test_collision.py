@@ -93,6 +93,32 @@ def test_start_state_is_free_with_positive_clearance(robot):
     assert model.is_free(START, at_origin(robot, START))
 
 
+class _Interrupting:
+    """Stands in for the checked-pair table: the first look-up raises, as a signal handler would."""
+
+    def __getitem__(self, i):
+        raise KeyboardInterrupt
+
+
+@pytest.mark.parametrize(
+    ("margin", "query"),
+    [(0.0, "is_free"), (0.05, "is_free"), (0.0, "clearance")],
+    ids=["collide", "margin", "distance"],
+)
+def test_an_exception_in_an_fcl_callback_reaches_the_caller(robot, monkeypatch, margin, query):
+    # python-fcl's Cython callbacks print and drop what they raise ("Exception ignored
+    # in: 'fcl.fcl.CollisionCallBack'"): a SIGTERM met inside one printed two
+    # tracebacks. Each callback now stops its query and the exception is raised after.
+    dropped = []
+    monkeypatch.setattr("sys.unraisablehook", dropped.append)
+    model = CollisionModel.from_robot(robot, margin=margin)
+    model._checked = _Interrupting()
+    with pytest.raises(KeyboardInterrupt):
+        getattr(model, query)(ARMS_CROSSED, at_origin(robot, ARMS_CROSSED))
+    assert dropped == []
+    assert model._raised is None  # raised once, not again by the next query
+
+
 # ---------------------------------------------------------------- known distances
 def test_sphere_distance_to_link_box_matches_geometry(robot):
     gap, radius = 0.05, 0.1
