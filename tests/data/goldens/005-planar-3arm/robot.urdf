@@ -1,0 +1,26 @@
+<?xml version="1.0"?>
+<robot name="generated_161328693">
+<link name="spacecraft"><inertial><origin xyz="0.0 0.0 0.0"/><mass value="449.1"/><inertia ixx="139.97735925" ixy="0" ixz="0" iyy="110.71400325" iyz="0" izz="158.30243565"/></inertial><collision><origin xyz="0.0 0.0 0.0"/><geometry><box size="1.313 1.583 1.111"/></geometry></collision></link>
+<joint name="left_axis1" type="revolute"><parent link="spacecraft"/><child link="left_part1"/><origin xyz="0.07106223341432058 -0.7915 0.0" rpy="0.0 0.0 -2.027596733010983"/><axis xyz="0 0 1"/><limit lower="-2.624" upper="2.816" velocity="1.36" effort="21.0"/></joint>
+<link name="left_part1"><inertial><origin xyz="0.365 0.0 0.0"/><mass value="6.16"/><inertia ixx="0.009071626666666667" ixy="0" ixz="0" iyy="0.2780911466666666" iyz="0" izz="0.2780911466666666"/></inertial><collision><origin xyz="0.365 0.0 0.0"/><geometry><box size="0.589 0.094 0.094"/></geometry></collision></link>
+<joint name="left_axis2" type="revolute"><parent link="left_part1"/><child link="left_part2"/><origin xyz="0.73 0 0"/><axis xyz="0 0 1"/><limit lower="-2.567" upper="2.631" velocity="1.61" effort="11.0"/></joint>
+<link name="left_part2"><inertial><origin xyz="0.2965 0.0 0.0"/><mass value="11.92"/><inertia ixx="0.011175" ixy="0" ixz="0" iyy="0.3548921733333333" iyz="0" izz="0.3548921733333333"/></inertial><collision><origin xyz="0.2965 0.0 0.0"/><geometry><box size="0.4805 0.075 0.075"/></geometry></collision></link>
+<joint name="left_axis3" type="revolute"><parent link="left_part2"/><child link="left_part3"/><origin xyz="0.593 0 0"/><axis xyz="0 0 1"/><limit lower="-2.348" upper="2.755" velocity="1.76" effort="4.2"/></joint>
+<link name="left_part3"><inertial><origin xyz="0.423 0.0 0.0"/><mass value="14.51"/><inertia ixx="0.027687498333333328" ixy="0" ixz="0" iyy="0.8792636791666667" iyz="0" izz="0.8792636791666667"/></inertial><collision><origin xyz="0.423 0.0 0.0"/><geometry><box size="0.6855 0.107 0.107"/></geometry></collision></link>
+<joint name="left_effector_mount" type="fixed"><parent link="left_part3"/><child link="left_effector"/><origin xyz="0.846 0 0"/></joint>
+<link name="left_effector"/>
+<joint name="kilo_axis0" type="revolute"><parent link="spacecraft"/><child link="kilo_seg0"/><origin xyz="-0.6565 0.4707577909787791 0.0" rpy="0.0 -0.0 2.7008787202884497"/><axis xyz="0 0 1"/><limit lower="-2.187" upper="2.747" velocity="1.93" effort="8.8"/></joint>
+<link name="kilo_seg0"><inertial><origin xyz="0.27 0.0 0.0"/><mass value="8.06"/><inertia ixx="0.007759093333333334" ixy="0" ixz="0" iyy="0.19973754666666668" iyz="0" izz="0.19973754666666668"/></inertial><collision><origin xyz="0.27 0.0 0.0"/><geometry><box size="0.42600000000000005 0.076 0.076"/></geometry></collision></link>
+<joint name="kilo_axis1" type="revolute"><parent link="kilo_seg0"/><child link="kilo_seg1"/><origin xyz="0.54 0 0"/><axis xyz="0 0 1"/><limit lower="-2.151" upper="2.032" velocity="1.89" effort="4.2"/></joint>
+<link name="kilo_seg1"><inertial><origin xyz="0.2175 0.0 0.0"/><mass value="12.74"/><inertia ixx="0.018364710000000003" ixy="0" ixz="0" iyy="0.21007623" iyz="0" izz="0.21007623"/></inertial><collision><origin xyz="0.2175 0.0 0.0"/><geometry><box size="0.2955 0.093 0.093"/></geometry></collision></link>
+<joint name="kilo_axis2" type="revolute"><parent link="kilo_seg1"/><child link="kilo_seg2"/><origin xyz="0.435 0 0"/><axis xyz="0 0 1"/><limit lower="-2.418" upper="2.055" velocity="1.99" effort="4.2"/></joint>
+<link name="kilo_seg2"><inertial><origin xyz="0.2175 0.0 0.0"/><mass value="3.94"/><inertia ixx="0.004744416666666668" ixy="0" ixz="0" iyy="0.06450108333333333" iyz="0" izz="0.06450108333333333"/></inertial><collision><origin xyz="0.2175 0.0 0.0"/><geometry><box size="0.3075 0.085 0.085"/></geometry></collision></link>
+<joint name="kilo_effector_mount" type="fixed"><parent link="kilo_seg2"/><child link="kilo_effector"/><origin xyz="0.435 0 0"/></joint>
+<link name="kilo_effector"/>
+<joint name="port_joint0" type="revolute"><parent link="spacecraft"/><child link="port_link0"/><origin xyz="0.6565 -0.02134955778668067 0.0" rpy="0.0 0.0 -0.10926907251921314"/><axis xyz="0 0 1"/><limit lower="-2.226" upper="2.475" velocity="1.62" effort="6.7"/></joint>
+<link name="port_link0"><inertial><origin xyz="0.384 0.0 0.0"/><mass value="13.49"/><inertia ixx="0.027701715000000002" ixy="0" ixz="0" iyy="0.6769113375" iyz="0" izz="0.6769113375"/></inertial><collision><origin xyz="0.384 0.0 0.0"/><geometry><box size="0.6015 0.111 0.111"/></geometry></collision></link>
+<joint name="port_joint1" type="revolute"><parent link="port_link0"/><child link="port_link1"/><origin xyz="0.768 0 0"/><axis xyz="0 0 1"/><limit lower="-2.9" upper="2.429" velocity="1.51" effort="4.2"/></joint>
+<link name="port_link1"><inertial><origin xyz="0.414 0.0 0.0"/><mass value="3.71"/><inertia ixx="0.0040568850000000005" ixy="0" ixz="0" iyy="0.2139881625" iyz="0" izz="0.2139881625"/></inertial><collision><origin xyz="0.414 0.0 0.0"/><geometry><box size="0.7064999999999999 0.081 0.081"/></geometry></collision></link>
+<joint name="port_hand_mount" type="fixed"><parent link="port_link1"/><child link="port_hand"/><origin xyz="0.828 0 0"/></joint>
+<link name="port_hand"/>
+</robot>
