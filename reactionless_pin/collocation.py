@@ -32,7 +32,8 @@ to first order.
 The objective is τ plus a small multiple of the squared jerk.
 
 Only R w is nonlinear in a knot's own variables; its Jacobian and Hessian come from
-one small SX block per knot scattered into place (as in :mod:`reactionless_pin.steer`),
+one small SX block per knot scattered into place
+(:func:`~reactionless_pin.ipopt.block_diagonal`, as in :mod:`reactionless_pin.steer`),
 the rest (polynomial in τ) from SX functions of the whole vector.
 """
 
@@ -41,8 +42,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from .ipopt import nlpsol
-from .steer import _block_diagonal, _Deadline
+from .ipopt import Deadline, block_diagonal, nlpsol
 from .symbolic import SymbolicRobot
 
 #: IPOPT options: feasibility is held tight (and verified afterwards); optimality to 1e-4
@@ -147,7 +147,7 @@ class MotionNLP:
         self.constraints = ca.Function("g", [X, P], [g])
         self.jacobian, self.hessian = jac_g, hess_lag
         self.objective = rest.objective
-        self.deadline = _Deadline(self.nx, g.shape[0], P.shape[0])
+        self.deadline = Deadline(self.nx, g.shape[0], P.shape[0])
         options = {
             **IPOPT_OPTIONS,
             "jac_g": jac_g,
@@ -300,11 +300,11 @@ def _derivatives(sym: SymbolicRobot, X, P, rest: _RestFunctions, knots, first: i
     lam_rw = ca.reshape(lam_g[first : first + rw_rows], m, N - 1)
     nx = X.shape[0]
     blocks = knot_jac(Th[:, 1:-1], W[:, 1:-1])
-    jac = rest.jacobian(X, P) + _block_diagonal(
+    jac = rest.jacobian(X, P) + block_diagonal(
         blocks, jac_block.sparsity(), (rest.size, nx), first, 1, m, 3 * n
     )
     blocks = knot_hess(Th[:, 1:-1], W[:, 1:-1], lam_rw)
-    hess = rest.hessian(X, P, lam_f, lam_g) + _block_diagonal(
+    hess = rest.hessian(X, P, lam_f, lam_g) + block_diagonal(
         blocks, hess_block.sparsity(), (nx, nx), 1, 1, 3 * n, 3 * n
     )
     return (

@@ -41,6 +41,20 @@ class KnotState:
     a: np.ndarray
 
 
+def split(knots: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """θ, w, a of knots packed as rows [θ; w; a] (M, 3n): views (M, n) each.
+
+    Args:
+        knots: Packed knots (M, 3n) [rad, rad/s, rad/s²].
+        n: Number of joints.
+
+    Returns:
+        Views of the positions [rad], velocities [rad/s] and accelerations [rad/s²]:
+        writing into them writes into ``knots``.
+    """
+    return knots[:, :n], knots[:, n : 2 * n], knots[:, 2 * n :]
+
+
 @dataclass(frozen=True)
 class Step:
     """One knot interval from a known knot: the next knot is affine in its acceleration.

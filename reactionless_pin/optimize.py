@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import casadi as ca
 import numpy as np
@@ -29,20 +30,53 @@ import numpy as np
 from .collocation import CLEARANCE_EXTRA, MotionNLP, torque_width
 from .errors import InputError, SolverError
 from .freefloating import FreeFloatingModel, affine_torques, torque_derivatives
-from .knots import KnotState, defects, sample
+from .ipopt import STOPPED, worth_refining
+from .knots import KnotState, defects, sample, split
 from .limits import Limits, urdf_effort
 from .refine import FineRefiner, fine_grid
 from .robot import SpaceRobot
-from .steer import SteeringSolvers, initial_motion
+from .steer import CollisionCheck, SteeringSolvers, initial_motion
 from .symbolic import SymbolicRobot
 from .verdict import Tolerances, interval_rates
 
+if TYPE_CHECKING:
+    from .collision import Clearance, Proximity
+
 #: Largest sample spacing of the result [s] (the trajectory file's).
 FINE_SPACING = 0.01
-_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-_STOPPED = "User_Requested_Stop"
 #: The verdict's bound of the base rate between the samples of an own plan [rad/s].
 RATE_BETWEEN = Tolerances.own().base_rate_between
+
+
+@runtime_checkable
+class ClearanceModel(CollisionCheck, Protocol):
+    """What the whole-motion optimization needs of a collision model: distances and their
+    gradients, besides the first invalid state (a
+    :class:`~reactionless_pin.collision.CollisionModel` is one).
+
+    Its clearance rows are the near pairs' distances linearised in θ
+    (:meth:`proximities`, :meth:`distance_gradient`); its checks are
+    :meth:`first_collision` over the samples and their midpoints and, for the message
+    and the next round's safety, the :meth:`clearance` of the first invalid one.
+
+    Attributes:
+        margin: Required clearance [m].
+    """
+
+    margin: float
+
+    def clearance(self, theta: np.ndarray, com: np.ndarray) -> Clearance:
+        """Smallest signed distance [m] over the checked pairs at θ (n,) [rad] and the
+        system COM ``com`` (3,) [m, world], with the pair attaining it."""
+        ...
+
+    def proximities(self, theta: np.ndarray, com: np.ndarray, within: float) -> list[Proximity]:
+        """The checked pairs closer than ``within`` [m] at (θ, com), with witness points."""
+        ...
+
+    def distance_gradient(self, theta: np.ndarray, com: np.ndarray, near: Proximity) -> np.ndarray:
+        """Gradient (n,) [m/rad] of a near pair's distance with respect to θ at (θ, com)."""
+        ...
 
 
 class OptimizationFailed(SolverError):
@@ -214,7 +248,7 @@ class _Problem:
     w_end: np.ndarray
     com: np.ndarray
     effort: np.ndarray
-    collision: object | None
+    collision: ClearanceModel | None
     settings: OptimizeSettings
     solvers: MotionSolvers
     deadline: float
@@ -267,7 +301,7 @@ def optimize_motion(
     *,
     initial: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
     effort: np.ndarray | None = None,
-    collision=None,
+    collision: ClearanceModel | None = None,
     settings: OptimizeSettings = OptimizeSettings(),
     solvers: MotionSolvers | None = None,
     deadline: float | None = None,
@@ -285,7 +319,8 @@ def optimize_motion(
         initial: A motion to start from, (t (M,) [s], θ, θ̇, θ̈ (M, n)) from rest at the
             start to the capture state; it need not satisfy the constraints.
         effort: Joint torque limits (n,) [N m]; the URDF's if None; ``inf``: unbounded.
-        collision: A :class:`~reactionless_pin.collision.CollisionModel`, or None.
+        collision: The collision model (a :class:`ClearanceModel`, e.g. a
+            :class:`~reactionless_pin.collision.CollisionModel`), or None: no clearance.
         settings: Optimization settings.
         solvers: Solver cache for this robot (built if None).
         deadline: :func:`time.perf_counter` value [s] after which IPOPT stops.
@@ -307,7 +342,7 @@ def optimize_motion(
     problem.fix_first = not feasible
     t0, built0 = time.perf_counter(), solvers.build_time
     reference = _initial_motion(initial, settings)
-    problem.loaded = _loaded(_effort_ratios(problem, *_split(reference.knots, robot.n)))
+    problem.loaded = _loaded(_effort_ratios(problem, *split(reference.knots, robot.n)))
     if collision is not None:  # a colliding guess needs clearance rows from the first round
         problem.clearance_rows = (
             collision.first_collision(reference.knots[:, : robot.n], com) is not None
@@ -347,7 +382,7 @@ def direct_guess(
         T,
         N,
     )
-    return (np.linspace(0.0, T, N + 1), *_split(knots, n))
+    return (np.linspace(0.0, T, N + 1), *split(knots, n))
 
 
 def _initial_motion(initial, settings: OptimizeSettings) -> _Motion:
@@ -473,11 +508,6 @@ def _solve_round(problem: _Problem, reference: _Motion) -> _Motion:
     return _Motion(tau * T, ds, motion)
 
 
-#: Largest constraint violation of an iterate IPOPT did not call optimal (iteration
-#: limit) that is still refined and checked: the checks decide, not IPOPT's status.
-REFINABLE = 1e-6
-
-
 def _ipopt(problem: _Problem, nlp: MotionNLP, x0, params, lbx, ubx) -> np.ndarray:
     """One IPOPT solve; the solution, or a nearly feasible last iterate.
 
@@ -489,11 +519,11 @@ def _ipopt(problem: _Problem, nlp: MotionNLP, x0, params, lbx, ubx) -> np.ndarra
     stats = nlp.solver.stats()
     problem.iterations += int(stats["iter_count"])
     problem.status = stats["return_status"]
-    if problem.status == _STOPPED:
+    if problem.status == STOPPED:
         raise OptimizationFailed("deadline: the planning budget is spent")
     g = np.asarray(sol["g"]).ravel()
     violation = float(max(np.max(nlp.lbg - g, initial=0.0), np.max(g - nlp.ubg, initial=0.0)))
-    if problem.status not in _SUCCESS and not violation <= REFINABLE:
+    if not worth_refining(problem.status, violation):
         raise (_RoundFailed if problem.rounds > 1 else OptimizationFailed)(
             f"IPOPT: {problem.status}, constraint violation {violation:.3g} "
             f"(round {problem.rounds})"
@@ -539,7 +569,7 @@ def _torque_table(problem: _Problem, reference: _Motion) -> np.ndarray:
     joints = sorted(problem.loaded)
     if not joints:
         return np.zeros((0, torque_width(n)))
-    theta, w, a = _split(reference.knots[1:], n)
+    theta, w, a = split(reference.knots[1:], n)
     A, c, d_theta, d_w = torque_derivatives(problem.solvers.dynamics, problem.com, theta, w, a)
     E = 2 * len(joints)
     table = np.zeros((N, E, torque_width(n)))
@@ -629,7 +659,7 @@ def _refine_and_check(problem: _Problem, candidate: _Motion) -> MotionResult:
     robot, n = problem.robot, problem.robot.n
     t, fine, spacing, _ = fine_grid(candidate.knots, candidate.T * candidate.spacing, FINE_SPACING)
     residual = problem.solvers.refiner.refine(fine, spacing, problem.limits)
-    theta, w, a = _split(fine, n)
+    theta, w, a = split(fine, n)
     excess = _rate_excess(problem.limits, theta, w, a, spacing) if residual <= 1e-9 else None
     if excess is None or max(excess.values()) > 1.0:
         _tighten(problem, excess)
@@ -658,7 +688,7 @@ def _refine_and_check(problem: _Problem, candidate: _Motion) -> MotionResult:
         rounds=problem.rounds,
         solve_time=0.0,
         model_residual=float(max((spacing[:, None] * np.abs(e_theta)).max(), np.abs(e_w).max())),
-        reactionless_residual=_reactionless_residual(robot, theta, w),
+        reactionless_residual=robot.reactionless_residual(theta, w),
         effort_ratio=effort_ratio,
     )
 
@@ -734,11 +764,6 @@ def _loaded(ratios: np.ndarray) -> set[int]:
     return {int(i) for i in np.flatnonzero(ratios > EFFORT_BAND)}
 
 
-def _split(knots: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """θ, w, a of knots (M, 3n)."""
-    return knots[:, :n], knots[:, n : 2 * n], knots[:, 2 * n :]
-
-
 def _check_clearance(problem: _Problem, theta, w, a, spacing) -> None:
     """Raise _Retry if a sample or a sample midpoint comes closer than the margin."""
     if problem.collision is None:
@@ -767,13 +792,3 @@ def _samples_and_midpoints(theta, w, a, spacing) -> np.ndarray:
     both = np.empty((2 * len(theta) - 1, theta.shape[1]))
     both[0::2], both[1::2] = theta, mid
     return both
-
-
-def _reactionless_residual(robot: SpaceRobot, theta, w) -> float:
-    """max_k |R(θ_k) w_k| / (‖R(θ_k)‖₂ max_k ‖w_k‖) with Pinocchio's R."""
-    wmax = max(float(np.max(np.linalg.norm(w, axis=1))), 1e-300)
-    rel = 0.0
-    for th, wk in zip(theta, w, strict=True):
-        R = robot.reaction_matrix(th)
-        rel = max(rel, float(np.max(np.abs(R @ wk)) / (np.linalg.norm(R, 2) * wmax)))
-    return rel

@@ -430,6 +430,26 @@ class SpaceRobot:
         N = self.null_space_basis(theta)
         return N @ (N.T @ theta_dot)
 
+    def reactionless_residual(self, theta: np.ndarray, w: np.ndarray) -> float:
+        """How far a motion's knot velocities are from reactionless, relative to their size.
+
+        ``max_k |R(θ_k) w_k|_∞ / (‖R(θ_k)‖₂ max_k ‖w_k‖₂)`` (paper eq. 2), Pinocchio's R;
+        a motion at rest throughout gives 0.
+
+        Args:
+            theta: Knot positions (K, n) [rad].
+            w: Knot velocities (K, n) [rad/s].
+
+        Returns:
+            The residual (dimensionless).
+        """
+        wmax = max(float(np.max(np.linalg.norm(w, axis=1))), 1e-300)
+        rel = 0.0
+        for th, wk in zip(theta, w, strict=True):
+            R = self.reaction_matrix(th)
+            rel = max(rel, float(np.max(np.abs(R @ wk)) / (np.linalg.norm(R, 2) * wmax)))
+        return rel
+
     def null_space_dimension(self, theta: np.ndarray | None = None) -> int:
         """Dimension of the reactionless null space at θ (neutral if None)."""
         theta = np.zeros(self.n) if theta is None else theta

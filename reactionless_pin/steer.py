@@ -34,6 +34,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Protocol
 
 import casadi as ca
 import numpy as np
@@ -41,13 +42,14 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .errors import InputError, SteeringFailed
-from .ipopt import nlpsol
-from .knots import KnotState, advance, defects, subdivide
+from .ipopt import STOPPED, Deadline, block_diagonal, nlpsol, worth_refining
+from .knots import KnotState, advance, defects, split, subdivide
 from .limits import Limits
 from .robot import SpaceRobot
 from .symbolic import SymbolicRobot
 
 __all__ = [
+    "CollisionCheck",
     "KnotState",
     "SteerResult",
     "SteerSettings",
@@ -58,6 +60,21 @@ __all__ = [
 
 #: Collision check of a motion: positions (k, n) [rad] → index of the first invalid knot or None.
 Validity = Callable[[np.ndarray], "int | None"]
+
+
+class CollisionCheck(Protocol):
+    """What the planner's search needs of a collision model: the first invalid knot.
+
+    The search checks every knot of its extensions and of the steering motions
+    (as the :data:`Validity` ``lambda thetas: model.first_collision(thetas, com)``);
+    a :class:`~reactionless_pin.collision.CollisionModel` is one.
+    """
+
+    def first_collision(self, thetas: np.ndarray, com: np.ndarray) -> int | None:
+        """Index of the first state of ``thetas`` (k, n) [rad] that is not free (closer
+        than the margin) with the system COM at ``com`` (3,) [m, world], or None."""
+        ...
+
 
 #: Ladder of horizons [coarse segments], ~25 % apart, so that built solvers are reused.
 HORIZONS: tuple[int, ...] = tuple(int(round(4 * 1.25**i)) for i in range(24))
@@ -77,9 +94,6 @@ USAGE_SLACK = 0.01
 VELOCITY_WEIGHT = 1e-2
 #: Fraction of the horizon over which the loop's phase rate ramps up (and down).
 LOOP_RAMP = 0.25
-#: Largest violation of the NLP's constraints by an iterate that IPOPT did not
-#: accept (e.g. iteration limit) for which the refinement is still tried.
-REFINABLE = 1e-6
 #: Gauss-Newton iterations of the refinement.
 NEWTON_STEPS = 8
 
@@ -96,9 +110,6 @@ IPOPT_OPTIONS = {
     "ipopt.max_iter": 200,
     "ipopt.obj_scaling_factor": 1e-2,
 }
-_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-#: IPOPT's status when the iteration callback (:class:`_Deadline`) stopped it.
-_STOPPED = "User_Requested_Stop"
 
 
 class _LimitsExceeded(SteeringFailed):
@@ -134,39 +145,6 @@ class _OutOfTime(SteeringFailed):
 
     def __init__(self, when: str):
         super().__init__(np.inf, f"deadline: wall-clock budget exhausted ({when})")
-
-
-class _Deadline(ca.Callback):
-    """IPOPT iteration callback that stops the solve once ``deadline`` has passed.
-
-    ``deadline`` is a :func:`time.perf_counter` value [s] set before each solve
-    (inf: never stop). It only reads the clock, so a solve that ends before the
-    deadline is the same, bit for bit, as without the callback.
-    """
-
-    def __init__(self, nx: int, ng: int, n_par: int):
-        ca.Callback.__init__(self)
-        self.deadline = float("inf")
-        self._sizes = {"x": nx, "lam_x": nx, "f": 1, "g": ng, "lam_g": ng, "lam_p": n_par}
-        self.construct("deadline", {})
-
-    def get_n_in(self):
-        return ca.nlpsol_n_out()
-
-    def get_n_out(self):
-        return 1
-
-    def get_name_in(self, i):
-        return ca.nlpsol_out(i)
-
-    def get_name_out(self, i):
-        return "stop"
-
-    def get_sparsity_in(self, i):
-        return ca.Sparsity.dense(self._sizes[ca.nlpsol_out(i)])
-
-    def eval(self, arg):
-        return [1 if time.perf_counter() > self.deadline else 0]
 
 
 @dataclass(frozen=True)
@@ -298,7 +276,7 @@ class _NLP:
         self.n_eq = eq.shape[0]
         jac_g, hess_lag = _derivatives(sym, X, P, f, g, Th, W, N)
         nlp = {"x": X, "p": P, "f": f, "g": g}
-        self.deadline = _Deadline(X.shape[0], g.shape[0], P.shape[0])
+        self.deadline = Deadline(X.shape[0], g.shape[0], P.shape[0])
         options = {
             **IPOPT_OPTIONS,
             "jac_g": jac_g,
@@ -323,7 +301,7 @@ class _NLP:
             bounds: ((lower, upper) of a knot [θ; w; a] (3n,), (lower, upper) of θ_0 (n,)).
             jerk_limit: j_max (n,) [rad/s³].
             deadline: :func:`time.perf_counter` value [s] after which IPOPT stops
-                (status :data:`_STOPPED`).
+                (status :data:`~reactionless_pin.ipopt.STOPPED`).
 
         Returns:
             Knots (N+1, 3n), IPOPT status, iterations, and the largest violation
@@ -347,25 +325,6 @@ class _NLP:
         violation = max(np.abs(g[: self.n_eq]).max(), (np.abs(g[self.n_eq :]) - jump).max())
         knots = _unpack(np.asarray(sol["x"]).ravel(), end, n)
         return knots, stats["return_status"], int(stats["iter_count"]), float(violation)
-
-
-def _block_diagonal(blocks: ca.MX, block: ca.Sparsity, shape, row0, col0, row_step, col_step):
-    """Sparse MX of ``shape`` holding the mapped blocks (horizontally concatenated) at
-    rows ``row0 + k row_step`` and columns ``col0 + k col_step``, k = 0, 1, ...
-
-    Column-major order of such a matrix is the order of the blocks' nonzeros
-    (each column belongs to one block), so the nonzeros are taken over as they are.
-    """
-    count = blocks.shape[1] // block.size2()
-    rows, cols = block.get_triplet()
-    k = np.repeat(np.arange(count), len(rows))
-    pattern = ca.Sparsity.triplet(
-        shape[0],
-        shape[1],
-        (np.tile(rows, count) + row0 + k * row_step).tolist(),
-        (np.tile(cols, count) + col0 + k * col_step).tolist(),
-    )
-    return ca.MX(pattern, ca.vec(blocks.nz[:]))
 
 
 def _derivatives(sym: SymbolicRobot, X, P, f, g, Th, W, N: int):
@@ -399,10 +358,10 @@ def _derivatives(sym: SymbolicRobot, X, P, f, g, Th, W, N: int):
     # linear rows: the Jacobian of g with R w frozen (its rows zero), a constant
     linear_g = ca.vertcat(g[:first], ca.MX.zeros(m * (N - 1)), g[first + m * (N - 1) :])
     linear = ca.Function("linear", [X, P], [ca.jacobian(linear_g, X)])(np.zeros(nx), 0)
-    jac = ca.DM(linear) + _block_diagonal(
+    jac = ca.DM(linear) + block_diagonal(
         jac_values, jac_block.sparsity(), (g.shape[0], nx), first, n, m, 3 * n
     )
-    hess = lam_f * ca.triu(ca.hessian(f, X)[0]) + _block_diagonal(
+    hess = lam_f * ca.triu(ca.hessian(f, X)[0]) + block_diagonal(
         hess_values, hess_block.sparsity(), (nx, nx), n, n, 3 * n, 3 * n
     )
     return (
@@ -626,8 +585,7 @@ def initial_motion(
 
 def _usage(knots: np.ndarray, limits: Limits, H: float) -> float:
     """Largest fraction of a rate limit that knots (N+1, 3n) use."""
-    n = limits.jerk.size
-    w, a = knots[:, n : 2 * n], knots[:, 2 * n :]
+    _, w, a = split(knots, limits.jerk.size)
     return float(
         max(
             np.max(np.abs(w) / limits.velocity),
@@ -665,13 +623,8 @@ def _bounds(limits: Limits, H: float, coarse: bool, target: np.ndarray, radius: 
 def _refine_grid(packed: np.ndarray, M: int, h: float, n: int) -> np.ndarray:
     """Knots (M N + 1, 3n) of spacing h from knots (N+1, 3n) of spacing M h, constant jerk
     on each coarse segment (:func:`~reactionless_pin.knots.subdivide`)."""
-    theta, w, a = _split(packed, n)
+    theta, w, a = split(packed, n)
     return np.hstack(subdivide(theta, w, a, M, h))
-
-
-def _split(packed: np.ndarray, n: int):
-    """θ, w, a (views) of knots packed as rows [θ; w; a] (N+1, 3n)."""
-    return packed[:, :n], packed[:, n : 2 * n], packed[:, 2 * n :]
 
 
 def _check_state(robot: SpaceRobot, limits: Limits, state: KnotState, what: str) -> None:
@@ -684,10 +637,7 @@ def _check_state(robot: SpaceRobot, limits: Limits, state: KnotState, what: str)
     )
     if over > 1e-12:
         raise SteeringFailed(over, f"{what} outside the limits by {over:.3g}")
-    R = robot.reaction_matrix(state.theta)
-    rel = np.max(np.abs(R @ state.w)) / (
-        np.linalg.norm(R, 2) * max(np.linalg.norm(state.w), 1e-300)
-    )
+    rel = robot.reactionless_residual(state.theta[None], state.w[None])
     if rel > 1e-8:
         raise SteeringFailed(rel, f"{what} velocity is not reactionless (|R w| rel. {rel:.3g})")
 
@@ -814,8 +764,8 @@ class _Steering:
         )
         # any nearly feasible iterate is worth refining: the checks decide, not
         # IPOPT's optimality test (the objective only regularises)
-        if status not in _SUCCESS and not violation <= REFINABLE:
-            theta, w, a = _split(packed, self.robot.n)
+        if not worth_refining(status, violation):
+            theta, w, a = split(packed, self.robot.n)
             raise SteeringFailed(_rollout(theta, w, a, self.H, self.target, self.radius), status)
         try:
             return self._finish(
@@ -833,7 +783,7 @@ class _Steering:
         bounds = _bounds(self.limits, h, False, self.target, self.radius)
         guess = np.hstack([refined.theta, refined.w, refined.a])
         packed, status, more, violation = self._ipopt(N, h, guess, bounds, "on the h grid ")
-        if status in _SUCCESS or violation <= REFINABLE:
+        if worth_refining(status, violation):
             return self._finish(packed, status, iterations + more)
         raise exceeded
 
@@ -841,7 +791,7 @@ class _Steering:
         """IPOPT on N segments of ``spacing`` [s] (:meth:`_NLP.solve`); raises at the deadline."""
         nlp = self.solvers.nlp(N, spacing)
         out = nlp.solve(guess, self.end_knot, bounds, self.limits.jerk, self.deadline)
-        if out[1] == _STOPPED:
+        if out[1] == STOPPED:
             raise _OutOfTime(f"IPOPT stopped {where}after {out[2]} iterations")
         return out
 
@@ -854,7 +804,7 @@ class _Steering:
             )
         except RuntimeError as exc:  # SuperLU: singular J Jᵀ (constraints not independent)
             raise SteeringFailed(np.inf, f"{status}, refinement failed: {exc}") from exc
-        theta, w, a = _split(packed, n)
+        theta, w, a = split(packed, n)
         for k in range(1, len(theta) - 1):
             w[k] = self.robot.project(theta[k], w[k])
         elapsed = time.perf_counter() - self.t0 - (self.solvers.build_time - self.built0)
@@ -878,11 +828,6 @@ def _rollout(theta, w, a, h, target, radius) -> float:
 def _verify(robot, theta, w, a, h, target, radius, status, iterations, elapsed) -> SteerResult:
     """The result with its residuals, computed with Pinocchio and numpy only."""
     e_theta, e_w = defects(theta, w, a, h)
-    wmax = max(np.max(np.linalg.norm(w, axis=1)), 1e-300)
-    rel = 0.0
-    for th_k, w_k in zip(theta, w, strict=True):
-        R = robot.reaction_matrix(th_k)
-        rel = max(rel, np.max(np.abs(R @ w_k)) / (np.linalg.norm(R, 2) * wmax))
     return SteerResult(
         theta=theta,
         w=w,
@@ -890,7 +835,7 @@ def _verify(robot, theta, w, a, h, target, radius, status, iterations, elapsed) 
         h=h,
         residual=_rollout(theta, w, a, h, target, radius),
         model_residual=float(max(h * np.max(np.abs(e_theta)), np.max(np.abs(e_w)))),
-        reactionless_residual=float(rel),
+        reactionless_residual=robot.reactionless_residual(theta, w),
         status=status,
         iterations=iterations,
         solve_time=elapsed,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from reactionless_pin.knots import Step, advance, cubic, defects, subdivide
+from reactionless_pin.knots import Step, advance, cubic, defects, split, subdivide
 
 H = 0.01
 #: Round-off of a few operations on values of order 1 [rad, rad/s]: 1e-14 leaves room
@@ -141,3 +141,12 @@ def test_sample_is_the_cubic_between_knots():
     expected = cubic(theta[1], w[1], a[1], jerk, 0.3)
     for got, want in zip(inside, expected, strict=True):
         np.testing.assert_allclose(got[0], want, rtol=1e-14)
+
+
+def test_split_cuts_packed_knots_into_views():
+    packed = np.arange(30.0).reshape(3, 10)[:, :9]  # (3, 3n) with n = 3, not contiguous
+    theta, w, a = split(packed, 3)
+    assert theta.tolist() == packed[:, :3].tolist() and a.tolist() == packed[:, 6:].tolist()
+    assert w.tolist() == [[3.0, 4.0, 5.0], [13.0, 14.0, 15.0], [23.0, 24.0, 25.0]]
+    w[1] = -1.0  # a view: the packed knots change with it
+    assert packed[1, 3:6].tolist() == [-1.0, -1.0, -1.0]

@@ -118,6 +118,22 @@ def test_projector_is_idempotent_symmetric_and_annihilates_r(spatial_robot, plan
             np.testing.assert_allclose(robot.project(theta, raw), P @ raw, atol=1e-12)
 
 
+def test_reactionless_residual_is_the_worst_knot_relative_to_the_fastest(spatial_robot):
+    """Projected knots give round-off; one knot with a reaction gives its |R w|_∞ over
+    ‖R‖₂ and the largest speed of the motion, whatever the velocities' scale."""
+    robot = spatial_robot
+    states = list(random_states(robot, 4, seed=5))
+    theta = np.array([th for th, _ in states])
+    w = np.array([robot.project(th, raw) for th, raw in states])
+    assert robot.reactionless_residual(theta, w) <= 1e-14  # round-off of the projection
+    assert robot.reactionless_residual(theta, 0 * w) == 0.0  # at rest
+    R = robot.reaction_matrix(theta[2])
+    w[2] = R[0] / np.linalg.norm(R[0])  # a unit velocity that turns the base
+    expected = np.abs(R @ w[2]).max() / (np.linalg.norm(R, 2) * np.linalg.norm(w, axis=1).max())
+    assert robot.reactionless_residual(theta, w) == pytest.approx(expected, rel=1e-12)
+    assert robot.reactionless_residual(theta, 7 * w) == pytest.approx(expected, rel=1e-12)
+
+
 def test_projector_is_continuous(spatial_robot):
     """No basis flips: the projector changes by O(step) along a path."""
     theta = np.array([0.3, 0.4, -0.5, -0.2, 0.6, 0.3])

@@ -285,11 +285,11 @@ def test_deadline_stops_ipopt_at_its_next_iteration(planar, monkeypatch):
     """The deadline passes during the solve (after IPOPT's third iteration here, made
     deterministic by moving the deadline from the callback): IPOPT stops at once and
     no further horizon is tried."""
-    import reactionless_pin.steer as steer_module
+    from reactionless_pin.ipopt import Deadline
 
     robot, limits, solvers = planar
     calls = []
-    original = steer_module._Deadline.eval
+    original = Deadline.eval
 
     def clock(self, arg):
         calls.append(1)
@@ -297,7 +297,7 @@ def test_deadline_stops_ipopt_at_its_next_iteration(planar, monkeypatch):
             self.deadline = -np.inf
         return original(self, arg)
 
-    monkeypatch.setattr(steer_module._Deadline, "eval", clock)
+    monkeypatch.setattr(Deadline, "eval", clock)
     R = robot.reaction_matrix(START)[0]
     state = at_rest(START + 0.15 * R / np.linalg.norm(R))  # needs a loop: many iterations
     with pytest.raises(SteeringFailed, match=r"IPOPT stopped after [23] iterations"):
