@@ -46,7 +46,7 @@ def scenarios(paths: list[str], only: list[str]) -> list[Path]:
 
 def parse_settings(pairs: list[str]) -> dict:
     """``key=value`` pairs as PlannerSettings keyword arguments, typed like the defaults."""
-    from reactionless_pin.planner import PlannerSettings
+    from reactionless_pin.settings import PlannerSettings
 
     fields = {f.name: f for f in dataclasses.fields(PlannerSettings)}
     out = {}
@@ -63,8 +63,9 @@ def run_one(path: Path, overrides: dict) -> dict:
     """Plan one scenario with the given settings; a flat row of results."""
     from reactionless_pin.errors import ReactionlessError
     from reactionless_pin.pipeline import prepare
-    from reactionless_pin.planner import PlannerSettings, plan
+    from reactionless_pin.planner import plan
     from reactionless_pin.scenario import load_scenario
+    from reactionless_pin.settings import PlannerSettings
     from reactionless_pin.verdict import Tolerances
 
     row = {"problem": path.parent.name, "ok": False, "time": None, "reason": ""}
@@ -188,7 +189,7 @@ def report(rows: list[dict], budget: float) -> str:
 
 def _budget(overrides: dict) -> float:
     """The planning time budget [s] of the run's settings."""
-    from reactionless_pin.planner import PlannerSettings
+    from reactionless_pin.settings import PlannerSettings
 
     return PlannerSettings(**overrides).time_limit
 

@@ -12,13 +12,13 @@ subpackages: ``notes/layout.md``.
 =============  ===============================================================
 layer          modules
 =============  ===============================================================
-foundation     errors, files, boxqp, ipopt, knots, limits, obstacles
+foundation     errors, files, boxqp, ipopt, knots, limits, obstacles, settings
 model          robot, robot_data, symbolic, compose, collision, freefloating
+scenario       scenario
 record         record, verdict, trajectory, exchange
 planning       capture, extend, steer, collocation, refine, optimize, planner
 timing         timescale, topp, retime
 simulation     dynamics, simulate
-scenario       scenario
 orchestration  pipeline, problems, batch, template
 views          viz
 entry          cli
@@ -50,9 +50,10 @@ except PackageNotFoundError:  # running from a source tree that is not installed
 from .capture import CaptureState, solve_capture
 from .errors import ReactionlessError
 from .limits import Limits
-from .planner import PlannerSettings, PlanResult, plan
+from .planner import PlanResult, plan
 from .record import PlanRecord
 from .robot import SpaceRobot
+from .settings import PlannerSettings
 from .trajectory import CheckReport, Trajectory
 
 #: Exports imported on first use, by the module that defines them.

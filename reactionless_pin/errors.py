@@ -23,6 +23,30 @@ class SolverError(ReactionlessError):
     """A planner or solver ran but could not deliver (exit code 1)."""
 
 
+def safe_repr(value: object) -> str:
+    """``repr(value)``, or a placeholder for a value too nested or too large to print
+    (Python refuses to print an int of more than 4300 digits)."""
+    try:
+        return repr(value)
+    except (RecursionError, ValueError):
+        return f"<{type(value).__name__} too deep or too large to print>"
+
+
+class SettingError(InputError):
+    """A stage's setting is out of its range.
+
+    Attributes:
+        settings: The settings class, e.g. ``"PlannerSettings"``.
+        name: The setting, e.g. ``"goal_bias"`` (the scenario's ``planner.<name>`` key).
+        value: The value given.
+        allowed: The range it must be in, e.g. ``"in (0, 1]"``.
+    """
+
+    def __init__(self, settings: str, name: str, value: object, allowed: str):
+        self.settings, self.name, self.value, self.allowed = settings, name, value, allowed
+        super().__init__(f"{name} must be {allowed}, got {safe_repr(value)}")
+
+
 class ScenarioError(InputError):
     """A scenario file is malformed or inconsistent.
 

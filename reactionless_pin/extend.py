@@ -54,8 +54,9 @@ from .freefloating import FreeFloatingModel, torque_terms
 from .knots import KnotState, Step
 from .limits import SOLVER_TIGHTENING, Limits
 from .robot import SpaceRobot
+from .settings import ExtendSettings
 
-__all__ = ["Edge", "ExtendSettings", "Extender", "KnotState", "QPStats"]
+__all__ = ["Edge", "Extender", "KnotState", "QPStats"]
 
 #: Most passes of the QP with R re-evaluated at the knot reached. Two or three
 #: reach round-off where R is well conditioned; near a dynamic singularity
@@ -125,25 +126,6 @@ class _NoStep(Exception):
     def __init__(self, reason: str, certified: bool = False, repeats: bool = False):
         super().__init__(reason)
         self.reason, self.certified, self.repeats = reason, certified, repeats
-
-
-@dataclass(frozen=True)
-class ExtendSettings:
-    """Settings of :class:`Extender`.
-
-    Attributes:
-        h: Knot spacing [s].
-        steps: Knots per edge (edge duration ``steps·h``).
-        gain: λ of eq. (8) [1/s].
-        lookahead: Horizon of the tracking cost [s] (0: eq. 7 verbatim).
-        speed_fraction: Fraction of the velocity limit that θ̇_req may ask for.
-    """
-
-    h: float = 0.01
-    steps: int = 10
-    gain: float = 1.0
-    lookahead: float = 0.25
-    speed_fraction: float = 0.9
 
 
 @dataclass

@@ -13,7 +13,7 @@ from .capture import CaptureState, solve_capture
 from .collision import CollisionModel
 from .errors import CheckFailed, LimitsExceeded, UnsafeTrajectory
 from .limits import Limits
-from .planner import PlannerSettings, PlanResult, plan
+from .planner import PlanResult, plan
 from .record import PlanRecord
 from .retime import retime_trajectory
 from .robot import SpaceRobot
@@ -26,6 +26,7 @@ from .scenario import (
     scenario_to_dict,
     validate_against,
 )
+from .settings import PlannerSettings
 from .trajectory import LIMIT_GATES, CheckReport, Trajectory
 from .verdict import Tolerances
 

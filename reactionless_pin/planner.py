@@ -75,11 +75,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .capture import CaptureState
-from .errors import InputError, PlanningFailed, SteeringFailed
-from .extend import COLLISION, INFEASIBLE, Edge, Extender, ExtendSettings, KnotState, QPStats
+from .errors import PlanningFailed, SteeringFailed
+from .extend import COLLISION, INFEASIBLE, Edge, Extender, KnotState, QPStats
 from .limits import Limits
 from .record import PlanRecord
 from .robot import SpaceRobot
+from .settings import PlannerSettings
 from .trajectory import Trajectory
 
 if TYPE_CHECKING:
@@ -134,81 +135,6 @@ ADVICE = {
     "certified empty for R frozen at the knot reached (a linearisation: the exact step is not "
     "proved impossible); relax the jerk or acceleration limits or check the capture velocity",
 }
-
-
-@dataclass(frozen=True)
-class PlannerSettings:
-    """Settings of :func:`plan`.
-
-    Attributes:
-        seed: Seed of the random sampler (same seed → same trajectory, bit for bit).
-        goal_bias: Fraction of extensions that target the start while the descent
-            improves, in (0, 1]; 1 is the paper's setting (no exploration).
-        goal_tolerance: Distance [rad, max-norm] at which a node counts as
-            arrived when ``exact_start`` is False.
-        time_limit: Planning time budget [s], wall clock. It bounds the whole
-            search, steering included: IPOPT stops at its next iteration once it
-            is spent (a plan found before it does not depend on it).
-        max_nodes: Node budget.
-        exact_start: Steer to the start exactly (default) instead of stopping
-            within ``goal_tolerance``.
-        h: Knot spacing [s] (≤ 0.01 so that the knots are the file's samples).
-        edge_steps: Knots per edge.
-        gain: λ of eq. (8) [1/s].
-        lookahead: Horizon of the extend tracking cost [s].
-        connect_radius: Largest connection score [rad] (module docstring) from
-            which steering to the start is attempted.
-        connect_every: Fewest extensions between two steering attempts, unless
-            a goal-directed descent stalls in between.
-        steer_time_limit: Wall time [s] after which the first steering attempt
-            is abandoned (all are bounded by the budget); each attempt that
-            reaches its cap doubles it for the next ones. Like the budget, a
-            cap that is reached makes the plan depend on the machine's speed.
-        sample_margin: Random targets are drawn uniformly from the box spanned by
-            the start and capture configurations, grown by this much [rad] on
-            every side and clipped to the joint limits.
-        optimize: Shorten the search's plan by whole-motion optimization
-            (:func:`~reactionless_pin.optimize.optimize_motion`: shortest duration
-            within every limit, effort and clearance included); False keeps the raw
-            search result (the paper's output).
-        optimize_time_limit: Wall time [s] after which the optimization stops and the
-            best verified motion so far (or the search's plan) is kept. Reaching it
-            makes the plan depend on the machine's speed, like the budget.
-    """
-
-    seed: int = 0
-    goal_bias: float = 0.5
-    goal_tolerance: float = 0.01
-    time_limit: float = 60.0
-    max_nodes: int = 200_000
-    exact_start: bool = True
-    h: float = 0.01
-    edge_steps: int = 10
-    gain: float = 1.0
-    lookahead: float = 0.25
-    connect_radius: float = 10.0
-    connect_every: int = 200
-    steer_time_limit: float = 10.0
-    sample_margin: float = 0.5
-    optimize: bool = True
-    optimize_time_limit: float = 60.0
-
-    def validate(self) -> None:
-        """Raise :class:`InputError` for settings out of range."""
-        if not 0.0 < self.goal_bias <= 1.0:
-            raise InputError(f"goal_bias must be in (0, 1], got {self.goal_bias}")
-        if self.goal_tolerance <= 0.0:
-            raise InputError(f"goal_tolerance must be positive, got {self.goal_tolerance}")
-        if not 0.0 < self.h <= 0.01:
-            raise InputError(f"knot spacing h must be in (0, 0.01] s, got {self.h}")
-        if self.connect_every < 1:
-            raise InputError(f"connect_every must be a positive integer, got {self.connect_every}")
-        if not self.steer_time_limit > 0.0:
-            raise InputError(f"steer_time_limit must be positive [s], got {self.steer_time_limit}")
-        if not self.optimize_time_limit > 0.0:
-            raise InputError(
-                f"optimize_time_limit must be positive [s], got {self.optimize_time_limit}"
-            )
 
 
 @dataclass
@@ -465,12 +391,7 @@ class _Search:
         self.extender = Extender(
             robot,
             limits,
-            settings=ExtendSettings(
-                h=settings.h,
-                steps=settings.edge_steps,
-                gain=settings.gain,
-                lookahead=settings.lookahead,
-            ),
+            settings=settings.for_extend(),
         )
         com = capture.com
         self.capture, self.collision = capture, collision

@@ -384,7 +384,8 @@ class PlanRecord(_Table):
         """
         if self.scenario_table is None:
             return None
-        from .scenario import scenario_from_dict  # it imports the planner, which imports us
+        # Deferred for load time only: scenario loads the collision libraries (fcl, trimesh).
+        from .scenario import scenario_from_dict
 
         return scenario_from_dict(self.scenario_table, path="<trajectory meta>")
 
@@ -398,7 +399,7 @@ class PlanRecord(_Table):
         scenario = self.scenario()
         if scenario is None:
             return None
-        from .scenario import collision_model
+        from .scenario import collision_model  # deferred for load time, as in scenario()
 
         return collision_model(scenario, robot)
 

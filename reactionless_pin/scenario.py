@@ -37,13 +37,15 @@ from .errors import (
     ReactionlessError,
     RobotError,
     ScenarioError,
+    SettingError,
+    safe_repr,
 )
 from .files import load_toml
 from .limits import Limits
 from .obstacles import SHAPES, UNIT_TOLERANCE, ObstacleSpec, shape_names
-from .planner import PlannerSettings
 from .robot import SpaceRobot, resolve_urdf
 from .robot_data import package_dirs
+from .settings import PlannerSettings
 
 #: Keys of the per-joint vectors: a list in the robot's joint order or a table by joint name.
 PER_JOINT_KEYS = (
@@ -112,9 +114,9 @@ class TimingSpec:
 class Scenario:
     """A whole scenario file.
 
-    ``planner`` holds the ``[planner]`` table; the settings a scenario file
-    cannot set (all but seed, goal_bias, goal_tolerance, time_limit and
-    exact_start) keep the defaults of :class:`~reactionless_pin.planner.PlannerSettings`.
+    ``planner`` holds the ``[planner]`` table: every field of
+    :class:`~reactionless_pin.settings.PlannerSettings` is a key of it, and the
+    keys a file leaves out keep their defaults.
     Per-joint vectors are arrays in the robot's joint order, whichever form the
     file used; ``by_name`` lists the keys (of :data:`PER_JOINT_KEYS`) the file
     gave as tables by joint name.
@@ -144,21 +146,14 @@ _KEYS: dict[str, tuple[str, ...]] = {
         "limits": "acceleration jerk velocity effort",
         "obstacles": "shape size position orientation name",
         "collision": "margin ignore_pairs",
-        "planner": "seed goal_bias goal_tolerance time_limit exact_start optimize",
+        "planner": " ".join(f.name for f in fields(PlannerSettings)),
         "timing": "duration",
     }.items()
 }
 
 
-def _repr(value: Any) -> str:
-    try:
-        return repr(value)
-    except (RecursionError, ValueError):  # nested too deep, or an int of > 4300 digits
-        return f"<{type(value).__name__} too deep or too large to print>"
-
-
 def _show(value: Any) -> str:
-    text = _repr(value)
+    text = safe_repr(value)
     return f"{type(value).__name__} {text if len(text) <= 40 else text[:37] + '...'}"
 
 
@@ -193,7 +188,7 @@ class _Reader:
                     difflib.get_close_matches(name, allowed, n=1) if isinstance(name, str) else []
                 )
                 hint = f"did you mean {close[0]!r}? " if close else ""
-                shown = _repr(name)
+                shown = safe_repr(name)
                 leaf = name if isinstance(name, str) else shown
                 self.fail(
                     f"{key}.{leaf}" if key else leaf,
@@ -279,7 +274,7 @@ class _Reader:
         Every joint must be named exactly once (TOML allows no key twice).
         """
         names = self.joint_names(key)
-        unknown = [_repr(name) for name in table if name not in names]
+        unknown = [safe_repr(name) for name in table if name not in names]
         missing = [name for name in names if name not in table]
         if unknown or missing:
             problems = [f"unknown joints {', '.join(unknown)}"] if unknown else []
@@ -391,23 +386,31 @@ def _collision(r: _Reader, data: Any) -> CollisionSpec:
 
 
 def _planner(r: _Reader, data: Any) -> PlannerSettings:
+    """``[planner]``: any field of :class:`PlannerSettings`, ranges checked by its ``validate``."""
     t = r.table(data, "planner", "planner")
-    d = PlannerSettings()
-    seed = t.get("seed", d.seed)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        r.fail("planner.seed", f"must be a non-negative integer, got {_show(seed)}")
-    bias = r.opt(t, "planner.goal_bias", r.number, default=d.goal_bias)
-    if not 0.0 < bias <= 1.0:
-        r.fail("planner.goal_bias", f"must be in (0, 1] (fraction of goal samples), got {bias:g}")
-    return replace(
-        d,
-        seed=seed,
-        goal_bias=bias,
-        goal_tolerance=r.opt(t, "planner.goal_tolerance", r.positive, default=d.goal_tolerance),
-        time_limit=r.opt(t, "planner.time_limit", r.positive, default=d.time_limit),
-        exact_start=r.opt(t, "planner.exact_start", r.boolean, default=d.exact_start),
-        optimize=r.opt(t, "planner.optimize", r.boolean, default=d.optimize),
-    )
+    defaults = PlannerSettings()
+    given = {
+        f.name: _setting(r, t[f.name], f"planner.{f.name}", getattr(defaults, f.name))
+        for f in fields(PlannerSettings)
+        if f.name in t
+    }
+    settings = replace(defaults, **given)
+    try:
+        settings.validate()
+    except SettingError as exc:
+        r.fail(f"planner.{exc.name}", f"must be {exc.allowed}, got {_show(exc.value)}")
+    return settings
+
+
+def _setting(r: _Reader, value: Any, key: str, default: Any) -> Any:
+    """A setting of its default's type: true or false, an integer, or a finite number."""
+    if isinstance(default, bool):
+        return r.boolean(value, key)
+    if isinstance(default, int):
+        if isinstance(value, bool) or not isinstance(value, int):
+            r.fail(key, f"must be an integer, got {_show(value)}")
+        return value
+    return r.number(value, key)
 
 
 def scenario_from_dict(

@@ -19,10 +19,10 @@ import pytest
 
 from reactionless_pin.cli import VERBS, build_parser
 from reactionless_pin.limits import Limits
-from reactionless_pin.planner import PlannerSettings
 from reactionless_pin.record import PlanRecord
 from reactionless_pin.robot import SpaceRobot
 from reactionless_pin.scenario import _KEYS
+from reactionless_pin.settings import PlannerSettings
 from reactionless_pin.trajectory import Trajectory
 from reactionless_pin.verdict import Tolerances
 

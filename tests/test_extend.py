@@ -7,9 +7,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from reactionless_pin.extend import Extender, ExtendSettings, KnotState
+from reactionless_pin.extend import Extender, KnotState
 from reactionless_pin.knots import advance
 from reactionless_pin.limits import Limits
+from reactionless_pin.settings import ExtendSettings
 
 from .conftest import TABLE1_CAPTURE, TABLE1_START
 

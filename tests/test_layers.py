@@ -22,16 +22,6 @@ import reactionless_pin
 PACKAGE = Path(reactionless_pin.__file__).parent
 ROOT = "reactionless_pin"
 
-#: Deferred imports against the direction, each with its reason. Every entry
-#: must still exist and stay inside a function.
-EXCEPTIONS = {
-    ("record", "scenario"): (
-        "PlanRecord.scenario() and collision_model() build the Scenario the record stores "
-        "as a table; scenario imports planner (PlannerSettings), which imports trajectory, "
-        "which imports record"
-    ),
-}
-
 
 @dataclass(frozen=True)
 class Import:
@@ -154,25 +144,10 @@ def test_no_module_imports_a_later_layer(graph):
         a, b = entry_of(imp.importer, table), entry_of(imp.target, table)
         if a is None or b is None or table[b] <= table[a]:
             continue
-        if (a, b) in EXCEPTIONS and imp.deferred:
-            continue
         wrong.append(
             f"{imp.importer}:{imp.line} ({a}, layer {table[a]}) imports {b} (layer {table[b]})"
         )
     assert not wrong, "imports against the layers:\n" + "\n".join(wrong)
-
-
-def test_the_exceptions_still_exist_and_stay_deferred(graph):
-    table = layer_table()
-    for (a, b), why in EXCEPTIONS.items():
-        uses = [
-            i
-            for i in graph
-            if not i.annotation
-            and (entry_of(i.importer, table), entry_of(i.target, table)) == (a, b)
-        ]
-        assert uses, f"{a} no longer imports {b}: remove the exception ({why})"
-        assert all(i.deferred for i in uses), f"{a} imports {b} at module level"
 
 
 def test_no_cycle_among_module_level_imports(graph):

@@ -10,7 +10,8 @@ import pytest
 
 from reactionless_pin.capture import solve_capture
 from reactionless_pin.errors import InputError, PlanningFailed
-from reactionless_pin.planner import PlannerSettings, plan
+from reactionless_pin.planner import plan
+from reactionless_pin.settings import PlannerSettings
 
 from .conftest import TABLE1_CAPTURE, TABLE1_EE_VELOCITY, TABLE1_START
 
@@ -176,7 +177,7 @@ def test_steering_is_bounded_by_the_planning_budget(
     [
         (PlannerSettings(goal_tolerance=0.0), "goal_tolerance"),
         (PlannerSettings(goal_bias=0.0), "goal_bias"),
-        (PlannerSettings(h=0.02), "knot spacing"),
+        (PlannerSettings(h=0.02), r"h must be in \(0, 0.01\] s"),
     ],
 )
 def test_bad_settings(planar_robot, planar_limits, capture, settings, match):

@@ -17,7 +17,6 @@ from reactionless_pin.errors import (
     ScenarioError,
 )
 from reactionless_pin.pipeline import plan_scenario
-from reactionless_pin.planner import PlannerSettings
 from reactionless_pin.robot import BUILTIN_ROBOTS, SpaceRobot, builtin_robots
 from reactionless_pin.scenario import (
     BUILTIN_SCENARIOS,
@@ -31,6 +30,7 @@ from reactionless_pin.scenario import (
     scenario_to_dict,
     validate_against,
 )
+from reactionless_pin.settings import PlannerSettings
 
 TABLE1_START = [2.3562, -1.5708, -1.5708, -2.3562, 1.5708, 1.5708]
 TABLE1_FINAL = [0.7854, -0.7854, 0.5236, -0.7854, 1.0472, 0.5236]
@@ -285,6 +285,11 @@ def test_typo_suggests_the_key(tmp_path):
         ("seed = 0", "seed = -1", "planner.seed"),
         ("seed = 0", "seed = 1.5", "planner.seed"),
         ("seed = 0", "seed = true", "planner.seed"),
+        ("goal_bias = 1.0", "edge_steps = 0", "planner.edge_steps"),
+        ("goal_bias = 1.0", "max_nodes = 1.5", "planner.max_nodes"),
+        ("goal_bias = 1.0", "h = 0.02", "planner.h"),
+        ("goal_bias = 1.0", "lookahead = -0.1", "planner.lookahead"),
+        ("goal_bias = 1.0", "optimize_time_limit = 0", "planner.optimize_time_limit"),
         # obstacles
         ('shape = "box"', 'shape = "cone"', "obstacles[0].shape"),
         ("size = [0.4, 0.4, 0.4]", "size = [0.4, 0.4]", "obstacles[0].size"),
@@ -610,3 +615,13 @@ def test_a_start_in_collision_hints_at_the_order_of_its_list(tmp_path):
         messages.append(str(info.value))
     assert "; start.joints is a list, and lists follow the robot's joint order" in messages[0]
     assert "joint order" not in messages[1]
+
+
+def test_every_planner_setting_is_a_key(tmp_path):
+    # Every field of PlannerSettings is read from [planner] with its type and range,
+    # and is recorded back by scenario_to_dict (so a plan record reproduces it).
+    text = edited("goal_bias = 1.0", "goal_bias = 1.0\nedge_steps = 7\nlookahead = 0\nh = 0.005")
+    sc = load_scenario(write(tmp_path, text))
+    assert (sc.planner.edge_steps, sc.planner.lookahead, sc.planner.h) == (7, 0.0, 0.005)
+    assert sc.planner.for_extend().steps == 7
+    assert scenario_from_dict(scenario_to_dict(sc)).planner == sc.planner

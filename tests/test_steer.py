@@ -14,10 +14,11 @@ import pinocchio as pin
 import pytest
 
 from reactionless_pin.errors import InputError, SteeringFailed
-from reactionless_pin.extend import Extender, ExtendSettings
+from reactionless_pin.extend import Extender
 from reactionless_pin.knots import advance, defects
 from reactionless_pin.limits import Limits
 from reactionless_pin.robot import SpaceRobot
+from reactionless_pin.settings import ExtendSettings
 from reactionless_pin.steer import (
     _NLP,
     HORIZONS,
