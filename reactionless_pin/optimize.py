@@ -35,6 +35,7 @@ from .knots import KnotState, defects, sample, split
 from .limits import Limits, urdf_effort
 from .refine import FineRefiner, fine_grid
 from .robot import SpaceRobot
+from .settings import OptimizeSettings
 from .steer import CollisionCheck, SteeringSolvers, initial_motion
 from .symbolic import SymbolicRobot
 from .verdict import Tolerances, interval_rates
@@ -91,59 +92,6 @@ class OptimizationFailed(SolverError):
         self.reason = reason
         self.duration = float(duration)
         super().__init__(f"whole-motion optimization failed: {reason}")
-
-
-@dataclass(frozen=True)
-class OptimizeSettings:
-    """Settings of :func:`optimize_motion`.
-
-    Attributes:
-        spacing: Target coarse knot spacing [s] (N = T/spacing, within
-            ``[min_segments, max_segments]``).
-        min_segments: Fewest collocation segments.
-        max_segments: Most collocation segments.
-        margin: Relative tightening of the rate and torque limits on the coarse grid:
-            room for the refinement's correction.
-        smoothness: Weight of the time-averaged squared jerk (relative to the jerk
-            limit) in the objective, relative to the duration.
-        rounds: Most linearise-and-solve rounds.
-        trust_radius: Largest change of a knot position per round [rad] after the first.
-        clearance_band: Pairs closer than the margin plus this [m] at the reference get
-            linearised clearance rows; every miss with rows doubles it.
-        clearance_safety: Extra clearance [m] the linearised rows ask for, against the
-            error of the linearisation; every miss with rows adds its deficit.
-        rows_per_segment: Clearance rows per coarse segment.
-        settle: The rounds stop at a verified motion whose duration changed by less than
-            this fraction from the round before (or that stayed inside its trust
-            region, :data:`INSIDE_TRUST`).
-        jerk_margin: Relative tightening of the jerk limit on the coarse grid: the
-            refinement's correction of the jerk does not shrink with the coarse spacing.
-    """
-
-    spacing: float = 0.08
-    min_segments: int = 20
-    max_segments: int = 40
-    margin: float = 0.03
-    smoothness: float = 1e-3
-    rounds: int = 12
-    trust_radius: float = 0.5
-    clearance_band: float = 0.05
-    clearance_safety: float = 0.002
-    rows_per_segment: int = 4
-    settle: float = 0.01
-    jerk_margin: float = 0.1
-
-    def validate(self) -> None:
-        """Raise :class:`InputError` for settings out of range."""
-        if not 0.0 < self.spacing <= 1.0:
-            raise InputError(f"optimize spacing must be in (0, 1] s, got {self.spacing}")
-        if not 2 <= self.min_segments <= self.max_segments:
-            raise InputError(
-                f"optimize segments need 2 <= min <= max, got {self.min_segments}, "
-                f"{self.max_segments}"
-            )
-        if not 0.0 <= self.margin < 0.5:
-            raise InputError(f"optimize margin must be in [0, 0.5), got {self.margin}")
 
 
 @dataclass(frozen=True)
@@ -334,6 +282,7 @@ def optimize_motion(
     Raises:
         OptimizationFailed: No round gave a motion that passes every check, or the
             deadline passed first.
+        SettingError: A setting is out of its range.
     """
     settings.validate()
     solvers = solvers or MotionSolvers(robot)

@@ -593,11 +593,7 @@ class _Search:
                 self.limits,
                 self.tree.states[node],
                 self.start,
-                settings=steer.SteerSettings(
-                    h=self.settings.h,
-                    target_radius=radius,
-                    stop_at_collision=self.repairable and radius == 0.0,
-                ),
+                settings=self.settings.for_steer(radius, self.repairable and radius == 0.0),
                 collision=self.valid,
                 deadline=deadline,
                 solvers=self.solvers,
@@ -639,6 +635,7 @@ class _Search:
                 initial=(guess.t, guess.q, guess.qd, guess.qdd),
                 effort=self.limits.effort,
                 collision=self.collision,
+                settings=self.settings.optimizer,
                 solvers=self.motion_solvers,
                 deadline=deadline,
             )
@@ -783,6 +780,7 @@ def _optimized(search: _Search, plan: Trajectory, capture: CaptureState, collisi
             initial=(plan.t, plan.q, plan.qd, plan.qdd),
             effort=limits.effort,
             collision=collision,
+            settings=settings.optimizer,
             solvers=search.motion_solvers or optimize.MotionSolvers(robot, search.solvers.symbolic),
             deadline=t0 + settings.optimize_time_limit,
             feasible=effort <= 1.0,

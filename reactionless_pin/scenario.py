@@ -45,7 +45,7 @@ from .limits import Limits
 from .obstacles import SHAPES, UNIT_TOLERANCE, ObstacleSpec, shape_names
 from .robot import SpaceRobot, resolve_urdf
 from .robot_data import package_dirs
-from .settings import PlannerSettings
+from .settings import OptimizeSettings, PlannerSettings
 
 #: Keys of the per-joint vectors: a list in the robot's joint order or a table by joint name.
 PER_JOINT_KEYS = (
@@ -115,8 +115,10 @@ class Scenario:
     """A whole scenario file.
 
     ``planner`` holds the ``[planner]`` table: every field of
-    :class:`~reactionless_pin.settings.PlannerSettings` is a key of it, and the
-    keys a file leaves out keep their defaults.
+    :class:`~reactionless_pin.settings.PlannerSettings` is a key of it (its
+    ``optimizer`` the ``[planner.optimizer]`` table, every field of
+    :class:`~reactionless_pin.settings.OptimizeSettings` a key), and the keys a file
+    leaves out keep their defaults.
     Per-joint vectors are arrays in the robot's joint order, whichever form the
     file used; ``by_name`` lists the keys (of :data:`PER_JOINT_KEYS`) the file
     gave as tables by joint name.
@@ -147,6 +149,7 @@ _KEYS: dict[str, tuple[str, ...]] = {
         "obstacles": "shape size position orientation name",
         "collision": "margin ignore_pairs",
         "planner": " ".join(f.name for f in fields(PlannerSettings)),
+        "planner.optimizer": " ".join(f.name for f in fields(OptimizeSettings)),
         "timing": "duration",
     }.items()
 }
@@ -386,20 +389,30 @@ def _collision(r: _Reader, data: Any) -> CollisionSpec:
 
 
 def _planner(r: _Reader, data: Any) -> PlannerSettings:
-    """``[planner]``: any field of :class:`PlannerSettings`, ranges checked by its ``validate``."""
+    """``[planner]`` and ``[planner.optimizer]``: any field of :class:`PlannerSettings`
+    and of its :class:`OptimizeSettings`, ranges checked by ``validate``."""
     t = r.table(data, "planner", "planner")
-    defaults = PlannerSettings()
-    given = {
-        f.name: _setting(r, t[f.name], f"planner.{f.name}", getattr(defaults, f.name))
-        for f in fields(PlannerSettings)
-        if f.name in t
-    }
-    settings = replace(defaults, **given)
+    given = _given(r, t, "planner", PlannerSettings())
+    if "optimizer" in t:
+        table = r.table(t["optimizer"], "planner.optimizer", "planner.optimizer")
+        optimizer = _given(r, table, "planner.optimizer", OptimizeSettings())
+        given["optimizer"] = replace(OptimizeSettings(), **optimizer)
+    settings = replace(PlannerSettings(), **given)
     try:
         settings.validate()
     except SettingError as exc:
         r.fail(f"planner.{exc.name}", f"must be {exc.allowed}, got {_show(exc.value)}")
     return settings
+
+
+def _given(r: _Reader, table: dict, key: str, defaults: Any) -> dict[str, Any]:
+    """{field: value} of the fields of the settings dataclass ``defaults`` that ``table``
+    gives, each read by its default's type; nested settings tables are the caller's."""
+    return {
+        f.name: _setting(r, table[f.name], f"{key}.{f.name}", getattr(defaults, f.name))
+        for f in fields(defaults)
+        if f.name in table and not is_dataclass(getattr(defaults, f.name))
+    }
 
 
 def _setting(r: _Reader, value: Any, key: str, default: Any) -> Any:

@@ -2,9 +2,12 @@
 
 Each stage takes its settings as a frozen dataclass: :class:`PlannerSettings` for
 :func:`~reactionless_pin.planner.plan` (the scenario's ``[planner]`` table: every
-field is a key of it) and :class:`ExtendSettings` for the extend step. A stage's
-settings are derived from the planner's by a method of :class:`PlannerSettings`
-(``for_extend``), never copied field by field at the call site. Ranges are checked
+field is a key of it), :class:`ExtendSettings` for the extend step,
+:class:`SteerSettings` for steering and :class:`OptimizeSettings` for the
+whole-motion optimization (``[planner.optimizer]``, held by the planner's
+``optimizer`` field). A stage's settings are derived from the planner's by a method
+of :class:`PlannerSettings` (``for_extend``, ``for_steer``), never copied field by
+field at the call site. Ranges are checked
 once, by ``validate`` (the scenario reader reports its errors under the key).
 
 Adding a planner setting: a field with its default and docstring line here, its
@@ -14,7 +17,7 @@ range in ``validate``; the scenario reads, records and documents it from the fie
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from .errors import SettingError
 
@@ -42,6 +45,111 @@ class ExtendSettings:
     gain: float = 1.0
     lookahead: float = 0.25
     speed_fraction: float = 0.9
+
+
+@dataclass(frozen=True)
+class SteerSettings:
+    """Settings of :func:`~reactionless_pin.steer.steer`.
+
+    Attributes:
+        h: Knot spacing [s] of the result.
+        horizon: Number of h-segments N (rounded up to a multiple of the coarse
+            factor); None chooses it from :data:`~reactionless_pin.steer.HORIZONS`
+            and tries ``attempts`` rungs (notes/steering.md).
+        tol: Largest accepted ``residual`` [rad] and ``model_residual``.
+        target_radius: Accept rest anywhere within this max-norm distance [rad]
+            of the target (the paper's tolerance); 0 reaches it exactly.
+        reverse_time: Whether the state's velocity is a reverse-time velocity
+            (the planner's tree: w = dθ/ds, s = -t).
+        coarse: Solve on a grid of spacing ≈ :data:`~reactionless_pin.steer.COARSE_SPACING`
+            first, then refine on the h grid; False runs IPOPT on the h grid directly.
+        attempts: Horizons tried when ``horizon`` is None.
+        stop_at_collision: Raise :class:`~reactionless_pin.steer.SteeringCollided` at
+            the first horizon whose motion collides instead of trying the longer ones,
+            for a caller that repairs the motion with clearance constraints (the
+            planner): a longer horizon of the same guess sweeps the same loop and
+            mostly collides too (notes/steering.md).
+    """
+
+    h: float = 0.01
+    horizon: int | None = None
+    tol: float = 1e-9
+    target_radius: float = 0.0
+    reverse_time: bool = True
+    coarse: bool = True
+    attempts: int = 3
+    stop_at_collision: bool = False
+
+    def validate(self) -> None:
+        """Check every setting's range.
+
+        Raises:
+            SettingError: A setting is out of its range.
+        """
+        _check(self, "h", self.h > 0.0, "positive [s]")
+        _check(self, "horizon", self.horizon is None or self.horizon >= 1, "None or ≥ 1")
+        _check(self, "tol", self.tol > 0.0, "positive")
+        _check(self, "target_radius", self.target_radius >= 0.0, "non-negative [rad]")
+        _check(self, "attempts", self.attempts >= 1, "a positive integer")
+
+
+@dataclass(frozen=True)
+class OptimizeSettings:
+    """Settings of :func:`~reactionless_pin.optimize.optimize_motion` (the scenario's
+    ``[planner.optimizer]`` table: every field is a key of it).
+
+    Attributes:
+        spacing: Target coarse knot spacing [s] (N = T/spacing, within
+            ``[min_segments, max_segments]``).
+        min_segments: Fewest collocation segments.
+        max_segments: Most collocation segments.
+        margin: Relative tightening of the rate and torque limits on the coarse grid:
+            room for the refinement's correction.
+        smoothness: Weight of the time-averaged squared jerk (relative to the jerk
+            limit) in the objective, relative to the duration.
+        rounds: Most linearise-and-solve rounds.
+        trust_radius: Largest change of a knot position per round [rad] after the first.
+        clearance_band: Pairs closer than the margin plus this [m] at the reference get
+            linearised clearance rows; every miss with rows doubles it.
+        clearance_safety: Extra clearance [m] the linearised rows ask for, against the
+            error of the linearisation; every miss with rows adds its deficit.
+        rows_per_segment: Clearance rows per coarse segment.
+        settle: The rounds stop at a verified motion whose duration changed by less than
+            this fraction from the round before (or that stayed inside its trust
+            region, :data:`~reactionless_pin.optimize.INSIDE_TRUST`).
+        jerk_margin: Relative tightening of the jerk limit on the coarse grid: the
+            refinement's correction of the jerk does not shrink with the coarse spacing.
+    """
+
+    spacing: float = 0.08
+    min_segments: int = 20
+    max_segments: int = 40
+    margin: float = 0.03
+    smoothness: float = 1e-3
+    rounds: int = 12
+    trust_radius: float = 0.5
+    clearance_band: float = 0.05
+    clearance_safety: float = 0.002
+    rows_per_segment: int = 4
+    settle: float = 0.01
+    jerk_margin: float = 0.1
+
+    def validate(self) -> None:
+        """Check every setting's range.
+
+        Raises:
+            SettingError: A setting is out of its range.
+        """
+        _check(self, "spacing", 0.0 < self.spacing <= 1.0, "in (0, 1] s")
+        _check(self, "min_segments", self.min_segments >= 2, "an integer ≥ 2")
+        _check(self, "max_segments", self.max_segments >= self.min_segments, "≥ min_segments")
+        _check(self, "margin", 0.0 <= self.margin < 0.5, "in [0, 0.5)")
+        _check(self, "jerk_margin", 0.0 <= self.jerk_margin < 1.0, "in [0, 1)")
+        _check(self, "rounds", self.rounds >= 1, "a positive integer")
+        _check(self, "trust_radius", self.trust_radius > 0.0, "positive [rad]")
+        _check(self, "rows_per_segment", self.rows_per_segment >= 1, "a positive integer")
+        for name in ("smoothness", "clearance_band", "clearance_safety", "settle"):
+            _check(self, name, getattr(self, name) >= 0.0, "non-negative")
 
 
 @dataclass(frozen=True)
@@ -82,6 +190,9 @@ class PlannerSettings:
         optimize_time_limit: Wall time [s] after which the optimization stops and the
             best verified motion so far (or the search's plan) is kept. Reaching it
             makes the plan depend on the machine's speed, like the budget.
+        optimizer: Settings of the whole-motion optimization, of the shortening and
+            of the repair of a colliding connection alike (the ``[planner.optimizer]``
+            table).
     """
 
     seed: int = 0
@@ -100,6 +211,7 @@ class PlannerSettings:
     sample_margin: float = 0.5
     optimize: bool = True
     optimize_time_limit: float = 60.0
+    optimizer: OptimizeSettings = field(default_factory=OptimizeSettings)
 
     def validate(self) -> None:
         """Check every setting's range (the one place it is checked).
@@ -119,9 +231,22 @@ class PlannerSettings:
         _check(self, "connect_radius", self.connect_radius > 0.0, "positive [rad]")
         _check(self, "connect_every", self.connect_every >= 1, "a positive integer")
         _check(self, "sample_margin", self.sample_margin >= 0.0, "non-negative [rad]")
+        try:
+            self.optimizer.validate()
+        except SettingError as exc:
+            raise SettingError(
+                type(self).__name__, f"optimizer.{exc.name}", exc.value, exc.allowed
+            ) from None
 
     def for_extend(self) -> ExtendSettings:
         """The extend step's settings: this knot spacing, edge length and control law."""
         return ExtendSettings(
             h=self.h, steps=self.edge_steps, gain=self.gain, lookahead=self.lookahead
+        )
+
+    def for_steer(self, target_radius: float, stop_at_collision: bool) -> SteerSettings:
+        """The steering's settings: this knot spacing, the given target radius [rad] and
+        whether to stop at the first colliding horizon (for a repairing caller)."""
+        return SteerSettings(
+            h=self.h, target_radius=target_radius, stop_at_collision=stop_at_collision
         )

@@ -46,13 +46,13 @@ from .ipopt import STOPPED, Deadline, block_diagonal, nlpsol, worth_refining
 from .knots import KnotState, advance, defects, split, subdivide
 from .limits import Limits
 from .robot import SpaceRobot
+from .settings import SteerSettings
 from .symbolic import SymbolicRobot
 
 __all__ = [
     "CollisionCheck",
     "KnotState",
     "SteerResult",
-    "SteerSettings",
     "SteeringCollided",
     "SteeringSolvers",
     "steer",
@@ -145,40 +145,6 @@ class _OutOfTime(SteeringFailed):
 
     def __init__(self, when: str):
         super().__init__(np.inf, f"deadline: wall-clock budget exhausted ({when})")
-
-
-@dataclass(frozen=True)
-class SteerSettings:
-    """Settings of :func:`steer`.
-
-    Attributes:
-        h: Knot spacing [s] of the result.
-        horizon: Number of h-segments N (rounded up to a multiple of the coarse
-            factor); None chooses it from :data:`HORIZONS` and tries ``attempts``
-            rungs (notes/steering.md).
-        tol: Largest accepted ``residual`` [rad] and ``model_residual``.
-        target_radius: Accept rest anywhere within this max-norm distance [rad]
-            of the target (the paper's tolerance); 0 reaches it exactly.
-        reverse_time: Whether the state's velocity is a reverse-time velocity
-            (the planner's tree: w = dθ/ds, s = -t).
-        coarse: Solve on a grid of spacing ≈ :data:`COARSE_SPACING` first, then
-            refine on the h grid; False runs IPOPT on the h grid directly.
-        attempts: Horizons tried when ``horizon`` is None.
-        stop_at_collision: Raise :class:`SteeringCollided` at the first horizon whose
-            motion collides instead of trying the longer ones, for a caller that
-            repairs the motion with clearance constraints (the planner): a longer
-            horizon of the same guess sweeps the same loop and mostly collides too
-            (notes/steering.md).
-    """
-
-    h: float = 0.01
-    horizon: int | None = None
-    tol: float = 1e-9
-    target_radius: float = 0.0
-    reverse_time: bool = True
-    coarse: bool = True
-    attempts: int = 3
-    stop_at_collision: bool = False
 
 
 @dataclass(frozen=True)
@@ -684,11 +650,13 @@ def steer(
             attempt's motion collided and no later attempt gave a verified one: it
             carries the colliding motion (of the first, shortest, horizon that collided).
         InputError: ``solvers`` belong to another robot.
+        SettingError: A setting is out of its range.
     """
     if solvers is None:
         solvers = SteeringSolvers(robot)
     elif solvers.robot is not robot:
         raise InputError("steer: the solvers belong to another robot; pass SteeringSolvers(robot)")
+    settings.validate()
     stop = float("inf") if deadline is None else float(deadline)
     target = np.asarray(target, dtype=float)
     return _Steering(robot, limits, state, target, settings, solvers, collision, stop).solve()

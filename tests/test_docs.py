@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import argparse
 import re
-from dataclasses import fields
+from dataclasses import fields, is_dataclass
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +22,7 @@ from reactionless_pin.limits import Limits
 from reactionless_pin.record import PlanRecord
 from reactionless_pin.robot import SpaceRobot
 from reactionless_pin.scenario import _KEYS
-from reactionless_pin.settings import PlannerSettings
+from reactionless_pin.settings import OptimizeSettings, PlannerSettings
 from reactionless_pin.trajectory import Trajectory
 from reactionless_pin.verdict import Tolerances
 
@@ -59,15 +59,25 @@ def test_scenario_page_names_every_key(table):
         assert f"`{key}`" in text or f"`{heading}`" in text, f"docs/scenario.md lacks {key!r}"
 
 
-def test_scenario_page_states_the_planner_defaults():
-    rows = {
-        m.group(1): m.group(0) for m in re.finditer(r"^\| `(\w+)` \|.*$", page("scenario"), re.M)
-    }
-    defaults = PlannerSettings()
-    for key in _KEYS["planner"]:
+def _section_rows(heading: str) -> dict[str, str]:
+    """{key: its table row} of the section ``## `[heading]` `` of docs/scenario.md."""
+    text = page("scenario").split(f"## `[{heading}]`\n", 1)[1].split("\n## ", 1)[0]
+    return {m.group(1): m.group(0) for m in re.finditer(r"^\| `(\w+)` \|.*$", text, re.M)}
+
+
+@pytest.mark.parametrize(
+    ("heading", "defaults"),
+    [("planner", PlannerSettings()), ("planner.optimizer", OptimizeSettings())],
+)
+def test_scenario_page_states_the_planner_defaults(heading, defaults):
+    rows = _section_rows(heading)
+    for key in _KEYS[heading]:
         value = getattr(defaults, key)
+        if is_dataclass(value):  # a nested table: its own section
+            assert f"(#{heading.replace('.', '')}{key})" in rows[key]
+            continue
         text = str(value).lower() if isinstance(value, bool) else f"{value:g}"
-        assert f"| {text} |" in rows[key], f"docs/scenario.md: [planner] {key} default {text}"
+        assert f"| {text} |" in rows[key], f"docs/scenario.md: [{heading}] {key} default {text}"
 
 
 def test_trajectory_page_names_every_meta_key():

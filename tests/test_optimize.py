@@ -18,6 +18,7 @@ from reactionless_pin.optimize import (
     direct_guess,
     optimize_motion,
 )
+from reactionless_pin.settings import OptimizeSettings
 from reactionless_pin.trajectory import Trajectory
 
 from .conftest import TABLE1_CAPTURE, TABLE1_EE_VELOCITY, TABLE1_START
@@ -202,7 +203,7 @@ def _problem_for(robot, limits, capture, solvers, collision=None):
     from reactionless_pin import optimize
 
     no_effort = np.full(robot.n, np.inf)
-    settings = optimize.OptimizeSettings()
+    settings = OptimizeSettings()
     return optimize._Problem.new(
         robot, limits, _ends(capture), no_effort, collision, settings, solvers, None
     )
@@ -220,7 +221,7 @@ def test_a_motion_over_its_rate_limits_but_clear_is_the_next_reference(
 
     capture, solvers, _ = table1
     m = table1_motion
-    candidate = optimize._initial_motion((m.t, m.theta, m.w, m.a), optimize.OptimizeSettings())
+    candidate = optimize._initial_motion((m.t, m.theta, m.w, m.a), OptimizeSettings())
     halved = replace(planar_limits, jerk=planar_limits.jerk / 2)
     problem = _problem_for(planar_robot, halved, capture, solvers)
     with pytest.raises(optimize._Retry, match="jerk") as info:
@@ -249,7 +250,7 @@ def test_torque_rows_are_the_first_order_expansion_of_the_torques(
 
     capture, solvers, _ = table1
     m = table1_motion
-    reference = optimize._initial_motion((m.t, m.theta, m.w, m.a), optimize.OptimizeSettings())
+    reference = optimize._initial_motion((m.t, m.theta, m.w, m.a), OptimizeSettings())
     problem = _problem_for(planar_robot, planar_limits, capture, solvers)
     problem.effort = np.full(planar_robot.n, 50.0)
     problem.loaded = set(range(planar_robot.n))

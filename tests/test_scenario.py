@@ -30,7 +30,7 @@ from reactionless_pin.scenario import (
     scenario_to_dict,
     validate_against,
 )
-from reactionless_pin.settings import PlannerSettings
+from reactionless_pin.settings import OptimizeSettings, PlannerSettings
 
 TABLE1_START = [2.3562, -1.5708, -1.5708, -2.3562, 1.5708, 1.5708]
 TABLE1_FINAL = [0.7854, -0.7854, 0.5236, -0.7854, 1.0472, 0.5236]
@@ -290,6 +290,11 @@ def test_typo_suggests_the_key(tmp_path):
         ("goal_bias = 1.0", "h = 0.02", "planner.h"),
         ("goal_bias = 1.0", "lookahead = -0.1", "planner.lookahead"),
         ("goal_bias = 1.0", "optimize_time_limit = 0", "planner.optimize_time_limit"),
+        ("goal_bias = 1.0", "optimizer = 3", "planner.optimizer"),
+        ("goal_bias = 1.0", "optimizer = { rounds = 0 }", "planner.optimizer.rounds"),
+        ("goal_bias = 1.0", "optimizer = { round = 2 }", "planner.optimizer.round"),
+        ("goal_bias = 1.0", "optimizer = { spacing = true }", "planner.optimizer.spacing"),
+        ("goal_bias = 1.0", "optimizer = { max_segments = 10 }", "planner.optimizer.max_segments"),
         # obstacles
         ('shape = "box"', 'shape = "cone"', "obstacles[0].shape"),
         ("size = [0.4, 0.4, 0.4]", "size = [0.4, 0.4]", "obstacles[0].size"),
@@ -624,4 +629,16 @@ def test_every_planner_setting_is_a_key(tmp_path):
     sc = load_scenario(write(tmp_path, text))
     assert (sc.planner.edge_steps, sc.planner.lookahead, sc.planner.h) == (7, 0.0, 0.005)
     assert sc.planner.for_extend().steps == 7
+    assert scenario_from_dict(scenario_to_dict(sc)).planner == sc.planner
+
+
+def test_the_optimizer_settings_are_the_planner_optimizer_table(tmp_path):
+    text = edited("goal_bias = 1.0", "goal_bias = 1.0\noptimizer = { rounds = 3, spacing = 0.1 }")
+    sc = load_scenario(write(tmp_path, text))
+    assert (sc.planner.optimizer.rounds, sc.planner.optimizer.spacing) == (3, 0.1)
+    assert sc.planner.optimizer.min_segments == OptimizeSettings().min_segments
+    record = scenario_to_dict(sc)["planner"]["optimizer"]
+    assert record["rounds"] == 3 and set(record) == {
+        f.name for f in dataclasses.fields(OptimizeSettings)
+    }
     assert scenario_from_dict(scenario_to_dict(sc)).planner == sc.planner

@@ -18,14 +18,13 @@ from reactionless_pin.extend import Extender
 from reactionless_pin.knots import advance, defects
 from reactionless_pin.limits import Limits
 from reactionless_pin.robot import SpaceRobot
-from reactionless_pin.settings import ExtendSettings
+from reactionless_pin.settings import ExtendSettings, SteerSettings
 from reactionless_pin.steer import (
     _NLP,
     HORIZONS,
     KnotState,
     SteeringCollided,
     SteeringSolvers,
-    SteerSettings,
     _guess,
     _Steering,
     _usage,
