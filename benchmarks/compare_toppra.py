@@ -31,6 +31,7 @@ import numpy as np
 
 from reactionless_pin.limits import Limits
 from reactionless_pin.robot import SpaceRobot
+from reactionless_pin.settings import TimeScaleSettings
 from reactionless_pin.timescale import (
     PathEvaluator,
     minimum_time_scaling,
@@ -270,7 +271,9 @@ def main(argv=None) -> str:
     cases = [(k, False) for k in (5, 10, 20, 40)] + [(20, True)]
     for k, jerk in cases:
         res, elapsed = _median_time(
-            lambda k=k, jerk=jerk: minimum_time_scaling(path, limits, k=k, enforce_jerk=jerk),
+            lambda k=k, jerk=jerk: minimum_time_scaling(
+                path, limits, TimeScaleSettings(k=k, enforce_jerk=jerk)
+            ),
             args.runs,
         )
         name = "minimum_time_scaling" + (" (enforce_jerk)" if jerk else "")

@@ -18,6 +18,7 @@ from .freefloating import FreeFloatingModel, torque_terms
 from .limits import SOLVER_TIGHTENING, Limits
 from .record import TimeScalingRecord
 from .robot import SpaceRobot
+from .settings import TimeScaleSettings
 from .timescale import (
     TimeScaling,
     TorqueMap,
@@ -86,16 +87,16 @@ def retime_trajectory(
     solve_limits = limits.tightened()
     solve_limits = replace(solve_limits, effort=limits.effort * (1.0 - SOLVER_TIGHTENING))
     path = as_path(traj)
-    options = dict(
-        k=k,
-        enforce_jerk=enforce_jerk,
-        torque=torque_map(robot, traj.com(robot)),
-        joint_names=robot.joint_names,
-    )
+    settings = TimeScaleSettings(k=k, enforce_jerk=enforce_jerk)
+    torque, names = torque_map(robot, traj.com(robot)), robot.joint_names
     if duration is None:
-        scaling = minimum_time_scaling(path, solve_limits, **options)
+        scaling = minimum_time_scaling(
+            path, solve_limits, settings, torque=torque, joint_names=names
+        )
     else:
-        scaling = time_scale(path, duration, solve_limits, **options)
+        scaling = time_scale(
+            path, duration, solve_limits, settings, torque=torque, joint_names=names
+        )
     tau, q, qd, qdd = retime_samples(path, scaling, dt=MAX_SPACING, project=robot.project)
     record = replace(
         traj.record,

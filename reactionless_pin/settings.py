@@ -3,12 +3,13 @@
 Each stage takes its settings as a frozen dataclass: :class:`PlannerSettings` for
 :func:`~reactionless_pin.planner.plan` (the scenario's ``[planner]`` table: every
 field is a key of it), :class:`ExtendSettings` for the extend step,
-:class:`SteerSettings` for steering and :class:`OptimizeSettings` for the
+:class:`SteerSettings` for steering, :class:`OptimizeSettings` for the
 whole-motion optimization (``[planner.optimizer]``, held by the planner's
-``optimizer`` field). A stage's settings are derived from the planner's by a method
-of :class:`PlannerSettings` (``for_extend``, ``for_steer``), never copied field by
-field at the call site. Ranges are checked
-once, by ``validate`` (the scenario reader reports its errors under the key).
+``optimizer`` field) and :class:`TimeScaleSettings` for the time scaling. A
+stage's settings are derived from the planner's by a method of
+:class:`PlannerSettings` (``for_extend``, ``for_steer``), never copied field by
+field at the call site. Ranges are checked once, by each class's ``validate``
+(the scenario reader reports its errors under the key).
 
 Adding a planner setting: a field with its default and docstring line here, its
 range in ``validate``; the scenario reads, records and documents it from the field
@@ -17,7 +18,12 @@ range in ``validate``; the scenario reads, records and documents it from the fie
 
 from __future__ import annotations
 
+import math
+import numbers
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from .errors import SettingError
 
@@ -250,3 +256,61 @@ class PlannerSettings:
         return SteerSettings(
             h=self.h, target_radius=target_radius, stop_at_collision=stop_at_collision
         )
+
+
+@dataclass(frozen=True)
+class TimeScaleSettings:
+    """Settings of the time scaling (:func:`~reactionless_pin.timescale.time_scale`,
+    :func:`~reactionless_pin.timescale.minimum_time_scaling`; paper Section IV, eq. 13-19).
+
+    Attributes:
+        k: Number of segment boundaries (k-1 segments), ≥ 2; ignored if ``boundaries``.
+        boundaries: Segment boundaries t_1..t_k [s] (first = path start, last = path
+            end); None chooses them (:func:`~reactionless_pin.timescale.select_boundaries`).
+        s1: dt/dτ at the start; None leaves it free (only allowed for a path that
+            starts at rest, where it only shapes the departure).
+        s2: dt/dτ at the end; 1 keeps the end (capture) velocity.
+        grid_per_segment: Uniform grid points per segment besides the knots.
+        enforce_jerk: Also bound the scaled jerk inside the segments (False: the
+            paper's acceleration-only program).
+        max_scale: Upper bound of dt/dτ (the positivity margin 1/max_scale on dτ/dt).
+    """
+
+    k: int = 10
+    boundaries: Sequence[float] | None = None
+    s1: float | None = None
+    s2: float = 1.0
+    grid_per_segment: int = 16
+    enforce_jerk: bool = False
+    max_scale: float = 100.0
+
+    def validate(self) -> None:
+        """Check every setting's range (the boundaries against the path are the
+        scaling's to check).
+
+        Raises:
+            SettingError: A setting is out of its range.
+        """
+        _check(self, "k", _integer(self.k) and self.k >= 2, "an integer ≥ 2")
+        for name in ("s1", "s2"):
+            value = getattr(self, name)
+            positive = _number(value) and math.isfinite(value) and value > 0.0
+            _check(self, name, positive or (name == "s1" and value is None), "a positive dt/dτ")
+        finite = _number(self.max_scale) and math.isfinite(self.max_scale)
+        _check(self, "max_scale", finite and self.max_scale > 1.0, "finite and > 1")
+        _check(
+            self,
+            "grid_per_segment",
+            _integer(self.grid_per_segment) and self.grid_per_segment >= 0,
+            "an integer ≥ 0",
+        )
+
+
+def _number(value: object) -> bool:
+    """Whether ``value`` is a real number, numpy's included (a bool is not)."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
+
+
+def _integer(value: object) -> bool:
+    """Whether ``value`` is an integral number (4 and 4.0 are; a bool is not)."""
+    return _number(value) and math.isfinite(value) and int(value) == value

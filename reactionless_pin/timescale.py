@@ -77,6 +77,7 @@ from .errors import DurationNotFound, InfeasibleDuration, InputError, SolverErro
 from .ipopt import nlpsol
 from .knots import defects
 from .limits import Limits
+from .settings import TimeScaleSettings
 
 #: Relative excess of any limit on the dense check grid that counts as a violation.
 VIOLATION_TOL = 1e-6
@@ -453,37 +454,27 @@ class _Settings:
 def _settings(
     path,
     limits,
-    k,
-    *,
-    boundaries,
-    s1,
-    s2,
-    velocity_constraint,
-    grid_per_segment,
-    enforce_jerk,
-    max_scale,
-    torque=None,
-    joint_names=None,
+    settings: TimeScaleSettings,
+    velocity_constraint: VelocityConstraint | None,
+    torque: TorqueMap | None,
+    joint_names: Sequence[str] | None,
 ) -> _Settings:
     """Validate the options shared by :func:`time_scale` and :func:`minimum_time_scaling`."""
+    if not isinstance(settings, TimeScaleSettings):
+        raise InputError(f"settings must be a TimeScaleSettings, got {type(settings).__name__}")
+    settings.validate()
     path = as_path(path)
     if not isinstance(limits, Limits):
         raise InputError(f"limits must be a Limits, got {type(limits).__name__}")
     if limits.acceleration.shape != (path.n,):
         raise InputError(f"limits are for {limits.acceleration.size} joints, the path has {path.n}")
-    boundaries = _checked_boundaries(path, k, boundaries)
-    for name, value in (("s2", s2), ("s1", s1)):
-        if value is not None and not (np.isfinite(value) and value > 0):
-            raise InputError(f"{name} = {value} must be a positive scaling value dt/dτ")
+    s1, s2 = settings.s1, settings.s2
+    boundaries = _checked_boundaries(path, settings.k, settings.boundaries)
     if s1 is None and np.abs(path.qd[0]).max() > 1e-9 * max(np.abs(path.qd).max(), 1e-300):
         raise InputError(
             "s1=None (free start scaling) needs a path that starts at rest; give s1 "
             "(1.0 keeps the start velocity)"
         )
-    if not (max_scale > 1.0 and np.isfinite(max_scale)):
-        raise InputError(f"max_scale = {max_scale} must be finite and > 1")
-    if int(grid_per_segment) != grid_per_segment or grid_per_segment < 0:
-        raise InputError(f"grid_per_segment = {grid_per_segment} must be an integer >= 0")
     if velocity_constraint is not None:
         velocity_constraint = _checked_velocity_constraint(velocity_constraint)
     if s1 is not None and boundaries.size == 2:
@@ -498,9 +489,9 @@ def _settings(
         None if s1 is None else float(s1),
         float(s2),
         velocity_constraint,
-        int(grid_per_segment),
-        bool(enforce_jerk),
-        float(max_scale),
+        int(settings.grid_per_segment),
+        bool(settings.enforce_jerk),
+        float(settings.max_scale),
         torque if np.isfinite(limits.effort).any() else None,
         None if joint_names is None else [str(name) for name in joint_names],
     )
@@ -892,15 +883,9 @@ def _ok(result: TimeScaling) -> bool:
 def minimum_time_scaling(
     path,
     limits: Limits,
+    settings: TimeScaleSettings = TimeScaleSettings(),
     *,
-    k: int = 10,
-    boundaries: Sequence[float] | None = None,
-    s1: float | None = None,
-    s2: float = 1.0,
     velocity_constraint: VelocityConstraint | None = None,
-    grid_per_segment: int = 16,
-    enforce_jerk: bool = False,
-    max_scale: float = 100.0,
     torque: TorqueMap | None = None,
     joint_names: Sequence[str] | None = None,
 ) -> TimeScaling:
@@ -917,20 +902,7 @@ def minimum_time_scaling(
         InputError: As :func:`time_scale`.
         TimeScalingFailed: IPOPT failed or the check found a violation.
     """
-    cfg = _settings(
-        path,
-        limits,
-        k,
-        boundaries=boundaries,
-        s1=s1,
-        s2=s2,
-        velocity_constraint=velocity_constraint,
-        grid_per_segment=grid_per_segment,
-        enforce_jerk=enforce_jerk,
-        max_scale=max_scale,
-        torque=torque,
-        joint_names=joint_names,
-    )
+    cfg = _settings(path, limits, settings, velocity_constraint, torque, joint_names)
     result = _solve(cfg, None)
     if not _ok(result):
         raise TimeScalingFailed(
@@ -942,24 +914,21 @@ def minimum_time_scaling(
     return result
 
 
-def minimum_duration(path, limits: Limits, *, k: int = 10, **options) -> float:
-    """Shortest duration [s] this family of scalings reaches (see :func:`minimum_time_scaling`)."""
-    return minimum_time_scaling(path, limits, k=k, **options).T
+def minimum_duration(
+    path, limits: Limits, settings: TimeScaleSettings = TimeScaleSettings(), **problem
+) -> float:
+    """Shortest duration [s] this family of scalings reaches: :func:`minimum_time_scaling`
+    with the same arguments (``problem``: its keyword arguments)."""
+    return minimum_time_scaling(path, limits, settings, **problem).T
 
 
 def time_scale(
     path,
     duration: float,
     limits: Limits,
+    settings: TimeScaleSettings = TimeScaleSettings(),
     *,
-    k: int = 10,
-    boundaries: Sequence[float] | None = None,
-    s1: float | None = None,
-    s2: float = 1.0,
     velocity_constraint: VelocityConstraint | None = None,
-    grid_per_segment: int = 16,
-    enforce_jerk: bool = False,
-    max_scale: float = 100.0,
     torque: TorqueMap | None = None,
     joint_names: Sequence[str] | None = None,
 ) -> TimeScaling:
@@ -978,17 +947,11 @@ def time_scale(
         duration: Requested duration T [s] > 0.
         limits: Per-joint limits; acceleration (and jerk if enforced) must be
             finite, velocity may be inf.
-        k: Number of boundaries (k-1 segments), ≥ 2; ignored if ``boundaries``.
-        boundaries: Segment boundaries t_1..t_k [s] (first = path start, last =
-            path end); default :func:`select_boundaries`.
-        s1: dt/dτ at the start; None leaves it free (only allowed for a path that
-            starts at rest, where it only shapes the departure).
-        s2: dt/dτ at the end; 1 keeps the end (capture) velocity.
+        settings: The family of scalings and what it bounds: segment boundaries (or
+            their number k), end values s1 and s2, check grid, jerk, largest dt/dτ
+            (:class:`~reactionless_pin.settings.TimeScaleSettings`).
         velocity_constraint: (A_fn, c): A_fn(θ) -> (m, n), c (m,) > 0, enforced as
             A θ' s ≤ c on the grid.
-        grid_per_segment: Uniform grid points per segment besides the knots.
-        enforce_jerk: Also bound the scaled jerk inside the segments.
-        max_scale: Upper bound of dt/dτ (the positivity margin 1/max_scale on dτ/dt).
         torque: The joint torques along the path (:data:`TorqueMap`), enforced as
             |τ| ≤ ``limits.effort`` [N m] on the grid for the joints with a finite
             effort limit; None (or no finite effort) leaves the torques free.
@@ -999,8 +962,9 @@ def time_scale(
         The scaling; T equals ``duration`` to round-off and max_violation ≤ 1e-6.
 
     Raises:
-        InputError: duration ≤ 0, k < 2, bad boundaries, s1/s2 ≤ 0, limits of the wrong
-            size, s1=None for a path that does not start at rest, k = 2 with s1 given,
+        SettingError: A setting out of its range (k < 2, s1/s2 ≤ 0, max_scale ≤ 1, ...).
+        InputError: duration ≤ 0, bad boundaries, limits of the wrong size, s1=None
+            for a path that does not start at rest, k = 2 with s1 given,
             c ≤ 0 in velocity_constraint, or an end velocity (fixed by s2, or s1)
             beyond the velocity limits.
         InfeasibleDuration: The duration is below the proved lower bound of every
@@ -1013,20 +977,7 @@ def time_scale(
     """
     if not (np.isfinite(duration) and duration > 0):
         raise InputError(f"duration = {duration} s must be a positive number of seconds")
-    cfg = _settings(
-        path,
-        limits,
-        k,
-        boundaries=boundaries,
-        s1=s1,
-        s2=s2,
-        velocity_constraint=velocity_constraint,
-        grid_per_segment=grid_per_segment,
-        enforce_jerk=enforce_jerk,
-        max_scale=max_scale,
-        torque=torque,
-        joint_names=joint_names,
-    )
+    cfg = _settings(path, limits, settings, velocity_constraint, torque, joint_names)
     result = _solve(cfg, float(duration))
     if not _ok(result):
         _explain_failure(cfg, duration, result)

@@ -36,6 +36,7 @@ from reactionless_pin.extend import Extender, KnotState
 from reactionless_pin.limits import Limits
 from reactionless_pin.record import PlanRecord
 from reactionless_pin.robot import SpaceRobot
+from reactionless_pin.settings import TimeScaleSettings
 from reactionless_pin.timescale import PathEvaluator, retime_samples, time_scale
 from reactionless_pin.trajectory import MAX_SPACING, Trajectory
 
@@ -426,7 +427,7 @@ def retime_case(index: int):
 def test_retiming_keeps_the_path_and_the_null_space(index, factor, k):
     robot, limits, path = retime_case(index)
     duration = factor * path.duration
-    scaling = time_scale(path, duration, limits, k=k)
+    scaling = time_scale(path, duration, limits, TimeScaleSettings(k=k))
     tau, q, qd, qdd = retime_samples(path, scaling, project=robot.project)
     assert abs(tau[-1] - duration) <= 1e-9 and np.diff(tau).max() <= MAX_SPACING + 1e-12
     # On the original path at t(τ), which advances monotonically from start to end.

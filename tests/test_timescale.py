@@ -12,6 +12,7 @@ import pytest
 from reactionless_pin.errors import DurationNotFound, InfeasibleDuration, InputError
 from reactionless_pin.limits import Limits
 from reactionless_pin.robot import SpaceRobot
+from reactionless_pin.settings import TimeScaleSettings
 from reactionless_pin.timescale import (
     PathEvaluator,
     TimeScaling,
@@ -139,7 +140,7 @@ def down(path, limits):
 @pytest.fixture(scope="module")
 def bent(path, limits):
     """0.5x with k = 6 (minimum 0.42x): the acceleration limit binds, the rate bends."""
-    return time_scale(path, 0.5 * path.duration, limits, k=6)
+    return time_scale(path, 0.5 * path.duration, limits, TimeScaleSettings(k=6))
 
 
 @pytest.fixture(params=["up", "down", "bent"])
@@ -218,7 +219,7 @@ def test_joint_path_is_unchanged(path, scaling: TimeScaling):
 def test_retimed_positions_follow_the_exact_geometric_path():
     ev, exact = cubic_path()
     lim = Limits.build(3, acceleration=1.0, jerk=10.0)
-    scaling = time_scale(ev, 0.8, lim, k=4)
+    scaling = time_scale(ev, 0.8, lim, TimeScaleSettings(k=4))
     tau, q, qd, qdd = retime_samples(ev, scaling, dt=0.003)
     t = scaling.t_of_tau(tau)
     # Independent of the evaluator: the analytic cubic at t(τ), round-off only.
@@ -275,7 +276,11 @@ def test_velocity_limit_and_general_constraint(path, robot):
     slow = Limits.for_robot(robot, acceleration=1.0, jerk=10.0, velocity=0.19)
     A = np.ones((1, path.n))
     scaling = time_scale(
-        path, 1.2 * path.duration, slow, k=8, velocity_constraint=(lambda th: A, [0.3])
+        path,
+        1.2 * path.duration,
+        slow,
+        TimeScaleSettings(k=8),
+        velocity_constraint=(lambda th: A, [0.3]),
     )
     t = check_grid(path, scaling)
     _, d1, _ = path(t)
@@ -287,14 +292,18 @@ def test_velocity_limit_and_general_constraint(path, robot):
 
 
 def test_jerk_can_be_enforced(path, limits):
-    scaling = time_scale(path, 0.6 * path.duration, limits, k=8, enforce_jerk=True)
+    scaling = time_scale(
+        path, 0.6 * path.duration, limits, TimeScaleSettings(k=8, enforce_jerk=True)
+    )
     assert scaling.jerk_ratio <= 1 + 1e-6
     assert scaling.violations["jerk"] <= 1e-6
 
 
 def test_given_boundaries_and_fixed_start(path, limits):
     boundaries = np.linspace(path.t_start, path.t_end, 5)
-    scaling = time_scale(path, 0.95 * path.duration, limits, boundaries=boundaries, s1=1.2)
+    scaling = time_scale(
+        path, 0.95 * path.duration, limits, TimeScaleSettings(boundaries=boundaries, s1=1.2)
+    )
     np.testing.assert_array_equal(scaling.boundaries, boundaries)
     assert abs(scaling.s1 - 1.2) < 1e-12
     assert abs(scaling.T - 0.95 * path.duration) < 1e-9
@@ -303,7 +312,7 @@ def test_given_boundaries_and_fixed_start(path, limits):
 # ------------------------------------------------------------- minimum duration
 @pytest.fixture(scope="module")
 def fastest(path, limits):
-    return minimum_time_scaling(path, limits, k=6)
+    return minimum_time_scaling(path, limits, TimeScaleSettings(k=6))
 
 
 def test_minimum_duration_is_tight(path, limits, fastest):
@@ -311,8 +320,8 @@ def test_minimum_duration_is_tight(path, limits, fastest):
     assert fastest.max_violation <= 1e-6
     # A minimum touches a limit somewhere.
     assert max(fastest.acceleration_ratio, 1 - fastest.violations["velocity"]) > 1 - 1e-6
-    assert abs(minimum_duration(path, limits, k=6) - fastest.T) < 1e-9
-    slightly_longer = time_scale(path, 1.01 * fastest.T, limits, k=6)
+    assert abs(minimum_duration(path, limits, TimeScaleSettings(k=6)) - fastest.T) < 1e-9
+    slightly_longer = time_scale(path, 1.01 * fastest.T, limits, TimeScaleSettings(k=6))
     assert slightly_longer.max_violation <= 1e-6
 
 
@@ -326,7 +335,7 @@ def bound(path, limits):
 
 def test_a_duration_below_the_proved_bound_is_infeasible(path, limits, bound):
     with pytest.raises(InfeasibleDuration) as info:
-        time_scale(path, 0.98 * bound.bound, limits, k=6)
+        time_scale(path, 0.98 * bound.bound, limits, TimeScaleSettings(k=6))
     # The refusal's bound is the same program on the limits relaxed by the check's
     # tolerance (1e-6 relative), which moves it by at most that much.
     assert info.value.bound == pytest.approx(bound.bound, rel=2e-6)
@@ -340,7 +349,7 @@ def test_a_duration_between_the_bound_and_the_shortest_found_is_not_found(
 ):
     assert bound.bound < fastest.T
     with pytest.raises(DurationNotFound) as info:
-        time_scale(path, (bound.bound + fastest.T) / 2, limits, k=6)
+        time_scale(path, (bound.bound + fastest.T) / 2, limits, TimeScaleSettings(k=6))
     assert info.value.shortest == pytest.approx(fastest.T, rel=1e-12)  # the same solve
     assert info.value.bound == pytest.approx(bound.bound, rel=2e-6)
     assert f"{fastest.T:.6g}" in str(info.value) and f"{info.value.bound:.6g}" in str(info.value)
@@ -358,7 +367,7 @@ def test_a_bound_that_a_scaling_beats_refuses_nothing(monkeypatch, path, limits,
 
     monkeypatch.setattr(topp, "minimum_duration_bound", inflated)
     with pytest.raises(TimeScalingFailed, match="exceeds the scaling found"):
-        time_scale(path, 0.99 * fastest.T, limits, k=6)
+        time_scale(path, 0.99 * fastest.T, limits, TimeScaleSettings(k=6))
 
 
 @pytest.mark.parametrize(
@@ -377,8 +386,12 @@ def test_a_bound_that_a_scaling_beats_refuses_nothing(monkeypatch, path, limits,
     ],
 )
 def test_bad_input_raises_one_line(path, limits, kwargs):
+    duration = kwargs.pop("duration")
+    constraint = kwargs.pop("velocity_constraint", None)
     with pytest.raises(InputError) as info:
-        time_scale(path, limits=limits, **kwargs)
+        time_scale(
+            path, duration, limits, TimeScaleSettings(**kwargs), velocity_constraint=constraint
+        )
     assert "\n" not in str(info.value)
 
 
@@ -392,7 +405,7 @@ def test_path_beyond_limits_at_its_end_fails():
     ev = PathEvaluator(t, q[:, None], qd[:, None], qdd[:, None])
     lim = Limits.build(1, acceleration=1.0, jerk=10.0)
     with pytest.raises(TimeScalingFailed) as info:
-        time_scale(ev, 1.5, lim, k=4)
+        time_scale(ev, 1.5, lim, TimeScaleSettings(k=4))
     assert info.value.status != "Solve_Succeeded"
     assert "\n" not in str(info.value)
 
@@ -411,7 +424,10 @@ def test_free_start_needs_rest(limits):
     moving = PathEvaluator(t, q, np.full_like(q, 0.1), np.zeros_like(q))
     with pytest.raises(InputError, match="rest"):
         time_scale(moving, 0.4, limits)
-    assert pytest.approx(0.45, abs=1e-9) == time_scale(moving, 0.45, limits, s1=1.0).T
+    assert (
+        pytest.approx(0.45, abs=1e-9)
+        == time_scale(moving, 0.45, limits, TimeScaleSettings(s1=1.0)).T
+    )
 
 
 # ----------------------------------------------------------- boundary choice
@@ -453,10 +469,10 @@ def test_single_segment_k2_solves_or_fails_cleanly(planar_robot):
     )
     # The descent starts at the acceleration limit: only slowing down is feasible for a
     # linear rate with s2 = 1; without the jerk limit the path could be faster.
-    scaling = time_scale(path, 1.2 * path.duration, limits, k=2)
+    scaling = time_scale(path, 1.2 * path.duration, limits, TimeScaleSettings(k=2))
     assert scaling.k == 2 and abs(scaling.T - 1.2 * path.duration) < 1e-9
     with pytest.raises(DurationNotFound) as info:
-        time_scale(path, 0.9 * path.duration, limits, k=2)
+        time_scale(path, 0.9 * path.duration, limits, TimeScaleSettings(k=2))
     assert info.value.bound < 0.9 * path.duration < info.value.shortest
 
 
@@ -484,11 +500,16 @@ def torque_limited(robot, path, limits):
     from reactionless_pin.retime import torque_map
 
     free = replace(limits, effort=np.full(robot.n, np.inf))
-    fastest = minimum_time_scaling(path, free, k=10)
+    fastest = minimum_time_scaling(path, free, TimeScaleSettings(k=10))
     peak = np.abs(_rnea_torques(robot, *retime_samples(path, fastest, dt=H)[1:])).max(axis=0)
     limited = replace(free, effort=0.7 * peak)
     torque = torque_map(robot, np.zeros(3))
-    return fastest, limited, torque, minimum_time_scaling(path, limited, k=10, torque=torque)
+    return (
+        fastest,
+        limited,
+        torque,
+        minimum_time_scaling(path, limited, TimeScaleSettings(k=10), torque=torque),
+    )
 
 
 def test_torque_limits_hold_on_the_retimed_samples(robot, path, torque_limited):
@@ -510,8 +531,8 @@ def test_a_refused_duration_names_the_effort_that_sets_it(path, torque_limited):
     bound = minimum_duration_bound(path, limited, torque=torque).bound
     assert bound < slower.T
     with pytest.raises(InfeasibleDuration, match="set by the effort of joint ") as info:
-        time_scale(path, 0.95 * bound, limited, k=10, torque=torque)
+        time_scale(path, 0.95 * bound, limited, TimeScaleSettings(k=10), torque=torque)
     assert info.value.bound == pytest.approx(bound, rel=2e-6)  # the check's tolerance
     with pytest.raises(DurationNotFound, match="set by the effort of joint ") as found:
-        time_scale(path, (bound + slower.T) / 2, limited, k=10, torque=torque)
+        time_scale(path, (bound + slower.T) / 2, limited, TimeScaleSettings(k=10), torque=torque)
     assert found.value.shortest == pytest.approx(slower.T, rel=1e-12)  # the same solve
