@@ -6,6 +6,9 @@ read with ``ast``: at module level, inside functions (deferred imports) and unde
 ``if TYPE_CHECKING:`` (annotations only, which this rule does not bind: they name
 a parameter's type and load nothing at run time). ``from . import __version__``
 is allowed everywhere: the root defines it before it imports anything.
+Subpackages (``viz``, ``cli``, ``problems``) are one entry of the table each; the
+modules inside one share names that are public in their module, never a private
+(underscore) name of another module.
 """
 
 from __future__ import annotations
@@ -148,6 +151,17 @@ def test_no_module_imports_a_later_layer(graph):
             f"{imp.importer}:{imp.line} ({a}, layer {table[a]}) imports {b} (layer {table[b]})"
         )
     assert not wrong, "imports against the layers:\n" + "\n".join(wrong)
+
+
+def test_no_module_imports_a_private_name(graph):
+    """A name another module uses is public in its module (or lives where it is used)."""
+    wrong = [
+        f"{imp.importer}:{imp.line} imports {name} from {imp.target or ROOT}"
+        for imp in graph
+        for name in imp.names
+        if name.startswith("_") and not (name.startswith("__") and name.endswith("__"))
+    ]
+    assert not wrong, "private names imported from another module:\n" + "\n".join(wrong)
 
 
 def test_no_cycle_among_module_level_imports(graph):

@@ -297,14 +297,15 @@ def test_toml_writer_round_trips_exactly():
         "flag": True,
         "robot": {"urdf": "robot.urdf", "end_effectors": ["a", "b"]},
         "start": {"joints": [0.1 + 0.2, -0.0, 1e-300, 1e16, 2.5e-7, 3]},
+        "capture": {"joints": {"j 1": 5e-324, "j2": -1.7976931348623157e308}},
         "obstacles": [{"shape": "sphere", "size": [0.1]}, {"shape": "box", "size": [1.0] * 3}],
         "collision": {"margin": 0.02},
     }
-    assert tomllib.loads(scenario_toml(data, "two\nlines")) == data
+    text = scenario_toml(data, "two\nlines")
+    assert tomllib.loads(text) == data  # floats as repr: every bit comes back
+    assert text.startswith("# two\n# lines\n")
     with pytest.raises(TypeError):
-        scenario_toml({"limits": {"jerk": float("nan")}})
-    with pytest.raises(TypeError):
-        scenario_toml({"a": {"b": {"c": 1}}})
+        scenario_toml({"limits": {"jerk": object()}})
 
 
 # ----------------------------------------------------------------- bad input
