@@ -15,21 +15,26 @@ written with the default planner settings, for a user to edit into their task:
   small joint velocity in the null space there (the joint-space capture form);
 * the limits block, and the optional tables commented out.
 
-The text is read back and checked before it is returned (the scenario loads,
-fits its robot, its start and capture are free and the capture velocity is
-reactionless), so that what ``init`` writes is a valid scenario.
+The text is a tomlkit document (the comments are its comment items; every float
+is written as Python's ``repr``, so it reads back exactly). It is read back and
+checked before it is returned (the scenario loads, fits its robot, its start and
+capture are free and the capture velocity is reactionless), so that what
+``init`` writes is a valid scenario.
 """
 
 from __future__ import annotations
 
-import json
 import os
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+import tomlkit
 import tomllib
+from tomlkit.items import Item, SingleKey, Table
+from tomlkit.toml_document import TOMLDocument
 
 from .capture import SINGULARITY_WARNING, stacked_singular_values, start_com
 from .collision import CollisionModel
@@ -252,14 +257,13 @@ def scenario_template(
     start = rest_pose(search)
     theta, theta_dot = example_capture(search, start)
     folder = Path(out).resolve().parent if out is not None else Path.cwd()
-    parts = [
-        _header(robot, name or f"{robot.urdf_path.stem}-template", _file_name(out)),
-        _robot_block(_urdf_reference(urdf, out), tips, frames),
-        _start_block(robot, start),
-        _capture_block(robot, frames, start, theta, theta_dot, settings),
-        _rest_blocks(robot, settings),
-    ]
-    text = "\n".join(parts)
+    doc = tomlkit.document()
+    _header(doc, robot, name or f"{robot.urdf_path.stem}-template", _file_name(out))
+    doc.add("robot", _robot_table(_urdf_reference(urdf, out), tips, frames))
+    doc.add("start", _start_table(robot, start))
+    doc.add("capture", _capture_table(robot, frames, start, theta, theta_dot, settings))
+    doc.add("limits", _limits_table(robot, settings))
+    text = tomlkit.dumps(doc)
     _verify(text, out or "<template>", folder)
     return text
 
@@ -286,155 +290,182 @@ def _joint_kind(robot: SpaceRobot, joint: str) -> tuple[str, str]:
     return "revolute", "rad"
 
 
-def _header(robot: SpaceRobot, name: str, file: str) -> str:
+def _header(doc: TOMLDocument, robot: SpaceRobot, name: str, file: str) -> None:
+    """The leading comment (how to use the file, the joints and their limits) and the name."""
     kind = "planar" if robot.planar else "spatial"
     lines = [
-        f"# Template scenario for {robot.urdf_path.name}, written by `reactionless init`.",
-        f"# It plans as written (`reactionless plan {file} --out traj.npz`): edit the start",
-        "# and the capture into your task. Units: rad, rad/s, rad/s^2, rad/s^3, m, m/s, s",
-        "# (prismatic joints: m, m/s, ...).",
-        "#",
-        f"# {robot.n} joints, in the robot's joint order: Pinocchio's, depth-first over the URDF",
-        "# tree with siblings by name, not necessarily the order of the file. Lists follow it;",
-        "# the tables below name each joint, so their order does not matter.",
-        f"#   {'joint':<24} {'type':<10} {'lower':>9} {'upper':>9} {'velocity':>9} {'effort':>8}",
+        f"Template scenario for {robot.urdf_path.name}, written by `reactionless init`.",
+        f"It plans as written (`reactionless plan {file} --out traj.npz`): edit the start",
+        "and the capture into your task. Units: rad, rad/s, rad/s^2, rad/s^3, m, m/s, s",
+        "(prismatic joints: m, m/s, ...).",
+        "",
+        f"{robot.n} joints, in the robot's joint order: Pinocchio's, depth-first over the URDF",
+        "tree with siblings by name, not necessarily the order of the file. Lists follow it;",
+        "the tables below name each joint, so their order does not matter.",
+        f"  {'joint':<24} {'type':<10} {'lower':>9} {'upper':>9} {'velocity':>9} {'effort':>8}",
     ]
     for i, joint in enumerate(robot.joint_names):
         kind_i, _ = _joint_kind(robot, joint)
         lines.append(
-            f"#   {joint:<24} {kind_i:<10} {robot.lower[i]:>+9.4f} {robot.upper[i]:>+9.4f} "
+            f"  {joint:<24} {kind_i:<10} {robot.lower[i]:>+9.4f} {robot.upper[i]:>+9.4f} "
             f"{robot.velocity_limit[i]:>9.4g} {robot.effort_limit[i]:>8.4g}"
         )
     rows = (
         "1 base-rotation constraint" if robot.n_constraints == 1 else "3 base-rotation constraints"
     )
-    lines += [
-        f"# A {kind} robot: {rows} and a {robot.null_space_dimension()}-dimensional "
-        "reactionless null space.",
-        "",
-        f"name = {_string(name)}",
-        "",
-    ]
-    return "\n".join(lines)
+    lines.append(
+        f"A {kind} robot: {rows} and a {robot.null_space_dimension()}-dimensional "
+        "reactionless null space."
+    )
+    _comments(doc, lines)
+    doc.add(tomlkit.nl())
+    doc.add("name", name)
 
 
-def _robot_block(reference: str, tips: dict[str, list[str]], frames: list[str]) -> str:
-    lines = [
-        "[robot]",
-        "urdf = " + _string(reference) + "  # relative to this file, or a built-in robot name",
-        "# End-effector candidates: the body frames at the tip of each chain (leaf joint).",
-    ]
-    lines += [f"#   {joint}: {', '.join(names)}" for joint, names in tips.items()]
-    lines += [f"end_effectors = [{', '.join(_string(f) for f in frames)}]", ""]
-    return "\n".join(lines)
+def _robot_table(reference: str, tips: dict[str, list[str]], frames: list[str]) -> Table:
+    """``[robot]``: the URDF, the end-effector candidates (commented) and the default ones."""
+    table = tomlkit.table()
+    table.add("urdf", _commented(reference, "relative to this file, or a built-in robot name"))
+    _comments(
+        table,
+        [
+            "End-effector candidates: the body frames at the tip of each chain (leaf joint).",
+            *(f"  {joint}: {', '.join(names)}" for joint, names in tips.items()),
+        ],
+    )
+    table.add("end_effectors", frames)
+    return table
 
 
-def _start_block(robot: SpaceRobot, start: np.ndarray) -> str:
-    lines = [
-        "[start.joints]",
-        "# The rest pose: collision-free, inside the limits, away from singularities.",
-    ]
-    lines += _joint_table(robot, start, with_limits=True)
-    return "\n".join(lines + [""])
+def _start_table(robot: SpaceRobot, start: np.ndarray) -> Table:
+    """``[start.joints]``: the rest pose by joint name, each with its limits (commented)."""
+    joints = tomlkit.table()
+    rest = "The rest pose: collision-free, inside the limits, away from singularities."
+    _comments(joints, [rest])
+    _joint_entries(joints, robot, start, with_limits=True)
+    table = tomlkit.table(is_super_table=True)
+    table.add("joints", joints)
+    return table
 
 
-def _capture_block(
+def _capture_table(
     robot: SpaceRobot,
     frames: list[str],
     start: np.ndarray,
     theta: np.ndarray,
     theta_dot: np.ndarray,
     settings: TemplateSettings,
-) -> str:
+) -> Table:
+    """``[capture]``: what the example is (commented), its joints and joint velocity by name."""
     com = start_com(robot, start)
     positions = robot.frame_positions(theta, frames, com=com)
     velocities = [J @ theta_dot for J in robot.reactionless_jacobians(theta, frames)]
-    lines = [
-        "[capture]",
-        f"# An example capture: the end of a {settings.displacement:g} rad reactionless path from",
-        "# the rest pose, moving reactionlessly (R(θ) θ̇ = 0) at the instant of capture.",
-        "# Replace it by your task, in joint space (joints, with joint_velocity or",
-        "# ee_velocity) or in task space (ee_position and ee_velocity instead of joints).",
-        "# At this capture the end effectors are at, and move with (world frame):",
-        f"# ee_position = {_rows(positions)}  # m",
-        f"# ee_velocity = {_rows(velocities)}  # m/s",
-        "",
-        "[capture.joints]",
-    ]
-    lines += _joint_table(robot, theta)
-    lines += ["", "[capture.joint_velocity]  # rad/s, reactionless at the capture joints"]
-    lines += _joint_table(robot, theta_dot, exact=True)
-    return "\n".join(lines + [""])
+    length = settings.displacement
+    table = tomlkit.table()
+    _comments(
+        table,
+        [
+            f"An example capture: the end of a {length:g} rad reactionless path from",
+            "the rest pose, moving reactionlessly (R(θ) θ̇ = 0) at the instant of capture.",
+            "Replace it by your task, in joint space (joints, with joint_velocity or",
+            "ee_velocity) or in task space (ee_position and ee_velocity instead of joints).",
+            "At this capture the end effectors are at, and move with (world frame):",
+            f"ee_position = {_rows(positions)}  # m",
+            f"ee_velocity = {_rows(velocities)}  # m/s",
+        ],
+    )
+    joints, velocity = tomlkit.table(), tomlkit.table()
+    _joint_entries(joints, robot, theta)
+    _joint_entries(velocity, robot, theta_dot)
+    velocity.comment("rad/s, reactionless at the capture joints")
+    velocity.trivia.comment_ws = _COMMENT_WS
+    table.add("joints", joints)
+    table.add("joint_velocity", velocity)
+    return table
 
 
-def _rest_blocks(robot: SpaceRobot, settings: TemplateSettings) -> str:
-    first = _key(robot.joint_names[0])
+def _limits_table(robot: SpaceRobot, settings: TemplateSettings) -> Table:
+    """``[limits]``, then the optional tables commented out (``[planner]``: its defaults)."""
+    first = tomlkit.key(robot.joint_names[0]).as_string()
     d = PlannerSettings()
-    planner = [f"# {key} = {_value(getattr(d, key))}" for key in _PLANNER]
-    lines = [
-        "[limits]",
-        f"acceleration = {settings.acceleration!r}  # rad/s^2, every joint; or a table by name",
-        f"jerk = {settings.jerk!r}  # rad/s^3",
-        f"# velocity = {{ {first} = 1.0, ... }}  # rad/s; default: the URDF's (listed above)",
-        "",
-        "# [collision]",
-        "# margin = 0.0  # m: the clearance every sample keeps",
-        '# ignore_pairs = [["link_a", "link_b"]]  # link pairs never checked',
-        "",
-        "# [[obstacles]]",
-        '# shape = "box"  # box | sphere | cylinder',
-        "# size = [0.4, 0.4, 0.4]  # m: box extents; sphere radius; cylinder [radius, length]",
-        "# position = [2.0, 1.0, 0.0]  # m, world frame",
-        "",
-        "# [planner]  # the defaults",
-        *planner,
-        "",
-        "# [timing]",
-        "# duration = 10.0  # s: retime to arrive at the capture state at exactly this time",
-    ]
-    return "\n".join(lines) + "\n"
+    planner = [f"{key} = {tomlkit.item(getattr(d, key)).as_string()}" for key in _PLANNER]
+    table = tomlkit.table()
+    table.add(
+        "acceleration",
+        _commented(settings.acceleration, "rad/s^2, every joint; or a table by name"),
+    )
+    table.add("jerk", _commented(settings.jerk, "rad/s^3"))
+    velocity = f"velocity = {{ {first} = 1.0, ... }}  # rad/s; default: the URDF's (listed above)"
+    _comments(table, [velocity])
+    for block in (*_OPTIONAL_TABLES, ("[planner]  # the defaults", *planner), _TIMING):
+        table.add(tomlkit.nl())
+        _comments(table, block)
+    return table
 
 
+#: The optional tables other than ``[planner]`` and ``[timing]``, commented out.
+_OPTIONAL_TABLES = (
+    (
+        "[collision]",
+        "margin = 0.0  # m: the clearance every sample keeps",
+        'ignore_pairs = [["link_a", "link_b"]]  # link pairs never checked',
+    ),
+    (
+        "[[obstacles]]",
+        'shape = "box"  # box | sphere | cylinder',
+        "size = [0.4, 0.4, 0.4]  # m: box extents; sphere radius; cylinder [radius, length]",
+        "position = [2.0, 1.0, 0.0]  # m, world frame",
+    ),
+)
+#: The ``[timing]`` table, commented out.
+_TIMING = (
+    "[timing]",
+    "duration = 10.0  # s: retime to arrive at the capture state at exactly this time",
+)
 #: The ``[planner]`` keys a scenario may set (the rest keep their defaults).
 _PLANNER = ("seed", "goal_bias", "goal_tolerance", "time_limit", "exact_start")
+#: Space between a value and its comment.
+_COMMENT_WS = "  "
 
 
-def _joint_table(
-    robot: SpaceRobot, values: np.ndarray, *, with_limits: bool = False, exact: bool = False
-) -> list[str]:
-    """``joint = value`` lines in joint order; a comment with the joint's limits if asked."""
-    width = max(len(_key(j)) for j in robot.joint_names)
-    lines = []
-    for i, joint in enumerate(robot.joint_names):
-        value = repr(float(values[i])) if exact else _value(float(values[i]))
-        line = f"{_key(joint):<{width}} = {value}"
+def _comments(container: TOMLDocument | Table, lines: Iterable[str]) -> None:
+    """One comment item per line of text (tomlkit's comments are single lines)."""
+    for line in lines:
+        container.add(tomlkit.comment(line))
+
+
+def _commented(value, comment: str, ws: str = _COMMENT_WS) -> Item:
+    """A TOML value followed by ``ws`` and ``# comment``."""
+    item = tomlkit.item(value)
+    item.comment(comment)
+    item.trivia.comment_ws = ws
+    return item
+
+
+def _joint_entries(
+    table: Table, robot: SpaceRobot, values: np.ndarray, *, with_limits: bool = False
+) -> None:
+    """``joint = value`` in joint order, full precision; the joint's limits commented if asked.
+
+    The ``=`` signs line up, and so do the limit comments (14 characters past the
+    longest key).
+    """
+    keys = [SingleKey(joint) for joint in robot.joint_names]
+    width = max(len(key.as_string()) for key in keys)
+    for i, key in enumerate(keys):
+        key.sep = " " * (width - len(key.as_string())) + " = "
+        value = tomlkit.item(float(values[i]))
         if with_limits:
-            unit = _joint_kind(robot, joint)[1]
-            line = f"{line:<{width + 14}}# [{robot.lower[i]:+.4f}, {robot.upper[i]:+.4f}] {unit}"
-        lines.append(line)
-    return lines
+            unit = _joint_kind(robot, key.key)[1]
+            limits = f"[{robot.lower[i]:+.4f}, {robot.upper[i]:+.4f}] {unit}"
+            line = width + 3 + len(value.as_string())  # "key = value", the key padded
+            value = _commented(float(values[i]), limits, " " * max(1, width + 14 - line))
+        table.add(key, value)
 
 
 def _rows(rows) -> str:
+    """Vectors as a TOML array of arrays, 4 decimals (for a comment)."""
     return "[" + ", ".join("[" + ", ".join(f"{x:.4f}" for x in row) + "]" for row in rows) + "]"
-
-
-def _value(value) -> str:
-    """A TOML value: true/false, or the shortest text of the number."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    return repr(value)
-
-
-def _string(text: str) -> str:
-    """A TOML basic string (JSON's escapes are TOML's)."""
-    return json.dumps(text)
-
-
-def _key(name: str) -> str:
-    """A TOML key: bare if it may be, else quoted."""
-    bare = name and all(c.isascii() and (c.isalnum() or c in "_-") for c in name)
-    return name if bare else _string(name)
 
 
 def _verify(text: str, where: str | Path, folder: Path) -> None:

@@ -12,6 +12,7 @@ import shutil
 
 import numpy as np
 import pytest
+import tomlkit
 import tomllib
 
 from reactionless_pin.capture import stacked_singular_values
@@ -19,11 +20,13 @@ from reactionless_pin.compose import compose_dual_arm
 from reactionless_pin.pipeline import plan_scenario
 from reactionless_pin.robot import BUILTIN_ROBOTS, SpaceRobot
 from reactionless_pin.scenario import load_scenario
+from reactionless_pin.settings import PlannerSettings
 from reactionless_pin.template import (
     PoseSearch,
     TemplateSettings,
     chain_tips,
     default_end_effectors,
+    example_capture,
     rest_pose,
     scenario_template,
 )
@@ -88,6 +91,29 @@ def test_template_lists_joints_limits_and_candidates(tmp_path):
     assert list(data["start"]["joints"]) == robot.joint_names  # written in the joint order
     assert data["limits"] == {"acceleration": 1.0, "jerk": 10.0}
     assert "1 base-rotation constraint and a 5-dimensional" in text
+
+
+def test_template_round_trips_with_its_comments(tmp_path):
+    """tomlkit writes it: read and written again it is the same text, comments included; its
+    floats read back bit for bit, and the commented-out [planner] is TOML of the defaults."""
+    path = written(tmp_path, "spatial_dual_arm")
+    text = path.read_text()
+    doc = tomlkit.parse(text)
+    assert tomlkit.dumps(doc) == text and doc.unwrap() == tomllib.loads(text)
+    robot = SpaceRobot.from_urdf("spatial_dual_arm")
+    search = PoseSearch(robot, default_end_effectors(chain_tips(robot)), TemplateSettings())
+    start = rest_pose(search)
+    theta, theta_dot = example_capture(search, start)
+    scenario = load_scenario(path)
+    np.testing.assert_array_equal(scenario.start, start)
+    np.testing.assert_array_equal(scenario.capture.joints, theta)
+    np.testing.assert_array_equal(scenario.capture.joint_velocity, theta_dot)
+    lines = text.splitlines()
+    block = lines[lines.index("# [planner]  # the defaults") + 1 :]
+    block = [line.removeprefix("# ") for line in block[: block.index("")]]
+    planner = tomllib.loads("\n".join(block))
+    assert len(planner) == 5 and planner == {k: getattr(PlannerSettings(), k) for k in planner}
+    assert "# [timing]" in lines and "# [[obstacles]]" in lines
 
 
 def test_template_is_deterministic(tmp_path):
