@@ -34,10 +34,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from machine import RESULTS, machine_line  # noqa: E402
 from suite import quality  # noqa: E402
 
+from reactionless_pin.connect import Connector, PlanningProblem, SolverCache  # noqa: E402
 from reactionless_pin.errors import ReactionlessError  # noqa: E402
 from reactionless_pin.pipeline import prepare  # noqa: E402
-from reactionless_pin.planner import _assemble, _Search  # noqa: E402
 from reactionless_pin.scenario import builtin_scenarios, load_scenario  # noqa: E402
+from reactionless_pin.search import Budget, Search  # noqa: E402
 from reactionless_pin.verdict import Tolerances  # noqa: E402
 
 ABLATIONS = ("search + optimization", "search only", "paper (2° start)", "steering alone")
@@ -56,30 +57,15 @@ def steering_alone(prepared, scenario):
     """The planner's exact connection from the tree's root (the capture state) to the
     start, before any extension: the trajectory, or None if steering failed."""
     settings = replace(scenario.planner, optimize=False)
-    search = _Search(
-        prepared.robot,
-        scenario.start,
-        prepared.capture,
-        prepared.limits,
-        settings,
-        prepared.collision,
+    start = np.asarray(scenario.start, float)
+    problem = PlanningProblem(
+        prepared.robot, start, prepared.capture, prepared.limits, prepared.collision
     )
-    search.connect_exactly(0)
-    if search.connection is None:
-        return None
-    _, link = search.connection
-    capture = prepared.capture
-    return _assemble(
-        prepared.robot,
-        search.tree,
-        0,
-        link,
-        settings.h,
-        capture.com,
-        capture,
-        scenario.start,
-        prepared.limits,
-    )
+    budget = Budget(settings)
+    connector = Connector(problem, settings, SolverCache(prepared.robot), budget.deadline)
+    search = Search(problem, settings, connector, budget)
+    connection = connector.connect(search.tree, 0, radius=0.0)
+    return None if connection is None else search.trajectory(connection)
 
 
 def run(name: str, ablation: str) -> dict:

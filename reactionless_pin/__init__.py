@@ -12,11 +12,13 @@ subpackages: ``notes/layout.md``.
 =============  ===============================================================
 layer          modules
 =============  ===============================================================
-foundation     errors, files, boxqp, ipopt, knots, limits, obstacles, settings
+foundation     errors, files, boxqp, ipopt, knots, limits, obstacles, protocols,
+               settings
 model          robot, robot_data, symbolic, compose, collision, freefloating
 scenario       scenario
 record         record, verdict, trajectory, exchange
-planning       capture, extend, steer, collocation, refine, optimize, planner
+planning       capture, extend, steer, collocation, refine, optimize, tree, connect,
+               search, shorten, planner
 timing         timescale, topp, retime
 simulation     dynamics, simulate
 orchestration  pipeline, problems, batch, template

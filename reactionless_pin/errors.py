@@ -291,11 +291,14 @@ class SteeringFailed(SolverError):
     Attributes:
         residual: Final distance to the target [rad].
         status: Solver status string.
+        deadline: Whether the wall-clock deadline stopped it (then ``status`` says
+            when), rather than a solve or a check failing.
     """
 
-    def __init__(self, residual: float, status: str):
+    def __init__(self, residual: float, status: str, deadline: bool = False):
         self.residual = float(residual)
         self.status = status
+        self.deadline = bool(deadline)
         super().__init__(f"steering failed ({status}): residual {self.residual:.3g} rad")
 
 

@@ -22,7 +22,6 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import casadi as ca
 import numpy as np
@@ -33,51 +32,18 @@ from .freefloating import FreeFloatingModel, affine_torques, torque_derivatives
 from .ipopt import STOPPED, worth_refining
 from .knots import KnotState, defects, sample, split
 from .limits import Limits, urdf_effort
+from .protocols import ClearanceModel
 from .refine import FineRefiner, fine_grid
 from .robot import SpaceRobot
 from .settings import OptimizeSettings
-from .steer import CollisionCheck, SteeringSolvers, initial_motion
+from .steer import SteeringSolvers, initial_motion
 from .symbolic import SymbolicRobot
 from .verdict import Tolerances, interval_rates
-
-if TYPE_CHECKING:
-    from .collision import Clearance, Proximity
 
 #: Largest sample spacing of the result [s] (the trajectory file's).
 FINE_SPACING = 0.01
 #: The verdict's bound of the base rate between the samples of an own plan [rad/s].
 RATE_BETWEEN = Tolerances.own().base_rate_between
-
-
-@runtime_checkable
-class ClearanceModel(CollisionCheck, Protocol):
-    """What the whole-motion optimization needs of a collision model: distances and their
-    gradients, besides the first invalid state (a
-    :class:`~reactionless_pin.collision.CollisionModel` is one).
-
-    Its clearance rows are the near pairs' distances linearised in θ
-    (:meth:`proximities`, :meth:`distance_gradient`); its checks are
-    :meth:`first_collision` over the samples and their midpoints and, for the message
-    and the next round's safety, the :meth:`clearance` of the first invalid one.
-
-    Attributes:
-        margin: Required clearance [m].
-    """
-
-    margin: float
-
-    def clearance(self, theta: np.ndarray, com: np.ndarray) -> Clearance:
-        """Smallest signed distance [m] over the checked pairs at θ (n,) [rad] and the
-        system COM ``com`` (3,) [m, world], with the pair attaining it."""
-        ...
-
-    def proximities(self, theta: np.ndarray, com: np.ndarray, within: float) -> list[Proximity]:
-        """The checked pairs closer than ``within`` [m] at (θ, com), with witness points."""
-        ...
-
-    def distance_gradient(self, theta: np.ndarray, com: np.ndarray, near: Proximity) -> np.ndarray:
-        """Gradient (n,) [m/rad] of a near pair's distance with respect to θ at (θ, com)."""
-        ...
 
 
 class OptimizationFailed(SolverError):
@@ -86,11 +52,13 @@ class OptimizationFailed(SolverError):
     Attributes:
         reason: What failed (IPOPT's status, or the check that did not hold).
         duration: Duration of the last motion tried [s] (nan if none).
+        deadline: Whether the wall-clock deadline stopped it before any motion passed.
     """
 
-    def __init__(self, reason: str, duration: float = math.nan):
+    def __init__(self, reason: str, duration: float = math.nan, deadline: bool = False):
         self.reason = reason
         self.duration = float(duration)
+        self.deadline = bool(deadline)
         super().__init__(f"whole-motion optimization failed: {reason}")
 
 
@@ -469,7 +437,7 @@ def _ipopt(problem: _Problem, nlp: MotionNLP, x0, params, lbx, ubx) -> np.ndarra
     problem.iterations += int(stats["iter_count"])
     problem.status = stats["return_status"]
     if problem.status == STOPPED:
-        raise OptimizationFailed("deadline: the planning budget is spent")
+        raise OptimizationFailed("deadline: the planning budget is spent", deadline=True)
     g = np.asarray(sol["g"]).ravel()
     violation = float(max(np.max(nlp.lbg - g, initial=0.0), np.max(g - nlp.ubg, initial=0.0)))
     if not worth_refining(problem.status, violation):

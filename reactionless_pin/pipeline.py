@@ -11,6 +11,7 @@ import numpy as np
 from . import __version__
 from .capture import CaptureState, solve_capture
 from .collision import CollisionModel
+from .connect import OptimizationStatus
 from .errors import CheckFailed, LimitsExceeded, UnsafeTrajectory
 from .limits import Limits
 from .planner import PlanResult, plan
@@ -69,13 +70,14 @@ class Outcome:
         )
         lines = [head]
         opt = p.optimization
-        if opt.get("status") in ("optimized", "kept"):
+        shortened = (OptimizationStatus.OPTIMIZED, OptimizationStatus.KEPT)
+        if opt is not None and opt.status in shortened:
             lines.append(
-                f"optimized: {opt['search_duration']:.3f} s -> {self.trajectory.duration:.3f} s "
-                f"in {opt['time']:.3f} s ({opt['rounds']} rounds)"
+                f"optimized: {opt.search_duration:.3f} s -> {self.trajectory.duration:.3f} s "
+                f"in {opt.time:.3f} s ({opt.rounds} rounds)"
             )
-        elif opt:
-            lines.append(f"optimization {opt['status']}: {opt['reason']} (the search's plan)")
+        elif opt is not None:
+            lines.append(f"optimization {opt.status.value}: {opt.reason} (the search's plan)")
         if out:
             lines.append(f"wrote {out}")
         return "\n".join(lines + [self.report.format()])
@@ -121,7 +123,7 @@ def plan_scenario(
         sc.start,
         settings,
         progress=progress,
-        meta=_origin(replace(sc, planner=settings), p.robot).to_dict(),
+        record=_origin(replace(sc, planner=settings), p.robot),
     )
     trajectory = result.trajectory
     if sc.timing.duration is not None:
@@ -148,10 +150,17 @@ class Prepared:
     capture: CaptureState
     collision: CollisionModel
 
-    def plan(self, start: np.ndarray, settings: PlannerSettings, **options) -> PlanResult:
+    def plan(
+        self,
+        start: np.ndarray,
+        settings: PlannerSettings,
+        *,
+        progress: Callable[[int, float, float], None] | None = None,
+        record: PlanRecord | None = None,
+    ) -> PlanResult:
         """:func:`~reactionless_pin.planner.plan` from rest at ``start`` [rad] to this
-        capture state, within these limits and collision model; ``options`` (progress,
-        meta) go to it. The result is not checked (:func:`verify_trajectory` does)."""
+        capture state, within these limits and collision model, with its ``progress``
+        and ``record``. The result is not checked (:func:`verify_trajectory` does)."""
         return plan(
             self.robot,
             start,
@@ -159,7 +168,8 @@ class Prepared:
             self.limits,
             settings=settings,
             collision=self.collision,
-            **options,
+            progress=progress,
+            record=record,
         )
 
 

@@ -34,7 +34,6 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol
 
 import casadi as ca
 import numpy as np
@@ -50,7 +49,6 @@ from .settings import SteerSettings
 from .symbolic import SymbolicRobot
 
 __all__ = [
-    "CollisionCheck",
     "KnotState",
     "SteerResult",
     "SteeringCollided",
@@ -60,20 +58,6 @@ __all__ = [
 
 #: Collision check of a motion: positions (k, n) [rad] → index of the first invalid knot or None.
 Validity = Callable[[np.ndarray], "int | None"]
-
-
-class CollisionCheck(Protocol):
-    """What the planner's search needs of a collision model: the first invalid knot.
-
-    The search checks every knot of its extensions and of the steering motions
-    (as the :data:`Validity` ``lambda thetas: model.first_collision(thetas, com)``);
-    a :class:`~reactionless_pin.collision.CollisionModel` is one.
-    """
-
-    def first_collision(self, thetas: np.ndarray, com: np.ndarray) -> int | None:
-        """Index of the first state of ``thetas`` (k, n) [rad] that is not free (closer
-        than the margin) with the system COM at ``com`` (3,) [m, world], or None."""
-        ...
 
 
 #: Ladder of horizons [coarse segments], ~25 % apart, so that built solvers are reused.
@@ -144,7 +128,7 @@ class _OutOfTime(SteeringFailed):
     """The deadline passed (status ``deadline: ...``); no further horizon is tried."""
 
     def __init__(self, when: str):
-        super().__init__(np.inf, f"deadline: wall-clock budget exhausted ({when})")
+        super().__init__(np.inf, f"deadline: wall-clock budget exhausted ({when})", deadline=True)
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,6 @@ from __future__ import annotations
 import zipfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -155,15 +154,6 @@ class Trajectory:
             list(robot.joint_names),
             record,
         )
-
-    @property
-    def meta(self) -> _DictLayoutWriter:
-        """Write access to the record in its dict layout: ``traj.meta.update({...})``.
-
-        For code that still builds the record as a dict (the planner); every
-        write goes through :meth:`PlanRecord.from_json`. Read :attr:`record`.
-        """
-        return _DictLayoutWriter(self)
 
     def com(self, robot) -> np.ndarray:
         """System COM (3,) [m, world] (fixed): the recorded one, else from the first sample."""
@@ -910,18 +900,3 @@ class CheckReport:
         verdict = "ok" if self.ok else f"FAILED: {self.reason()}"
         lines.append(f"verdict           {verdict}")
         return "\n".join(lines)
-
-
-class _DictLayoutWriter:
-    """``update``/``[key] = value`` on a trajectory's record in its dict layout (see ``meta``)."""
-
-    def __init__(self, trajectory: Trajectory):
-        self._trajectory = trajectory
-
-    def update(self, changes: dict | None = None, /, **more: Any) -> None:
-        """Set these keys of the layout (read by :meth:`PlanRecord.from_json`)."""
-        traj = self._trajectory
-        traj.record = traj.record.merged(PlanRecord.from_json({**(changes or {}), **more}))
-
-    def __setitem__(self, key: str, value: Any) -> None:
-        self.update({key: value})

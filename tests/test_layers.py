@@ -40,13 +40,22 @@ class Import:
 
 def layer_table() -> dict[str, int]:
     """Layer index of every table entry (module or subpackage), from the root docstring."""
-    doc = reactionless_pin.__doc__
-    rows = re.findall(r"^(\w+) {2,}(\w[\w, ]*)$", doc, flags=re.MULTILINE)
-    rows = [(layer, modules) for layer, modules in rows if layer != "layer"]
+    # the body of the table: between its second and third ===== border lines
+    parts = re.split(r"^=+ +=+$", reactionless_pin.__doc__, flags=re.MULTILINE)
+    assert len(parts) >= 4, "no layer table in reactionless_pin/__init__.py's docstring"
+    # a row is "layer  modules"; a line of modules alone continues the row above it
+    lines = re.findall(r"^(\w*) {2,}(\w[\w, ]*?),?$", parts[2], flags=re.MULTILINE)
+    rows: list[list[str]] = []
+    for layer, modules in lines:
+        if layer == "layer":
+            continue
+        if layer:
+            rows.append([])
+        rows[-1] += modules.split(", ")
     assert rows, "no layer table in reactionless_pin/__init__.py's docstring"
     table = {}
-    for index, (_, modules) in enumerate(rows):
-        for name in modules.split(", "):
+    for index, names in enumerate(rows):
+        for name in names:
             assert name not in table, f"{name} is listed twice in the layer table"
             table[name] = index
     return table

@@ -12,7 +12,6 @@ from reactionless_pin.collision import CollisionModel
 from reactionless_pin.dynamics import joint_torques
 from reactionless_pin.obstacles import ObstacleSpec
 from reactionless_pin.optimize import (
-    ClearanceModel,
     MotionSolvers,
     OptimizationFailed,
     direct_guess,
@@ -126,20 +125,6 @@ def test_tighter_effort_limits_hold_on_every_sample(planar_robot, planar_limits,
     traj = _trajectory(planar_robot, result, capture)
     assert joint_torques(planar_robot, traj, warn=False).peak.max() <= 40.0
     assert traj.check(planar_robot, limits=planar_limits).limits_ok
-
-
-def test_a_collision_model_gives_the_distances_a_bare_check_does_not(planar_robot):
-    """ClearanceModel is what the optimizer reads of a collision model: a CollisionModel
-    is one, a model that only finds the first invalid knot is not."""
-
-    class FirstInvalidOnly:
-        margin = 0.0
-
-        def first_collision(self, thetas, com):
-            return None
-
-    assert isinstance(CollisionModel.from_robot(planar_robot, margin=0.02), ClearanceModel)
-    assert not isinstance(FirstInvalidOnly(), ClearanceModel)
 
 
 def test_an_obstacle_near_the_optimum_is_cleared(

@@ -111,7 +111,7 @@ class FakeBall:
 
 def test_collision_hook_is_honoured(planar_robot, planar_limits, capture, search_plan):
     """A ball on the unobstructed path: the planner sees every knot and goes around it."""
-    tree_part = search_plan.trajectory.q[search_plan.steer["knots"] :]
+    tree_part = search_plan.trajectory.q[search_plan.steer.knots :]
     ball = FakeBall(tree_part[len(tree_part) // 2], 0.1)
     result = plan(
         planar_robot,
@@ -254,7 +254,7 @@ def test_a_root_whose_linearised_step_is_certified_empty_is_parked_not_dead(
     from reactionless_pin.limits import Limits
 
     searches = []
-    monkeypatch.setattr(planner, "_Search", _recording(planner._Search, searches))
+    monkeypatch.setattr(planner, "Search", _recording(planner.Search, searches))
     tiny = Limits.for_robot(planar_robot, 1e-9, 1e-9)  # rad/s², rad/s³
     settings = PlannerSettings(connect_radius=1e-6)
     with pytest.raises(PlanningFailed) as info:
@@ -262,7 +262,8 @@ def test_a_root_whose_linearised_step_is_certified_empty_is_parked_not_dead(
     assert info.value.reason == "no step found" and info.value.nodes == 1
     assert "not proved impossible" in info.value.advice
     (search,) = searches
-    assert search.parked == 1 and search.infeasible == 0 and search.unresolved == 1
+    assert search.stats.parked == 1 and search.stats.infeasible == 0
+    assert search.stats.unresolved == 1
     stats = search.extender.stats
     assert stats.linearisation_infeasible == 1 and stats.proven_infeasible == 0
     assert not search.tree.alive[0]  # not extended again ...:
@@ -270,7 +271,7 @@ def test_a_root_whose_linearised_step_is_certified_empty_is_parked_not_dead(
 
 
 def _recording(cls, found: list):
-    """A subclass of the planner's _Search that appends each instance to ``found``."""
+    """A subclass of the planner's Search that appends each instance to ``found``."""
 
     class Recorded(cls):
         def __init__(self, *args, **kwargs):
@@ -301,18 +302,18 @@ def test_an_unresolved_step_keeps_its_node_unless_it_repeats_for_every_target(
 
     monkeypatch.setattr(extend.Extender, "_step", first_certified)
     searches = []
-    monkeypatch.setattr(planner, "_Search", _recording(planner._Search, searches))
+    monkeypatch.setattr(planner, "Search", _recording(planner.Search, searches))
     settings = PlannerSettings(connect_radius=1e-6, max_nodes=3)
     with pytest.raises(PlanningFailed) as info:
         plan(planar_robot, TABLE1_START, capture, planar_limits, settings=settings)
     (search,) = searches
-    assert search.infeasible == 0 and search.unresolved == 1
+    assert search.stats.infeasible == 0 and search.stats.unresolved == 1
     extended_from_root = sum(np.array_equal(theta, capture.theta) for theta in calls)
     if repeats:
-        assert info.value.reason == "no step found" and search.parked == 1
+        assert info.value.reason == "no step found" and search.stats.parked == 1
         assert extended_from_root == 1 and search.tree.size == 1
     else:
-        assert info.value.reason == "node limit" and search.parked == 0
+        assert info.value.reason == "node limit" and search.stats.parked == 0
         assert extended_from_root >= 2 and search.tree.parent[1] == 0
 
 
@@ -349,23 +350,26 @@ def test_a_plan_that_breaks_effort_unrepaired_is_discarded_and_the_search_goes_o
     """A connection whose plan breaks an effort limit, when the optimization fails on it,
     is no plan: the search records the failure and connects again within its budget."""
     from reactionless_pin import planner
+    from reactionless_pin.connect import OptimizationReport, OptimizationStatus
 
-    real, calls = planner._optimized, []
+    real, calls, searches = planner.shorten, [], []
 
-    def first_fails(search, plan_, capture_, collision):
-        calls.append(search.tree.size)
+    def first_fails(problem, settings, solvers, plan_):
+        calls.append(searches[0].tree.size)
         if len(calls) == 1:
-            failed = {"status": "failed", "search_effort_ratio": 2.0, "reason": "test"}
-            return plan_, failed | {"search_duration": float(plan_.t[-1]), "time": 0.0}
-        return real(search, plan_, capture_, collision)
+            failed = OptimizationStatus.FAILED
+            return plan_, OptimizationReport(failed, float(plan_.t[-1]), 2.0, 0.0, reason="test")
+        return real(problem, settings, solvers, plan_)
 
-    monkeypatch.setattr(planner, "_optimized", first_fails)
+    monkeypatch.setattr(planner, "shorten", first_fails)
+    monkeypatch.setattr(planner, "Search", _recording(planner.Search, searches))
     result = plan(
         planar_robot, TABLE1_START, capture, planar_limits, settings=PlannerSettings(seed=0)
     )
     assert len(calls) == 2 and result.discarded == 1
     assert calls[1] >= calls[0]  # the same tree, grown on
-    assert result.optimization["status"] in ("optimized", "kept")
+    kept = (OptimizationStatus.OPTIMIZED, OptimizationStatus.KEPT)
+    assert result.optimization.status in kept
     assert result.trajectory.check(planar_robot, limits=planar_limits).limits_ok
 
 
@@ -472,77 +476,6 @@ def test_no_null_space_is_raised_before_planning(tmp_path, never_plan):
         never_plan(tmp_path / "s.toml")
 
 
-# ------------------------------------------------------------------ parts of the search
-def test_goal_share_decays_while_the_descent_stalls_and_recovers():
-    from reactionless_pin.planner import BIAS_DECAY, MIN_BIAS, _Bias
-
-    bias = _Bias(0.5)
-    assert bias.share == 0.5
-    bias.record(improved=False)
-    bias.record(improved=False)
-    assert bias.share == pytest.approx(0.5 * BIAS_DECAY**2)
-    for _ in range(200):
-        bias.record(improved=False)
-    assert bias.share == MIN_BIAS
-    bias.record(improved=True)
-    assert bias.share == 0.5
-    paper = _Bias(1.0)  # the paper's setting never explores
-    for _ in range(10):
-        paper.record(improved=False)
-    assert paper.share == 1.0
-
-
-def test_connection_score_separates_allowed_and_forbidden_displacements(planar_robot):
-    """Allowed (null-space) displacements cost ALLOWED_WEIGHT per rad; a forbidden one
-    costs the radius of the loop that makes it, which grows like its square root."""
-    from reactionless_pin.planner import ALLOWED_WEIGHT, _Connector
-    from reactionless_pin.symbolic import SymbolicRobot
-
-    start = TABLE1_START
-    connector = _Connector(planar_robot, start, PlannerSettings(), SymbolicRobot(planar_robot))
-    assert connector.score(start) == 0.0
-    R = planar_robot.reaction_matrix(start)
-    allowed = planar_robot.project(start, np.array([0.3, -0.2, 0.1, 0.0, 0.2, -0.1]))
-    # R d of a null-space d is round-off, ≤ 1e-14 |R| |d| here, and the loop radius
-    # grows like its square root: that much loop is allowed on top
-    b_max = 1e-14 * np.abs(R).max() * np.linalg.norm(allowed)
-    roundoff = np.sqrt(2 * np.sqrt(b_max**2 * connector.G_inv[0, 0]) / np.pi)
-    assert roundoff < 1e-6
-    assert abs(connector.score(start + allowed) - ALLOWED_WEIGHT * np.linalg.norm(allowed)) <= (
-        roundoff + 1e-15
-    )
-    forbidden = np.linalg.pinv(R) @ np.array([1.0])  # a pure row-space displacement
-    small, large = (
-        connector.score(start + 1e-3 * forbidden),
-        connector.score(start + 4e-3 * forbidden),
-    )
-    assert small > 0 and large == pytest.approx(2 * small, rel=1e-9)  # √4 = 2
-    # a forbidden part needs a loop much wider than itself
-    assert small > 10 * np.linalg.norm(1e-3 * forbidden)
-
-
-def test_a_plateau_of_the_best_score_triggers_the_first_attempt(planar_robot):
-    """The first steering attempt comes when the best score has not improved by
-    PLATEAU_GAIN for PLATEAU extensions, long before connect_every, but only from a score
-    within PLATEAU_RADIUS (a wider loop mostly runs into its cap)."""
-    from reactionless_pin.extend import KnotState
-    from reactionless_pin.planner import PLATEAU, PLATEAU_RADIUS, _Connector, _Tree
-    from reactionless_pin.symbolic import SymbolicRobot
-
-    settings = PlannerSettings()
-    assert settings.connect_every > 2 * PLATEAU
-    n = planar_robot.n
-    for score, fires in ((0.5 * PLATEAU_RADIUS, True), (2.0 * PLATEAU_RADIUS, False)):
-        connector = _Connector(planar_robot, TABLE1_START, settings, SymbolicRobot(planar_robot))
-        tree = _Tree(KnotState(TABLE1_CAPTURE, np.zeros(n), np.zeros(n)), score)
-        chosen = [connector.choose(tree, i, stalled=False) for i in range(1, 2 * PLATEAU)]
-        if fires:
-            # the best score was set at iteration 1: the plateau is complete PLATEAU later
-            assert chosen.index(0) == PLATEAU and chosen.count(0) == 1
-        else:
-            assert chosen == [None] * len(chosen)
-
-
 def test_the_tree_starts_with_the_departure_acceleration(
     search_plan, planar_robot, planar_limits, capture
 ):
@@ -582,12 +515,12 @@ def test_a_colliding_steering_motion_is_repaired_into_the_plan(
         settings=PlannerSettings(seed=0),
         collision=model,
     )
-    assert result.repairs >= 1 and result.optimization["connection"] == "repaired"
+    assert result.repairs >= 1 and result.optimization.repaired
     # a planner that repairs asks steering to stop at the first colliding horizon
     assert asked and all(asked)
-    assert result.steer == {}
+    assert result.steer is None and result.summary()["steer"] == {}
     traj = result.trajectory
-    assert traj.duration == pytest.approx(result.optimization["duration"])
+    assert traj.duration == pytest.approx(result.optimization.duration)
     report = traj.check(planar_robot, limits=planar_limits, start=TABLE1_START, collision=model)
     assert report.limits_ok and report.collision_free and report.start_error <= 1e-9
 

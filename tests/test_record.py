@@ -201,17 +201,11 @@ def test_meta_must_be_a_json_object(text):
     assert (info.value.path, info.value.key) == ("f.npz", "meta")
 
 
-def test_merged_and_the_dict_layout_writer(tmp_path):
+def test_merged_takes_the_fields_the_other_record_sets():
     base = PlanRecord(seed=1, urdf="a.urdf", extra={"x": 1})
     merged = base.merged(PlanRecord(seed=2, extra={"y": 2}))
     assert merged == PlanRecord(seed=2, urdf="a.urdf", extra={"x": 1, "y": 2})
-    # The planner's way: a dict merged into the trajectory's record, through the loader.
-    traj = Trajectory(*samples().values(), [f"joint{i}" for i in range(1, 7)])
-    traj.meta.update({"seed": 3, "end_effectors": ["arm1_ee"]})
-    traj.meta["planning_time"] = 0.5
-    assert traj.record == PlanRecord(seed=3, end_effectors=("arm1_ee",), planning_time=0.5)
-    with pytest.raises(TrajectoryFileError, match="meta.seed"):
-        traj.meta["seed"] = "three"
+    assert base.merged(PlanRecord()) == base  # a record that sets nothing changes nothing
 
 
 def test_for_plan_records_what_the_planner_writes():

@@ -1,0 +1,79 @@
+"""The shortening stage: the whole-motion optimization of the search's plan.
+
+:func:`shorten` runs :func:`~reactionless_pin.optimize.optimize_motion` from the
+search's plan: the shortest motion within every limit, effort and clearance
+included. Its motion replaces the plan when it is shorter, or when the plan breaks
+an effort limit (which the search does not model); otherwise, or when it fails,
+the plan stays and the :class:`~reactionless_pin.connect.OptimizationReport` says
+why.
+"""
+
+from __future__ import annotations
+
+import time
+
+from .connect import (
+    OptimizationReport,
+    OptimizationStatus,
+    PlanningProblem,
+    SolverCache,
+    motion_trajectory,
+)
+from .settings import PlannerSettings
+from .trajectory import Trajectory
+
+
+def shorten(
+    problem: PlanningProblem, settings: PlannerSettings, solvers: SolverCache, plan: Trajectory
+) -> tuple[Trajectory, OptimizationReport]:
+    """The whole-motion optimization from the search's plan (module docstring).
+
+    Args:
+        problem: The planning problem.
+        settings: The planner's settings (``optimizer``, ``optimize_time_limit``).
+        solvers: The robot's solvers.
+        plan: The search's plan, forward in time.
+
+    Returns:
+        The plan to keep (the optimized motion or ``plan``) and the report.
+    """
+    from . import optimize  # CasADi
+
+    robot, limits = problem.robot, problem.limits
+    t0 = time.perf_counter()
+    effort = plan.effort_ratio(robot, limits) or 0.0
+    start = {"search_duration": float(plan.t[-1]), "search_effort_ratio": effort}
+    if problem.collision is not None and not problem.gives_distances():
+        reason = "the collision hook gives no distances (a CollisionModel does)"
+        status = OptimizationStatus.SKIPPED
+        return plan, OptimizationReport(status, **start, time=0.0, reason=reason)
+    capture = problem.capture
+    try:
+        motion = optimize.optimize_motion(
+            robot,
+            limits,
+            problem.start,
+            capture.theta,
+            capture.theta_dot,
+            capture.com,
+            initial=(plan.t, plan.q, plan.qd, plan.qdd),
+            effort=limits.effort,
+            collision=problem.collision,
+            settings=settings.optimizer,
+            solvers=solvers.motion(),
+            deadline=t0 + settings.optimize_time_limit,
+            feasible=effort <= 1.0,
+        )
+    except optimize.OptimizationFailed as exc:
+        status, elapsed = OptimizationStatus.FAILED, time.perf_counter() - t0
+        return plan, OptimizationReport(status, **start, time=elapsed, reason=str(exc))
+    found = {
+        "duration": float(motion.t[-1]),
+        "rounds": motion.rounds,
+        "iterations": motion.iterations,
+        "time": time.perf_counter() - t0,
+    }
+    if motion.t[-1] >= plan.t[-1] and effort <= 1.0:
+        return plan, OptimizationReport(OptimizationStatus.KEPT, **start, **found)
+    trajectory = motion_trajectory(problem, motion, plan.record)
+    return trajectory, OptimizationReport(OptimizationStatus.OPTIMIZED, **start, **found)
