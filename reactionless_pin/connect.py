@@ -24,6 +24,7 @@ import numpy as np
 
 from .capture import CaptureState
 from .errors import SteeringFailed
+from .knots import Boundary, Motion
 from .limits import Limits
 from .protocols import ClearanceModel, CollisionCheck
 from .record import PlanRecord
@@ -71,6 +72,11 @@ class PlanningProblem:
     def gives_distances(self) -> bool:
         """Whether the collision model gives the distances the optimization linearises."""
         return isinstance(self.collision, ClearanceModel)
+
+    def boundary(self) -> Boundary:
+        """Rest at the start, the capture state at the end."""
+        c = self.capture
+        return Boundary(self.start, c.theta, c.theta_dot, c.com)
 
     def record(self, knot_spacing: float) -> PlanRecord:
         """The record of a plan of this problem with knots ``knot_spacing`` [s] apart."""
@@ -240,25 +246,15 @@ def search_trajectory(
     """Forward-time plan: the steering motion (rest at the start first), then the tree
     path from ``node`` to the root (the capture state) reversed; knots ``h`` [s] apart.
     ``steering`` None: the tree path alone (it starts at rest near the start)."""
-    theta, w, a = tree.path_knots(node)
-    theta, w, a = theta[::-1], -w[::-1], a[::-1]
-    if steering is not None:
-        # The steering segment ends at the node's state: drop the duplicate knot.
-        theta = np.vstack([steering.theta[:-1], theta])
-        w = np.vstack([steering.w[:-1], w])
-        a = np.vstack([steering.a[:-1], a])
-    t = h * np.arange(theta.shape[0])
-    com = problem.capture.com
-    return Trajectory.from_knots(problem.robot, t, theta, w, a, com, problem.record(h))
+    path = Motion.uniform(h, *tree.path_knots(node)).reversed()
+    motion = path if steering is None else steering.motion.then(path)
+    return Trajectory.from_motion(problem.robot, motion, problem.capture.com, problem.record(h))
 
 
 def motion_trajectory(problem: PlanningProblem, motion: MotionResult, record: PlanRecord):
     """The trajectory of an optimized motion, its largest knot spacing in the record."""
     record = replace(record, knot_spacing=float(np.max(np.diff(motion.t))))
-    com = problem.capture.com
-    return Trajectory.from_knots(
-        problem.robot, motion.t, motion.theta, motion.w, motion.a, com, record
-    )
+    return Trajectory.from_motion(problem.robot, motion.motion, problem.capture.com, record)
 
 
 class Connector:
@@ -331,11 +327,8 @@ class Connector:
             result = optimize.optimize_motion(
                 p.robot,
                 p.limits,
-                p.start,
-                p.capture.theta,
-                p.capture.theta_dot,
-                p.capture.com,
-                initial=(guess.t, guess.q, guess.qd, guess.qdd),
+                p.boundary(),
+                initial=guess.motion(),
                 effort=p.limits.effort,
                 collision=p.collision,
                 settings=self.settings.optimizer,

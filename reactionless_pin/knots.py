@@ -41,6 +41,94 @@ class KnotState:
     a: np.ndarray
 
 
+@dataclass(frozen=True)
+class Motion:
+    """A motion of the knot model: knot times and states, constant jerk between knots.
+
+    One type for every stage's motions: an edge path of the search's tree (in reverse
+    time, w = dθ/ds with s = -t), a steering motion, an optimized one, the guess an
+    optimization starts from. :meth:`reversed` flips the time direction (the model is
+    time-reversible: θ and a stay, w changes sign); :meth:`then` joins two motions that
+    meet at a knot; :meth:`packed` gives the rows [θ, w, a] the NLPs use.
+
+    Attributes:
+        t: Knot times (K,) [s] (or reverse times [s] of a reverse-time motion).
+        theta: Positions (K, n) [rad].
+        w: Velocities (K, n) [rad/s] in the motion's time direction.
+        a: Accelerations (K, n) [rad/s²].
+        h: The knot spacing [s] when it is uniform, ``t = h k`` exactly; else None.
+    """
+
+    t: np.ndarray
+    theta: np.ndarray
+    w: np.ndarray
+    a: np.ndarray
+    h: float | None = None
+
+    @classmethod
+    def uniform(cls, h: float, theta: np.ndarray, w: np.ndarray, a: np.ndarray) -> Motion:
+        """Knots ``h`` [s] apart from t = 0."""
+        return cls(h * np.arange(len(theta)), theta, w, a, h)
+
+    @classmethod
+    def from_packed(cls, t: np.ndarray, knots: np.ndarray, n: int) -> Motion:
+        """The motion of knots packed as rows [θ; w; a] (K, 3n) at times ``t`` (K,) [s]."""
+        return cls(np.asarray(t, float), *split(knots, n))
+
+    @property
+    def duration(self) -> float:
+        """``t[-1] - t[0]`` [s]."""
+        return float(self.t[-1] - self.t[0])
+
+    def packed(self) -> np.ndarray:
+        """Knots as rows [θ; w; a] (K, 3n)."""
+        return np.hstack([self.theta, self.w, self.a])
+
+    def state(self, k: int) -> KnotState:
+        """The state at knot ``k``."""
+        return KnotState(self.theta[k], self.w[k], self.a[k])
+
+    def reversed(self) -> Motion:
+        """The same motion in the other time direction: knots in reverse order, w → -w,
+        t → t_end - t (exactly h k again for a uniform motion)."""
+        t = self.t[-1] - self.t[::-1] if self.h is None else self.t
+        return Motion(t, self.theta[::-1], -self.w[::-1], self.a[::-1], self.h)
+
+    def then(self, other: Motion) -> Motion:
+        """This motion followed by ``other``, which starts at this one's last knot (that
+        knot is kept once, as ``other``'s first). Two uniform motions of one spacing give
+        a uniform one (t = h k exactly)."""
+        theta = np.vstack([self.theta[:-1], other.theta])
+        w = np.vstack([self.w[:-1], other.w])
+        a = np.vstack([self.a[:-1], other.a])
+        if self.h is not None and self.h == other.h:
+            return Motion.uniform(self.h, theta, w, a)
+        t = np.concatenate([self.t[:-1], self.t[-1] + (other.t - other.t[0])])
+        return Motion(t, theta, w, a)
+
+
+@dataclass(frozen=True)
+class Boundary:
+    """The two ends every plan joins: rest at the start, the capture state at the end.
+
+    Attributes:
+        start: Start configuration (n,) [rad]; the robot is at rest there.
+        theta: Capture configuration (n,) [rad].
+        theta_dot: Capture joint velocity (n,) [rad/s], reactionless.
+        com: System COM (3,) [m, world] (fixed: the base translates to keep it).
+    """
+
+    start: np.ndarray
+    theta: np.ndarray
+    theta_dot: np.ndarray
+    com: np.ndarray
+
+    def first(self) -> KnotState:
+        """Rest at the start, forward time."""
+        zero = np.zeros_like(self.start)
+        return KnotState(self.start, zero, zero)
+
+
 def split(knots: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """θ, w, a of knots packed as rows [θ; w; a] (M, 3n): views (M, n) each.
 

@@ -30,7 +30,7 @@ from .collocation import CLEARANCE_EXTRA, MotionNLP, torque_width
 from .errors import InputError, SolverError
 from .freefloating import FreeFloatingModel, affine_torques, torque_derivatives
 from .ipopt import STOPPED, worth_refining
-from .knots import KnotState, defects, sample, split
+from .knots import Boundary, KnotState, Motion, defects, sample, split
 from .limits import Limits, urdf_effort
 from .protocols import ClearanceModel
 from .refine import FineRefiner, fine_grid
@@ -99,6 +99,11 @@ class MotionResult:
         """Duration [s]."""
         return float(self.t[-1])
 
+    @property
+    def motion(self) -> Motion:
+        """Its knots as a :class:`~reactionless_pin.knots.Motion` (forward time)."""
+        return Motion(self.t, self.theta, self.w, self.a)
+
 
 class MotionSolvers:
     """The symbolic model, the dynamics and the built solvers of one robot.
@@ -145,7 +150,7 @@ class MotionSolvers:
 
 # ------------------------------------------------------------------------ driver
 @dataclass
-class _Motion:
+class _CoarseMotion:
     """A motion on a coarse grid: duration [s], segment fractions (N,) and physical knots."""
 
     T: float
@@ -183,9 +188,11 @@ class _Problem:
 
     @classmethod
     def new(cls, robot, limits, ends, effort, collision, settings, solvers, deadline) -> _Problem:
-        """The state of a new run: ``ends`` = (start, capture θ, capture θ̇, COM); effort None
+        """The state of a new run between the ``ends`` (a :class:`Boundary`); effort None
         takes the URDF's, deadline None is none; margins and trust from the settings."""
-        start, theta_end, w_end, com = (np.asarray(x, float) for x in ends)
+        start, theta_end, w_end, com = (
+            np.asarray(x, float) for x in (ends.start, ends.theta, ends.theta_dot, ends.com)
+        )
         return cls(
             robot,
             limits,
@@ -210,12 +217,9 @@ class _Problem:
 def optimize_motion(
     robot: SpaceRobot,
     limits: Limits,
-    start: np.ndarray,
-    capture_theta: np.ndarray,
-    capture_velocity: np.ndarray,
-    com: np.ndarray,
+    ends: Boundary,
     *,
-    initial: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+    initial: Motion,
     effort: np.ndarray | None = None,
     collision: ClearanceModel | None = None,
     settings: OptimizeSettings = OptimizeSettings(),
@@ -228,12 +232,9 @@ def optimize_motion(
     Args:
         robot: The robot.
         limits: Acceleration, jerk, velocity and position limits (eq. 9, 10).
-        start: Start configuration (n,) [rad]; the robot is at rest there.
-        capture_theta: Capture configuration (n,) [rad].
-        capture_velocity: Capture joint velocity (n,) [rad/s], reactionless.
-        com: System COM [m, world] (fixed: the base translates to keep it).
-        initial: A motion to start from, (t (M,) [s], θ, θ̇, θ̈ (M, n)) from rest at the
-            start to the capture state; it need not satisfy the constraints.
+        ends: Rest at the start, the capture state (configuration, velocity, COM).
+        initial: A motion to start from, forward in time, from rest at the start to the
+            capture state; it need not satisfy the constraints.
         effort: Joint torque limits (n,) [N m]; the URDF's if None; ``inf``: unbounded.
         collision: The collision model (a :class:`ClearanceModel`, e.g. a
             :class:`~reactionless_pin.collision.CollisionModel`), or None: no clearance.
@@ -254,7 +255,6 @@ def optimize_motion(
     """
     settings.validate()
     solvers = solvers or MotionSolvers(robot)
-    ends = (start, capture_theta, capture_velocity, com)
     problem = _Problem.new(robot, limits, ends, effort, collision, settings, solvers, deadline)
     problem.fix_first = not feasible
     t0, built0 = time.perf_counter(), solvers.build_time
@@ -262,7 +262,7 @@ def optimize_motion(
     problem.loaded = _loaded(_effort_ratios(problem, *split(reference.knots, robot.n)))
     if collision is not None:  # a colliding guess needs clearance rows from the first round
         problem.clearance_rows = (
-            collision.first_collision(reference.knots[:, : robot.n], com) is not None
+            collision.first_collision(reference.knots[:, : robot.n], problem.com) is not None
         )
     best = _rounds(problem, reference)
     elapsed = time.perf_counter() - t0 - (solvers.build_time - built0)
@@ -272,21 +272,19 @@ def optimize_motion(
 def direct_guess(
     robot: SpaceRobot,
     limits: Limits,
-    start: np.ndarray,
-    capture_theta: np.ndarray,
-    capture_velocity: np.ndarray,
+    ends: Boundary,
     *,
     solvers: MotionSolvers,
     stretch: float = 2.0,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """A motion (t, θ, θ̇, θ̈) from rest at the start to the capture state to optimize from
-    when there is no plan yet: steering's initial guess (a quintic between the two states
-    plus one null-space loop for the forbidden part of the displacement), over ``stretch``
-    times the shortest time the velocity and acceleration limits allow for the largest
-    move (at least 2 s).
+) -> Motion:
+    """A motion from rest at the start to the capture state to optimize from when there
+    is no plan yet: steering's initial guess (a quintic between the two states plus one
+    null-space loop for the forbidden part of the displacement), over ``stretch`` times
+    the shortest time the velocity and acceleration limits allow for the largest move
+    (at least 2 s).
     """
     n = robot.n
-    move = np.abs(np.asarray(capture_theta) - np.asarray(start))
+    move = np.abs(np.asarray(ends.theta) - np.asarray(ends.start))
     v, a = limits.velocity, limits.acceleration
     bang = np.where(move < v * v / a, 2 * np.sqrt(move / a), move / v + v / a)
     T = max(stretch * float(bang.max()), 2.0)
@@ -294,24 +292,25 @@ def direct_guess(
     knots = initial_motion(
         robot,
         solvers.symbolic,
-        KnotState(np.asarray(start, float), np.zeros(n), np.zeros(n)),
-        KnotState(np.asarray(capture_theta, float), np.asarray(capture_velocity, float), 0 * v),
+        KnotState(np.asarray(ends.start, float), np.zeros(n), np.zeros(n)),
+        KnotState(np.asarray(ends.theta, float), np.asarray(ends.theta_dot, float), 0 * v),
         T,
         N,
     )
-    return (np.linspace(0.0, T, N + 1), *split(knots, n))
+    return Motion.from_packed(np.linspace(0.0, T, N + 1), knots, n)
 
 
-def _initial_motion(initial, settings: OptimizeSettings) -> _Motion:
+def _initial_motion(initial: Motion, settings: OptimizeSettings) -> _CoarseMotion:
     """The initial motion on a uniform grid of N = T/spacing segments."""
-    t = np.asarray(initial[0], dtype=float)
+    t = np.asarray(initial.t, dtype=float)
     T = float(t[-1] - t[0])
     N = int(np.clip(round(T / settings.spacing), settings.min_segments, settings.max_segments))
     spacing = np.full(N, 1.0 / N)
-    return _Motion(T, spacing, _resample(initial, T * np.concatenate([[0], np.cumsum(spacing)])))
+    times = T * np.concatenate([[0], np.cumsum(spacing)])
+    return _CoarseMotion(T, spacing, _resample(initial, times))
 
 
-def _rounds(problem: _Problem, reference: _Motion) -> MotionResult:
+def _rounds(problem: _Problem, reference: _CoarseMotion) -> MotionResult:
     """Linearise, solve, refine, check until a round's motion passes and T has settled.
 
     The trust region shrinks when a round's NLP fails or its motion breaks a linearised
@@ -352,7 +351,9 @@ def _rounds(problem: _Problem, reference: _Motion) -> MotionResult:
 INSIDE_TRUST = 0.9
 
 
-def _settled(problem: _Problem, reference: _Motion, candidate: _Motion, radius: float) -> bool:
+def _settled(
+    problem: _Problem, reference: _CoarseMotion, candidate: _CoarseMotion, radius: float
+) -> bool:
     """Whether a verified round ends the rounds: its duration changed by less than
     ``settle``, or (after round 1, the first with a trust region) no position moved as
     far as :data:`INSIDE_TRUST` of the trust radius [rad], so the linearised problem's
@@ -373,22 +374,24 @@ class _Retry(Exception):
     """A round's motion failed a check: why, and the motion the next round starts from
     (None: the round's own reference again)."""
 
-    def __init__(self, reason: str, next_reference: _Motion | None):
+    def __init__(self, reason: str, next_reference: _CoarseMotion | None):
         self.reason = reason
         self.next_reference = next_reference
         super().__init__(reason)
 
 
-def _resample(initial, times: np.ndarray) -> np.ndarray:
-    """Knots (len(times), 3n) of a motion (t, θ, θ̇, θ̈) of the knot model at the given
-    times [s] from its start."""
-    t, theta, w, a = (np.asarray(x, dtype=float) for x in initial)
+def _resample(initial: Motion, times: np.ndarray) -> np.ndarray:
+    """Knots (len(times), 3n) of a motion of the knot model at the given times [s] from
+    its start."""
+    t, theta, w, a = (
+        np.asarray(x, dtype=float) for x in (initial.t, initial.theta, initial.w, initial.a)
+    )
     knots = np.hstack(sample(t - t[0], theta, w, a, times))
     knots[0, theta.shape[1] :] = 0.0  # rest at the start, exactly
     return knots
 
 
-def _solve_round(problem: _Problem, reference: _Motion) -> _Motion:
+def _solve_round(problem: _Problem, reference: _CoarseMotion) -> _CoarseMotion:
     """IPOPT with every row linearised at ``reference``; the new motion (physical knots)."""
     lim, N = problem.limits, reference.spacing.size
     T, knots, ds = reference.T, reference.knots, reference.spacing
@@ -422,7 +425,7 @@ def _solve_round(problem: _Problem, reference: _Motion) -> _Motion:
         x0 = _ipopt(problem, nlp, x0, params, fixed_lbx, fixed_ubx)
     x = _ipopt(problem, nlp, x0, params, lbx, ubx)
     tau, motion = nlp.unpack(x, problem.start, problem.theta_end, problem.w_end)
-    return _Motion(tau * T, ds, motion)
+    return _CoarseMotion(tau * T, ds, motion)
 
 
 def _ipopt(problem: _Problem, nlp: MotionNLP, x0, params, lbx, ubx) -> np.ndarray:
@@ -448,7 +451,7 @@ def _ipopt(problem: _Problem, nlp: MotionNLP, x0, params, lbx, ubx) -> np.ndarra
     return np.asarray(sol["x"]).ravel()
 
 
-def _variable_bounds(problem: _Problem, reference: _Motion, nlp: MotionNLP):
+def _variable_bounds(problem: _Problem, reference: _CoarseMotion, nlp: MotionNLP):
     """lbx, ubx: the rate limits tightened by the margin and by the overshoot between knots,
     the position limits less their overshoot, and after the first round a trust region
     around the reference's positions."""
@@ -473,7 +476,7 @@ def _variable_bounds(problem: _Problem, reference: _Motion, nlp: MotionNLP):
 EFFORT_BAND = 0.8
 
 
-def _torque_table(problem: _Problem, reference: _Motion) -> np.ndarray:
+def _torque_table(problem: _Problem, reference: _CoarseMotion) -> np.ndarray:
     """Torque rows (N E, 3n + 2) [γ, G, D, β, cap] at the reference's knots 1..N.
 
     Every joint whose torque came above :data:`EFFORT_BAND` of its limit in a motion of
@@ -506,7 +509,7 @@ def _torque_table(problem: _Problem, reference: _Motion) -> np.ndarray:
 _CLEARANCE_SAMPLES = (0.0, 0.25, 0.5, 0.75)
 
 
-def _clearance_table(problem: _Problem, reference: _Motion) -> np.ndarray:
+def _clearance_table(problem: _Problem, reference: _CoarseMotion) -> np.ndarray:
     """Clearance rows (N K, n + 5) [g, c0..c3, rhs], linearised at the reference.
 
     At a few points of every coarse segment the pairs closer than the margin plus the
@@ -530,7 +533,7 @@ def _clearance_table(problem: _Problem, reference: _Motion) -> np.ndarray:
     return table.reshape(N * K, n + CLEARANCE_EXTRA)
 
 
-def _segment_rows(problem: _Problem, reference: _Motion, k: int) -> list:
+def _segment_rows(problem: _Problem, reference: _CoarseMotion, k: int) -> list:
     """(distance, pair, row) of the near pairs at the sample points of coarse segment k."""
     n, collision, com = problem.robot.n, problem.collision, problem.com
     H = reference.T * reference.spacing[k]
@@ -562,7 +565,7 @@ def _pick(candidates: list, K: int) -> list:
     return (firsts + rest)[:K]
 
 
-def _refine_and_check(problem: _Problem, candidate: _Motion) -> MotionResult:
+def _refine_and_check(problem: _Problem, candidate: _CoarseMotion) -> MotionResult:
     """The candidate on the fine grid, exact and checked; raises _Retry or OptimizationFailed.
 
     The coarse knots are subdivided and refined (:mod:`reactionless_pin.refine`); if the

@@ -47,16 +47,12 @@ def shorten(
         reason = "the collision hook gives no distances (a CollisionModel does)"
         status = OptimizationStatus.SKIPPED
         return plan, OptimizationReport(status, **start, time=0.0, reason=reason)
-    capture = problem.capture
     try:
         motion = optimize.optimize_motion(
             robot,
             limits,
-            problem.start,
-            capture.theta,
-            capture.theta_dot,
-            capture.com,
-            initial=(plan.t, plan.q, plan.qd, plan.qdd),
+            problem.boundary(),
+            initial=plan.motion(),
             effort=limits.effort,
             collision=problem.collision,
             settings=settings.optimizer,

@@ -42,7 +42,7 @@ import scipy.sparse.linalg as spla
 
 from .errors import InputError, SteeringFailed
 from .ipopt import STOPPED, Deadline, block_diagonal, nlpsol, worth_refining
-from .knots import KnotState, advance, defects, split, subdivide
+from .knots import KnotState, Motion, advance, defects, split, subdivide
 from .limits import Limits
 from .robot import SpaceRobot
 from .settings import SteerSettings
@@ -182,6 +182,11 @@ class SteerResult:
     def duration(self) -> float:
         """Duration N h [s]."""
         return (self.n_knots - 1) * self.h
+
+    @property
+    def motion(self) -> Motion:
+        """Its knots as a uniform :class:`~reactionless_pin.knots.Motion` (forward time)."""
+        return Motion.uniform(self.h, self.theta, self.w, self.a)
 
 
 def _knot_matrices(X: ca.MX, P: ca.MX, n: int):

@@ -33,6 +33,7 @@ from scipy.interpolate import CubicSpline
 from .errors import TrajectoryFileError
 from .files import atomic_write
 from .freefloating import FreeFloatingModel, affine_torques
+from .knots import Motion
 from .limits import Limits
 from .record import PlanRecord, check_joints
 from .verdict import (
@@ -154,6 +155,17 @@ class Trajectory:
             list(robot.joint_names),
             record,
         )
+
+    @classmethod
+    def from_motion(
+        cls, robot, motion: Motion, com: np.ndarray, record: PlanRecord | None = None
+    ) -> Trajectory:
+        """:meth:`from_knots` of a forward-time :class:`~reactionless_pin.knots.Motion`."""
+        return cls.from_knots(robot, motion.t, motion.theta, motion.w, motion.a, com, record)
+
+    def motion(self) -> Motion:
+        """The samples as a :class:`~reactionless_pin.knots.Motion` (t, q, qd, qdd)."""
+        return Motion(self.t, self.q, self.qd, self.qdd)
 
     def com(self, robot) -> np.ndarray:
         """System COM (3,) [m, world] (fixed): the recorded one, else from the first sample."""

@@ -5,7 +5,16 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from reactionless_pin.knots import Step, advance, cubic, defects, split, subdivide
+from reactionless_pin.knots import (
+    Boundary,
+    Motion,
+    Step,
+    advance,
+    cubic,
+    defects,
+    split,
+    subdivide,
+)
 
 H = 0.01
 #: Round-off of a few operations on values of order 1 [rad, rad/s]: 1e-14 leaves room
@@ -150,3 +159,48 @@ def test_split_cuts_packed_knots_into_views():
     assert w.tolist() == [[3.0, 4.0, 5.0], [13.0, 14.0, 15.0], [23.0, 24.0, 25.0]]
     w[1] = -1.0  # a view: the packed knots change with it
     assert packed[1, 3:6].tolist() == [-1.0, -1.0, -1.0]
+
+
+def test_a_motion_reversed_twice_is_itself_and_keeps_the_model():
+    """Reversal flips w and keeps θ and a: a chain of the knot model stays one (the model
+    is time-reversible), and a uniform motion keeps t = h k exactly."""
+    rng = np.random.default_rng(3)
+    theta, w, a = np.zeros((1, 2)), np.zeros((1, 2)), np.zeros((1, 2))
+    for _ in range(6):  # a chain of the knot model from rest
+        a_next = rng.uniform(-1, 1, 2)
+        theta_next, w_next = advance(theta[-1], w[-1], a[-1], a_next, H)
+        theta, w = np.vstack([theta, theta_next]), np.vstack([w, w_next])
+        a = np.vstack([a, a_next])
+    forward = Motion.uniform(H, theta, w, a)
+    back = forward.reversed()
+    assert np.array_equal(back.t, forward.t) and back.h == H
+    assert np.array_equal(back.theta, theta[::-1]) and np.array_equal(back.w, -w[::-1])
+    e_theta, e_w = defects(back.theta, back.w, back.a, H)
+    assert np.abs(e_theta).max() <= ROUND_OFF and np.abs(e_w).max() <= ROUND_OFF
+    again = back.reversed()
+    assert all(np.array_equal(x, y) for x, y in zip(
+        (again.theta, again.w, again.a), (theta, w, a), strict=True
+    ))  # fmt: skip
+    timed = Motion(np.array([0.0, 0.5, 2.0]), theta[:3], w[:3], a[:3])
+    assert np.array_equal(timed.reversed().t, [0.0, 1.5, 2.0])
+
+
+def test_motions_join_at_their_shared_knot():
+    one = Motion.uniform(0.1, np.zeros((3, 1)), np.ones((3, 1)), np.zeros((3, 1)))
+    two = Motion.uniform(0.1, np.full((4, 1), 5.0), np.ones((4, 1)), np.zeros((4, 1)))
+    joined = one.then(two)
+    assert joined.theta[:, 0].tolist() == [0.0, 0.0, 5.0, 5.0, 5.0, 5.0]  # one knot dropped
+    assert joined.h == 0.1 and np.array_equal(joined.t, 0.1 * np.arange(6))
+    uneven = Motion(np.array([1.0, 3.0]), two.theta[:2], two.w[:2], two.a[:2])
+    assert np.array_equal(one.then(uneven).t, [0.0, 0.1, 0.2, 2.2]) and one.then(uneven).h is None
+
+
+def test_packed_knots_round_trip_and_the_boundary_starts_at_rest():
+    motion = Motion.uniform(H, np.ones((2, 3)), 2 * np.ones((2, 3)), 3 * np.ones((2, 3)))
+    packed = motion.packed()
+    assert packed.shape == (2, 9) and packed[0].tolist() == [1.0] * 3 + [2.0] * 3 + [3.0] * 3
+    again = Motion.from_packed(motion.t, packed, 3)
+    assert np.array_equal(again.w, motion.w) and again.state(1).a.tolist() == [3.0] * 3
+    ends = Boundary(np.ones(3), np.zeros(3), np.zeros(3), np.zeros(3))
+    first = ends.first()
+    assert first.theta.tolist() == [1.0] * 3 and not first.w.any() and not first.a.any()

@@ -10,6 +10,7 @@ import pytest
 from reactionless_pin.capture import solve_capture
 from reactionless_pin.collision import CollisionModel
 from reactionless_pin.dynamics import joint_torques
+from reactionless_pin.knots import Boundary
 from reactionless_pin.obstacles import ObstacleSpec
 from reactionless_pin.optimize import (
     MotionSolvers,
@@ -33,20 +34,18 @@ def table1(planar_robot, planar_limits):
         ee_velocity=TABLE1_EE_VELOCITY,
     )
     solvers = MotionSolvers(planar_robot)
-    initial = direct_guess(
-        planar_robot, planar_limits, TABLE1_START, capture.theta, capture.theta_dot, solvers=solvers
-    )
+    initial = direct_guess(planar_robot, planar_limits, _ends(capture), solvers=solvers)
     return capture, solvers, initial
 
 
-def _ends(capture) -> tuple:
-    """Start, capture θ, capture θ̇ and COM of table1."""
-    return TABLE1_START, capture.theta, capture.theta_dot, capture.com
+def _ends(capture) -> Boundary:
+    """Rest at the start of table1, its capture state at the end."""
+    return Boundary(np.array(TABLE1_START), capture.theta, capture.theta_dot, capture.com)
 
 
 def _optimize(robot, limits, capture, solvers, initial, **options):
     return optimize_motion(
-        robot, limits, *_ends(capture), initial=initial, solvers=solvers, **options
+        robot, limits, _ends(capture), initial=initial, solvers=solvers, **options
     )
 
 
@@ -206,7 +205,7 @@ def test_a_motion_over_its_rate_limits_but_clear_is_the_next_reference(
 
     capture, solvers, _ = table1
     m = table1_motion
-    candidate = optimize._initial_motion((m.t, m.theta, m.w, m.a), OptimizeSettings())
+    candidate = optimize._initial_motion(m.motion, OptimizeSettings())
     halved = replace(planar_limits, jerk=planar_limits.jerk / 2)
     problem = _problem_for(planar_robot, halved, capture, solvers)
     with pytest.raises(optimize._Retry, match="jerk") as info:
@@ -235,7 +234,7 @@ def test_torque_rows_are_the_first_order_expansion_of_the_torques(
 
     capture, solvers, _ = table1
     m = table1_motion
-    reference = optimize._initial_motion((m.t, m.theta, m.w, m.a), OptimizeSettings())
+    reference = optimize._initial_motion(m.motion, OptimizeSettings())
     problem = _problem_for(planar_robot, planar_limits, capture, solvers)
     problem.effort = np.full(planar_robot.n, 50.0)
     problem.loaded = set(range(planar_robot.n))
