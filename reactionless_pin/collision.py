@@ -347,13 +347,187 @@ def _moved(now: tuple, then: tuple, ri: float, rj: float) -> np.ndarray:
     )
 
 
+@dataclass(frozen=True)
+class _Elements:
+    """The elements a model checks and which of their pairs it checks.
+
+    Elements are indexed 0..m-1 (the robot's, in URDF order), then m.. (the
+    obstacles, in the order given).
+
+    Attributes:
+        geoms: The robot's elements.
+        names: Link of each robot element, then the name of each obstacle.
+        mesh: Whether each element is a mesh (fcl reports no depth for it).
+        refine: ``refine[i][j]``: a separated pair is re-measured on the distance
+            objects (a box is involved and the other is not a sphere: fcl's
+            sphere–box distance is closed form).
+        checked: ``checked[i][j]``: whether the pair is checked.
+        pairs: The checked pairs (P, 2), ``i < j``, in row-major order.
+        pair_index: Row of each checked pair ``(i, j)``, ``i < j``, in ``pairs``.
+        allowance: Per checked pair, :data:`_GJK_ALLOWANCE` with a cylinder, else 0 [m].
+        centres: Centre (E, 3) [m] of each element's bounding ball in its own frame.
+        radii: Radius (E,) [m] of each element's bounding ball.
+    """
+
+    geoms: list[_RobotGeometry]
+    names: list[str]
+    mesh: list[bool]
+    refine: list[list[bool]]
+    checked: list[list[bool]]
+    pairs: np.ndarray
+    pair_index: dict[tuple[int, int], int]
+    allowance: np.ndarray
+    centres: np.ndarray
+    radii: np.ndarray
+
+    @classmethod
+    def build(
+        cls,
+        geometries: Sequence[_RobotGeometry],
+        obstacles: Sequence[_Obstacle],
+        checked_bodies: set[tuple[int, int]],
+    ) -> _Elements:
+        """The tables of the robot's elements and the obstacles.
+
+        Robot pairs are checked iff their rigid bodies are in ``checked_bodies``;
+        every robot element is checked against every obstacle, obstacles never
+        against each other.
+        """
+        geoms = list(geometries)
+        m = len(geoms)
+        shapes = [g.shape for g in geoms] + [o.shape for o in obstacles]
+        kinds = [s.kind for s in shapes]
+        total = len(shapes)
+        checked = [[(i < m) != (j < m) for j in range(total)] for i in range(total)]
+        for i in range(m):
+            for j in range(m):
+                a, b = sorted((geoms[i].body, geoms[j].body))
+                checked[i][j] = (a, b) in checked_bodies
+        pairs = [(i, j) for i in range(total) for j in range(i + 1, total) if checked[i][j]]
+        return cls(
+            geoms=geoms,
+            names=[g.link for g in geoms] + [o.name for o in obstacles],
+            mesh=[k == "mesh" for k in kinds],
+            refine=[[("box" in (a, b)) and "sphere" not in (a, b) for b in kinds] for a in kinds],
+            checked=checked,
+            pairs=np.array(pairs, dtype=int).reshape(-1, 2),
+            pair_index={pair: p for p, pair in enumerate(pairs)},
+            allowance=np.array(
+                [_GJK_ALLOWANCE if "cylinder" in (kinds[i], kinds[j]) else 0.0 for i, j in pairs]
+            ),
+            centres=np.array([s.centre for s in shapes], dtype=float).reshape(-1, 3),
+            radii=np.array([s.radius for s in shapes], dtype=float),
+        )
+
+
+@dataclass(frozen=True)
+class _Fcl:
+    """The fcl objects of a model's elements, their broadphase managers and the requests.
+
+    Attributes:
+        robot: The robot's elements (placed at every query).
+        obstacles: The obstacles' (placed once, in the world frame).
+        collide: Collide object of every element (robot, then obstacles).
+        distance: Distance object of every element.
+        index: Element index of every collide and grown geometry by ``id``:
+            python-fcl hands the callbacks wrappers of the objects, and the
+            geometries identify them.
+        distance_request: Distance only.
+        collision_request: Collision only (its contacts name the two objects).
+        contact_request: Collision with the contact (point, normal, depth).
+    """
+
+    robot: _Objects
+    obstacles: _Objects
+    collide: list[fcl.CollisionObject]
+    distance: list[fcl.CollisionObject]
+    index: dict[int, int]
+    distance_request: fcl.DistanceRequest
+    collision_request: fcl.CollisionRequest
+    contact_request: fcl.CollisionRequest
+
+    @classmethod
+    def build(
+        cls, geometries: Sequence[_RobotGeometry], obstacles: Sequence[_Obstacle], margin: float
+    ) -> _Fcl:
+        """fcl objects of the elements (grown by margin/2 [m] too if margin > 0)."""
+        robot = _Objects([g.shape for g in geometries], margin)
+        fixed = _Objects([o.shape for o in obstacles], margin)
+        for k, o in enumerate(obstacles):
+            fixed.move(k, o.rotation, o.position)
+        fixed.refit()
+        shapes = [g.shape for g in geometries] + [o.shape for o in obstacles]
+        grown = robot.grown_geometries + fixed.grown_geometries
+        index = {id(s.collide): i for i, s in enumerate(shapes)}
+        index.update({id(g): i for i, g in enumerate(grown)})
+        return cls(
+            robot=robot,
+            obstacles=fixed,
+            collide=robot.collide + fixed.collide,
+            distance=robot.distance + fixed.distance,
+            index=index,
+            distance_request=fcl.DistanceRequest(),
+            collision_request=fcl.CollisionRequest(),
+            contact_request=fcl.CollisionRequest(enable_contact=True),
+        )
+
+
+@dataclass(frozen=True)
+class _Placed:
+    """World poses of every element at the last placed state (obstacles fixed).
+
+    Attributes:
+        data: Pinocchio data the robot's poses are computed in.
+        rotations: Rotation (E, 3, 3) of every element.
+        positions: Position (E, 3) [m, world] of every element.
+    """
+
+    data: pin.Data
+    rotations: np.ndarray
+    positions: np.ndarray
+
+    @classmethod
+    def build(
+        cls, robot: SpaceRobot, geometries: Sequence[_RobotGeometry], obstacles: Sequence[_Obstacle]
+    ) -> _Placed:
+        """Zero robot poses (none placed yet) and the obstacles' poses."""
+        m = len(geometries)
+        total = m + len(obstacles)
+        rotations, positions = np.zeros((total, 3, 3)), np.zeros((total, 3))
+        for k, o in enumerate(obstacles):
+            rotations[m + k], positions[m + k] = o.rotation, o.position
+        return cls(robot.model.createData(), rotations, positions)
+
+
+@dataclass
+class _Query:
+    """What a query shares with its fcl callbacks.
+
+    Attributes:
+        hit: A checked pair collides (collision queries).
+        best: Least signed distance [m] found so far (distance queries).
+        best_pair: The elements attaining it.
+        raised: What a callback raised, until the query re-raises it (see
+            :func:`_keeps_exception`).
+        recent: Within :meth:`CollisionModel.first_collision`: pair ->
+            (distance [m], :func:`_pair_frames`) at its last measurement.
+    """
+
+    hit: bool = False
+    best: float = math.inf
+    best_pair: tuple[int, int] | None = None
+    raised: BaseException | None = None
+    recent: dict[int, tuple[float, tuple]] | None = None
+
+
 def _keeps_exception(stop):
     """Decorate an fcl manager callback so that what it raises reaches the query's caller.
 
     python-fcl calls the callback from Cython, which prints and drops anything it
     raises (a KeyboardInterrupt from a signal handler, a bug). The decorated
-    callback keeps the exception on the model, returns ``stop`` (ends the query)
-    and :meth:`CollisionModel._raise_kept` raises it once the query returns.
+    callback keeps the exception in the model's query state (:class:`_Query`),
+    returns ``stop`` (ends the query) and :meth:`CollisionModel._raise_kept`
+    raises it once the query returns.
     """
 
     def decorate(callback):
@@ -362,7 +536,7 @@ def _keeps_exception(stop):
             try:
                 return callback(self, o1, o2, data)
             except BaseException as exc:  # re-raised by _raise_kept after the query
-                self._raised = exc
+                self._query.raised = exc
                 return stop
 
         return kept
@@ -406,69 +580,21 @@ class CollisionModel:
         """Use :meth:`from_robot`; this takes already validated parts."""
         self.robot = robot
         self.margin = float(margin)
-        self._data = robot.model.createData()
-        self._geoms = list(geometries)
-        self.links = [g.link for g in self._geoms]
+        self.links = [g.link for g in geometries]
         self.obstacle_names = [o.name for o in obstacles]
-        m = len(self._geoms)
-        self._robot = _Objects([g.shape for g in self._geoms], self.margin)
-        self._obstacles = _Objects([o.shape for o in obstacles], self.margin)
-        for k, o in enumerate(obstacles):
-            self._obstacles.move(k, o.rotation, o.position)
-        self._obstacles.refit()
-        # Elements are indexed 0..m-1 (robot), m.. (obstacles). python-fcl hands
-        # the callbacks wrappers of the objects; the geometries identify them.
-        shapes = [g.shape for g in self._geoms] + [o.shape for o in obstacles]
-        self._names = self.links + self.obstacle_names
-        self._collide = self._robot.collide + self._obstacles.collide
-        self._distance = self._robot.distance + self._obstacles.distance
-        grown = self._robot.grown_geometries + self._obstacles.grown_geometries
-        self._index = {id(s.collide): i for i, s in enumerate(shapes)}
-        self._index.update({id(g): i for i, g in enumerate(grown)})
-        kinds = [s.kind for s in shapes]
-        self._mesh = [k == "mesh" for k in kinds]
-        # A separated pair is re-measured on the distance objects when a box is
-        # involved, unless the other is a sphere (fcl's sphere–box is closed form).
-        self._refine = [
-            [("box" in (a, b)) and "sphere" not in (a, b) for b in kinds] for a in kinds
-        ]
-        total = len(shapes)
-        self._checked = [[(i < m) != (j < m) for j in range(total)] for i in range(total)]
-        for i in range(m):
-            for j in range(m):
-                a, b = sorted((self._geoms[i].body, self._geoms[j].body))
-                self._checked[i][j] = (a, b) in checked_bodies
-        pairs = [(i, j) for i in range(total) for j in range(i + 1, total) if self._checked[i][j]]
-        self._pairs = np.array(pairs, dtype=int).reshape(-1, 2)
-        self._pair_index = {pair: p for p, pair in enumerate(pairs)}
-        self._allowance = np.array(
-            [_GJK_ALLOWANCE if "cylinder" in (kinds[i], kinds[j]) else 0.0 for i, j in pairs]
-        )
-        self._centres = np.array([s.centre for s in shapes], dtype=float).reshape(-1, 3)
-        self._radii = np.array([s.radius for s in shapes], dtype=float)
-        # World poses of every element at the last placed state (obstacles fixed).
-        self._rotations = np.zeros((total, 3, 3))
-        self._positions = np.zeros((total, 3))
-        for k, o in enumerate(obstacles):
-            self._rotations[m + k], self._positions[m + k] = o.rotation, o.position
+        self._elements = _Elements.build(geometries, obstacles, checked_bodies)
+        self._fcl = _Fcl.build(geometries, obstacles, self.margin)
+        self._placed = _Placed.build(robot, geometries, obstacles)
+        m, checked = len(geometries), self._elements.checked
         self.checked_pairs = sorted(
             {
                 tuple(sorted((self.links[i], self.links[j])))
                 for i in range(m)
                 for j in range(i + 1, m)
-                if self._checked[i][j]
+                if checked[i][j]
             }
         )
-        self._distance_request = fcl.DistanceRequest()
-        self._collision_request = fcl.CollisionRequest()
-        self._contact_request = fcl.CollisionRequest(enable_contact=True)
-        # Query state shared with the fcl callbacks.
-        self._hit = False
-        self._best = math.inf
-        self._best_pair: tuple[int, int] | None = None
-        self._raised: BaseException | None = None  # by a callback; see _keeps_exception
-        # Within first_collision: pair -> (distance, _pair_frames) at its last measurement.
-        self._recent: dict[int, tuple[float, tuple]] | None = None
+        self._query = _Query()
 
     # ------------------------------------------------------------------ loading
     @classmethod
@@ -538,17 +664,18 @@ class CollisionModel:
             InputError: θ or com has the wrong shape.
         """
         self._place(theta, com)
-        self._best, self._best_pair = math.inf, None
-        robot = self._robot.manager
+        self._query.best, self._query.best_pair = math.inf, None
+        robot = self._fcl.robot.manager
         robot.distance(None, self._distance_callback)
         self._raise_kept()
-        if self._obstacles.collide:
-            robot.distance(self._obstacles.manager, None, self._distance_callback)
+        if self._fcl.obstacles.collide:
+            robot.distance(self._fcl.obstacles.manager, None, self._distance_callback)
             self._raise_kept()
-        if self._best_pair is None:
+        if self._query.best_pair is None:
             return Clearance(math.inf, ("", ""))
-        i, j = sorted(self._best_pair)
-        return Clearance(float(self._best), (self._names[i], self._names[j]))
+        i, j = sorted(self._query.best_pair)
+        names = self._elements.names
+        return Clearance(float(self._query.best), (names[i], names[j]))
 
     def min_clearance(self, thetas: np.ndarray, com: np.ndarray) -> SequenceClearance:
         """Minimum signed distance over all checked pairs and states of a sequence.
@@ -595,7 +722,8 @@ class CollisionModel:
         if pair is None:
             return SequenceClearance(math.inf, ("", ""), 0)
         i, j = pair
-        return SequenceClearance(float(distance), (self._names[i], self._names[j]), sample)
+        names = self._elements.names
+        return SequenceClearance(float(distance), (names[i], names[j]), sample)
 
     def is_free(self, theta: np.ndarray, com: np.ndarray) -> bool:
         """Whether every checked distance is ≥ :attr:`margin` (the fast path).
@@ -631,7 +759,7 @@ class CollisionModel:
         Raises:
             InputError: thetas is not (N, n) or com not (3,).
         """
-        self._recent = {}
+        self._query.recent = {}
         try:
             for k, theta in enumerate(self._states(thetas)):
                 self._place(theta, com)
@@ -639,7 +767,7 @@ class CollisionModel:
                     return k
             return None
         finally:
-            self._recent = None
+            self._query.recent = None
 
     def check_state(self, theta: np.ndarray, com: np.ndarray, what: str) -> None:
         """Raise if a given state (e.g. the start or the capture) is not free.
@@ -671,16 +799,19 @@ class CollisionModel:
             InputError: θ or com has the wrong shape.
         """
         self._place(theta, com)
-        centres = self._positions + np.matmul(self._rotations, self._centres[:, :, None])[..., 0]
+        elements, placed = self._elements, self._placed
+        centres = (
+            placed.positions + np.matmul(placed.rotations, elements.centres[:, :, None])[..., 0]
+        )
         out = []
-        for i, j in self._pairs:
-            gap = np.linalg.norm(centres[i] - centres[j]) - self._radii[i] - self._radii[j]
+        for i, j in elements.pairs:
+            gap = np.linalg.norm(centres[i] - centres[j]) - elements.radii[i] - elements.radii[j]
             if gap >= within:
                 continue
             d = self._measure(int(i), int(j))
             if d < within:
                 points, normal = self._witness(int(i), int(j), d, centres)
-                names = (self._names[i], self._names[j])
+                names = (elements.names[i], elements.names[j])
                 out.append(Proximity(d, names, (int(i), int(j)), points, normal))
         return out
 
@@ -692,8 +823,8 @@ class CollisionModel:
         """
         grad = np.zeros(self.robot.n)
         for sign, k, point in zip((-1.0, 1.0), near.elements, near.points, strict=True):
-            if k < len(self._geoms):
-                J = self.robot.point_jacobian(theta, com, self._geoms[k].frame, point)
+            if k < len(self._elements.geoms):
+                J = self.robot.point_jacobian(theta, com, self._elements.geoms[k].frame, point)
                 grad += sign * (near.normal @ J)
         return grad
 
@@ -707,7 +838,7 @@ class CollisionModel:
         if d <= 0.0:
             return self._contact_points(i, j, centres)
         result = fcl.DistanceResult()
-        fcl.distance(self._distance[i], self._distance[j], _NEAREST, result)
+        fcl.distance(self._fcl.distance[i], self._fcl.distance[j], _NEAREST, result)
         reported = [np.asarray(x, dtype=float) for x in result.nearest_points]
         best, best_cost = None, math.inf
         for first, second in (reported, reported[::-1]):
@@ -730,11 +861,11 @@ class CollisionModel:
         """Witness points and normal of an intersecting pair from fcl's contact (primitives),
         or from the element centres when fcl gives no contact (meshes)."""
         result = fcl.CollisionResult()
-        fcl.collide(self._collide[i], self._collide[j], self._contact_request, result)
-        if result.contacts and not (self._mesh[i] or self._mesh[j]):
+        fcl.collide(self._fcl.collide[i], self._fcl.collide[j], self._fcl.contact_request, result)
+        if result.contacts and not (self._elements.mesh[i] or self._elements.mesh[j]):
             contact = result.contacts[0]
             normal = np.asarray(contact.normal, dtype=float)
-            if self._index.get(id(contact.o1)) == j:
+            if self._fcl.index.get(id(contact.o1)) == j:
                 normal = -normal
             if normal @ (centres[j] - centres[i]) < 0:
                 normal = -normal
@@ -745,11 +876,11 @@ class CollisionModel:
         return (centres[i], centres[j]), normal
 
     def _to_world(self, k: int, point: np.ndarray) -> np.ndarray:
-        return self._rotations[k] @ point + self._positions[k]
+        return self._placed.rotations[k] @ point + self._placed.positions[k]
 
     def _outside(self, k: int, point: np.ndarray, centres: np.ndarray) -> float:
         """How far [m] a point lies outside element k's bounding ball."""
-        return max(float(np.linalg.norm(point - centres[k]) - self._radii[k]), 0.0)
+        return max(float(np.linalg.norm(point - centres[k]) - self._elements.radii[k]), 0.0)
 
     def _states(self, thetas: np.ndarray) -> np.ndarray:
         thetas = np.asarray(thetas, dtype=float)
@@ -759,10 +890,10 @@ class CollisionModel:
 
     def _place(self, theta: np.ndarray, com: np.ndarray) -> None:
         """Move the robot geometry to state (θ, com) and update the managers."""
-        self._poses(theta, com, self._rotations, self._positions)
-        for k in range(len(self._geoms)):
-            self._robot.move(k, self._rotations[k], self._positions[k])
-        self._robot.refit()
+        self._poses(theta, com, self._placed.rotations, self._placed.positions)
+        for k in range(len(self._elements.geoms)):
+            self._fcl.robot.move(k, self._placed.rotations[k], self._placed.positions[k])
+        self._fcl.robot.refit()
 
     def _poses(
         self, theta: np.ndarray, com: np.ndarray, rotations: np.ndarray, positions: np.ndarray
@@ -776,9 +907,9 @@ class CollisionModel:
                 f"got {theta.shape} and {com.shape}"
             )
         q = self.robot.configuration(theta, self.robot.base_position(theta, com))
-        pin.framesForwardKinematics(self.robot.model, self._data, q)
-        oMf = self._data.oMf
-        for k, g in enumerate(self._geoms):
+        pin.framesForwardKinematics(self.robot.model, self._placed.data, q)
+        oMf = self._placed.data.oMf
+        for k, g in enumerate(self._elements.geoms):
             M = oMf[g.frame] * g.offset
             rotations[k], positions[k] = M.rotation, M.translation
 
@@ -794,15 +925,21 @@ class CollisionModel:
         Leaves the robot's fcl objects at mixed states: every other query
         places them first.
         """
-        count, m = len(thetas), len(self._geoms)
-        rotations = np.broadcast_to(self._rotations, (count, *self._rotations.shape)).copy()
-        positions = np.broadcast_to(self._positions, (count, *self._positions.shape)).copy()
+        elements, placed = self._elements, self._placed
+        count, m = len(thetas), len(elements.geoms)
+        rotations = np.broadcast_to(placed.rotations, (count, *placed.rotations.shape)).copy()
+        positions = np.broadcast_to(placed.positions, (count, *placed.positions.shape)).copy()
         for c, theta in enumerate(thetas):
             self._poses(theta, com, rotations[c], positions[c])
         rotations = np.ascontiguousarray(rotations.transpose(1, 0, 2, 3))  # element-major
         positions = np.ascontiguousarray(positions.transpose(1, 0, 2))
         bounds = _PairBounds(
-            self._pairs, self._centres, self._radii, self._allowance, rotations, positions
+            elements.pairs,
+            elements.centres,
+            elements.radii,
+            elements.allowance,
+            rotations,
+            positions,
         )
         heap = [(float(row.min()), p) for p, row in enumerate(bounds.lower)]
         heapq.heapify(heap)
@@ -812,10 +949,10 @@ class CollisionModel:
             if bound > 0.0 and bound >= distance:
                 break  # the least bound: nothing left can be closer
             c = int(np.argmin(bounds.lower[p]))
-            i, j = (int(k) for k in self._pairs[p])
+            i, j = (int(k) for k in elements.pairs[p])
             for k in (i, j):
                 if k < m:
-                    self._robot.move(k, rotations[k, c], positions[k, c])
+                    self._fcl.robot.move(k, rotations[k, c], positions[k, c])
             d = self._measure(i, j)
             bounds.record(p, c, d)
             if d < distance or (d == distance and start + c < sample):
@@ -824,19 +961,20 @@ class CollisionModel:
         return distance, pair, sample
 
     def _free(self) -> bool:
-        self._hit = False
+        self._query.hit = False
+        objects = self._fcl
         if self.margin == 0.0:
-            robot, obstacles = self._robot.manager, self._obstacles.manager
+            robot, obstacles = objects.robot.manager, objects.obstacles.manager
             callback = self._collide_callback
         else:
-            robot, obstacles = self._robot.grown_manager, self._obstacles.grown_manager
+            robot, obstacles = objects.robot.grown_manager, objects.obstacles.grown_manager
             callback = self._margin_callback
         robot.collide(None, callback)
         self._raise_kept()
-        if not self._hit and obstacles is not None and self._obstacles.collide:
+        if not self._query.hit and obstacles is not None and objects.obstacles.collide:
             robot.collide(obstacles, None, callback)
             self._raise_kept()
-        return not self._hit
+        return not self._query.hit
 
     def _signed_distance(self, i: int, j: int, d: float | None = None) -> float:
         """Signed distance [m] of elements i and j; ``d``: fcl's distance of their collide objects.
@@ -845,48 +983,49 @@ class CollisionModel:
         primitive pair's depth; a separated pair with a box is measured on the
         triangles.
         """
+        objects, mesh = self._fcl, self._elements.mesh
         contact = fcl.CollisionResult()
-        if fcl.collide(self._collide[i], self._collide[j], self._contact_request, contact):
-            depth = 0.0 if self._mesh[i] or self._mesh[j] else contact.contacts[0].penetration_depth
+        if fcl.collide(objects.collide[i], objects.collide[j], objects.contact_request, contact):
+            depth = 0.0 if mesh[i] or mesh[j] else contact.contacts[0].penetration_depth
             return -max(depth, CONTACT_DEPTH)
-        if d is None or self._refine[i][j]:
-            d = fcl.distance(self._distance[i], self._distance[j], self._distance_request)
+        if d is None or self._elements.refine[i][j]:
+            d = fcl.distance(objects.distance[i], objects.distance[j], objects.distance_request)
         return max(d, 0.0)
 
     def _measure(self, i: int, j: int) -> float:
         """Signed distance [m] of elements i and j as :meth:`clearance`'s callback measures it."""
         d = None
-        if not self._refine[i][j]:
-            d = fcl.distance(self._collide[i], self._collide[j], self._distance_request)
+        if not self._elements.refine[i][j]:
+            d = fcl.distance(self._fcl.collide[i], self._fcl.collide[j], self._fcl.distance_request)
         return self._signed_distance(i, j, d)
 
     def _raise_kept(self) -> None:
         """Raise what a callback of the query that just returned raised (see _keeps_exception)."""
-        if self._raised is not None:
-            raised, self._raised = self._raised, None
+        if self._query.raised is not None:
+            raised, self._query.raised = self._query.raised, None
             raise raised
 
     @_keeps_exception(stop=(True, 0.0))
     def _distance_callback(self, o1, o2, _data) -> tuple[bool, float]:
         # The distance query identifies the objects (python-fcl hands over wrappers).
         result = fcl.DistanceResult()
-        d = fcl.distance(o1, o2, self._distance_request, result)
-        i, j = self._index[id(result.o1)], self._index[id(result.o2)]
-        if self._checked[i][j]:
+        d = fcl.distance(o1, o2, self._fcl.distance_request, result)
+        i, j = self._fcl.index[id(result.o1)], self._fcl.index[id(result.o2)]
+        if self._elements.checked[i][j]:
             d = self._signed_distance(i, j, d)
-            if d < self._best:
-                self._best, self._best_pair = d, (i, j)
-        return False, max(self._best, _PRUNE_FLOOR)
+            if d < self._query.best:
+                self._query.best, self._query.best_pair = d, (i, j)
+        return False, max(self._query.best, _PRUNE_FLOOR)
 
     @_keeps_exception(stop=True)
     def _margin_callback(self, o1, o2, _data) -> bool:
         result = fcl.CollisionResult()
-        if fcl.collide(o1, o2, self._collision_request, result):  # grown shapes touch
+        if fcl.collide(o1, o2, self._fcl.collision_request, result):  # grown shapes touch
             contact = result.contacts[0]
-            i, j = self._index[id(contact.o1)], self._index[id(contact.o2)]
-            if self._checked[i][j] and self._closer_than_margin(i, j):
-                self._hit = True
-        return self._hit
+            i, j = self._fcl.index[id(contact.o1)], self._fcl.index[id(contact.o2)]
+            if self._elements.checked[i][j] and self._closer_than_margin(i, j):
+                self._query.hit = True
+        return self._query.hit
 
     def _closer_than_margin(self, i: int, j: int) -> bool:
         """Whether elements i and j are closer than the margin at the placed state.
@@ -897,34 +1036,36 @@ class CollisionModel:
         proves it at least the margin apart: fcl's distances of such pairs are
         exact to round-off, so the answer is the one measuring would give.
         """
-        if self._recent is None:
+        if self._query.recent is None:
             return self._signed_distance(i, j) < self.margin
-        p = self._pair_index[min(i, j), max(i, j)]
-        lo, hi = self._pairs[p]
-        R, x = self._rotations, self._positions
-        w = x[[lo, hi]] + np.matmul(R[[lo, hi]], self._centres[[lo, hi], :, None])[..., 0]
+        elements = self._elements
+        p = elements.pair_index[min(i, j), max(i, j)]
+        lo, hi = elements.pairs[p]
+        R, x = self._placed.rotations, self._placed.positions
+        w = x[[lo, hi]] + np.matmul(R[[lo, hi]], elements.centres[[lo, hi], :, None])[..., 0]
         frames = _pair_frames(R[lo], x[lo], w[0], R[hi], x[hi], w[1])
-        last = self._recent.get(p)
-        if last is not None and self._allowance[p] == 0.0:
-            gap = last[0] - _moved(frames, last[1], self._radii[lo], self._radii[hi])
+        last = self._query.recent.get(p)
+        if last is not None and elements.allowance[p] == 0.0:
+            gap = last[0] - _moved(frames, last[1], elements.radii[lo], elements.radii[hi])
             if gap - _BOUND_SLACK >= self.margin:
                 return False
         d = self._signed_distance(i, j)
-        self._recent[p] = (d, frames)
+        self._query.recent[p] = (d, frames)
         return d < self.margin
 
     @_keeps_exception(stop=True)
     def _collide_callback(self, o1, o2, _data) -> bool:
         result = fcl.CollisionResult()
-        if fcl.collide(o1, o2, self._collision_request, result):
+        if fcl.collide(o1, o2, self._fcl.collision_request, result):
             contact = result.contacts[0]
-            if self._checked[self._index[id(contact.o1)]][self._index[id(contact.o2)]]:
-                self._hit = True
-        return self._hit
+            index = self._fcl.index
+            if self._elements.checked[index[id(contact.o1)]][index[id(contact.o2)]]:
+                self._query.hit = True
+        return self._query.hit
 
     def __repr__(self) -> str:
         return (
-            f"CollisionModel({self.robot.urdf_path.name!r}, {len(self._geoms)} elements, "
+            f"CollisionModel({self.robot.urdf_path.name!r}, {len(self._elements.geoms)} elements, "
             f"{len(self.checked_pairs)} self pairs, {len(self.obstacle_names)} obstacles, "
             f"margin={self.margin:g} m)"
         )

@@ -15,6 +15,7 @@ cases here. A wrong pose, axis, offset or pair is off by 1e-2 m or more.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -112,11 +113,11 @@ def test_an_exception_in_an_fcl_callback_reaches_the_caller(robot, monkeypatch, 
     dropped = []
     monkeypatch.setattr("sys.unraisablehook", dropped.append)
     model = CollisionModel.from_robot(robot, margin=margin)
-    model._checked = _Interrupting()
+    model._elements = dataclasses.replace(model._elements, checked=_Interrupting())
     with pytest.raises(KeyboardInterrupt):
         getattr(model, query)(ARMS_CROSSED, at_origin(robot, ARMS_CROSSED))
     assert dropped == []
-    assert model._raised is None  # raised once, not again by the next query
+    assert model._query.raised is None  # raised once, not again by the next query
 
 
 # ---------------------------------------------------------------- known distances
@@ -388,11 +389,11 @@ def _assert_same_minimum(model: CollisionModel, thetas: np.ndarray, com: np.ndar
     """
     fast = model.min_clearance(thetas, com)
     brute, k = _brute_min(model, thetas, com)
-    names = set(brute.pair)
+    names, elements = set(brute.pair), model._elements
     gjk = any(
         allowance > 0
-        for (i, j), allowance in zip(model._pairs, model._allowance, strict=True)
-        if {model._names[i], model._names[j]} == names
+        for (i, j), allowance in zip(elements.pairs, elements.allowance, strict=True)
+        if {elements.names[i], elements.names[j]} == names
     )
     assert abs(fast.distance - brute.distance) <= (TOL if gjk else 1e-15), (fast, brute)
     assert (fast.pair, fast.sample) == (brute.pair, k), (fast, brute, k)
@@ -481,22 +482,28 @@ def test_pair_bounds_never_exceed_fcl_distances(z1_model):
     model, com = z1_model
     thetas = _path(_Z1_START, _Z1_CAPTURE, 9, seed=6)
     count, m = len(thetas), len(model.links)
-    rotations = np.empty((count, *model._rotations.shape))
-    positions = np.empty((count, *model._positions.shape))
-    rotations[:], positions[:] = model._rotations, model._positions  # obstacles
-    distances = np.empty((len(model._pairs), count))
+    elements, placed = model._elements, model._placed
+    rotations = np.empty((count, *placed.rotations.shape))
+    positions = np.empty((count, *placed.positions.shape))
+    rotations[:], positions[:] = placed.rotations, placed.positions  # obstacles
+    distances = np.empty((len(elements.pairs), count))
     for c, theta in enumerate(thetas):
         model._place(theta, com)
-        rotations[c, :m], positions[c, :m] = model._rotations[:m], model._positions[:m]
-        distances[:, c] = [model._measure(int(i), int(j)) for i, j in model._pairs]
+        rotations[c, :m], positions[c, :m] = placed.rotations[:m], placed.positions[:m]
+        distances[:, c] = [model._measure(int(i), int(j)) for i, j in elements.pairs]
     rotations = np.ascontiguousarray(rotations.transpose(1, 0, 2, 3))
     positions = np.ascontiguousarray(positions.transpose(1, 0, 2))
     for k in (0, count // 2):
         bounds = _PairBounds(
-            model._pairs, model._centres, model._radii, model._allowance, rotations, positions
+            elements.pairs,
+            elements.centres,
+            elements.radii,
+            elements.allowance,
+            rotations,
+            positions,
         )
         assert np.all(bounds.lower <= distances)
-        for p in range(len(model._pairs)):
+        for p in range(len(elements.pairs)):
             bounds.record(p, k, distances[p, k])
         assert np.all(bounds.lower[:, k] == np.inf)
         others = np.arange(count) != k
