@@ -161,6 +161,86 @@ class Edge:
         return KnotState(self.theta[-1], self.w[-1], self.a[-1])
 
 
+@dataclass(frozen=True)
+class _QPLimits:
+    """The limits of a step as the extend QP imposes them.
+
+    Tightened by :data:`~reactionless_pin.limits.SOLVER_TIGHTENING` where the exact
+    null-space projection after the solve (a change of the order of the QP's
+    tolerance) could push a knot past a true limit; infinite limits are replaced by
+    finite stand-ins.
+
+    Attributes:
+        acc: Acceleration limit [rad/s²], tightened.
+        djerk: Largest change of the acceleration over one knot interval (jerk
+            limit × h) [rad/s²], tightened.
+        vel: Velocity limit [rad/s], tightened (1e6 where unlimited).
+        vreq: Largest speed of the required velocity (velocity limit ×
+            ``speed_fraction``) [rad/s] (1 where unlimited).
+        lower: Lower position limit [rad] (-1e6 where unlimited).
+        upper: Upper position limit [rad] (1e6 where unlimited).
+        effort: Bound of the torque rows (``EFFORT_KEEP`` × effort limit) [N m]
+            (1e12 where unlimited).
+    """
+
+    acc: np.ndarray
+    djerk: np.ndarray
+    vel: np.ndarray
+    vreq: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    effort: np.ndarray
+
+    @classmethod
+    def of(cls, limits: Limits, settings: ExtendSettings, h: float) -> _QPLimits:
+        """The QP's limits for knot spacing h [s]."""
+        shrink = 1.0 - SOLVER_TIGHTENING
+        velocity = np.isfinite(limits.velocity)
+        return cls(
+            acc=limits.acceleration * shrink,
+            djerk=limits.jerk * h * shrink,
+            vel=np.where(velocity, limits.velocity * shrink, 1e6),
+            vreq=np.where(velocity, limits.velocity * settings.speed_fraction, 1.0),
+            lower=np.where(np.isfinite(limits.lower), limits.lower, -1e6),
+            upper=np.where(np.isfinite(limits.upper), limits.upper, 1e6),
+            effort=np.where(np.isfinite(limits.effort), limits.effort * EFFORT_KEEP, 1e12),
+        )
+
+
+class _QPWorkspace:
+    """ProxQP's dense solver of the extend QP, warm from one solve to the next.
+
+    Attributes:
+        solver: The ProxQP solver (:func:`_qp`).
+        ready: Whether the solver holds a QP to update (False: the next solve
+            initialises it afresh).
+        H: The QP's Hessian, the identity (n, n).
+        no_rows: The torque rows' matrix (0, n) of a robot without effort limits.
+    """
+
+    def __init__(self, n: int, m: int, n_in: int):
+        """A solver for n variables, m equalities and n_in torque rows."""
+        self.solver = _qp(n, m, n_in)
+        self.ready = False
+        self.H = np.eye(n)
+        self.no_rows = np.zeros((0, n))
+
+    def point(self, g, A, b, lo, hi, torque) -> np.ndarray:
+        """ProxQP's point for min ½|x|² + gᵀx s.t. A x = b, l ≤ C x ≤ u, lo ≤ x ≤ hi
+        (status not checked)."""
+        C, l, u = torque
+        if not self.ready:
+            self.solver.init(self.H, g, A, b, C, l, u, lo, hi)
+            self.ready = True
+        else:
+            rows = {} if l is None else {"C": C, "l": l, "u": u}
+            self.solver.update(
+                g=g, A=A, b=b, l_box=lo, u_box=hi, update_preconditioner=True, **rows
+            )
+        self.solver.solve()
+        return self.solver.results.x
+
+
 class Extender:
     """Integrates edges with the null-space QP.
 
@@ -185,24 +265,9 @@ class Extender:
         self.steps = int(settings.steps)
         self.n = robot.n
         self.m = robot.n_constraints
-        # Tightened bounds: the exact null-space projection after the solve (a change
-        # of the order of the QP's tolerance) never pushes a knot past a true limit.
-        shrink = 1.0 - SOLVER_TIGHTENING
-        self._acc = limits.acceleration * shrink
-        self._djerk = limits.jerk * self.h * shrink
-        self._vel = np.where(np.isfinite(limits.velocity), limits.velocity * shrink, 1e6)
-        self._vreq = np.where(
-            np.isfinite(limits.velocity), limits.velocity * settings.speed_fraction, 1.0
-        )
-        self._lower = np.where(np.isfinite(limits.lower), limits.lower, -1e6)
-        self._upper = np.where(np.isfinite(limits.upper), limits.upper, 1e6)
-        finite = np.isfinite(limits.effort)
-        self._dynamics = FreeFloatingModel(robot) if finite.any() else None
-        self._effort = np.where(finite, limits.effort * EFFORT_KEEP, 1e12)
-        self._qp = _qp(self.n, self.m, self.n if self._dynamics else 0)
-        self._qp_ready = False
-        self._H = np.eye(self.n)
-        self._empty = np.zeros((0, self.n))
+        self._qp_limits = _QPLimits.of(limits, settings, self.h)
+        self._dynamics = FreeFloatingModel(robot) if np.isfinite(limits.effort).any() else None
+        self._qp = _QPWorkspace(self.n, self.m, self.n if self._dynamics else 0)
         self.stats = QPStats()
 
     def required_velocity(self, theta: np.ndarray, target: np.ndarray) -> np.ndarray:
@@ -212,23 +277,25 @@ class Extender:
         acceleration limit can still stop before the limit.
         """
         w = -float(self.settings.gain) * (theta - target)
-        ratio = np.max(np.abs(w) / self._vreq)
+        lim = self._qp_limits
+        ratio = np.max(np.abs(w) / lim.vreq)
         if ratio > 1.0:
             w = w / ratio
-        room_up = np.maximum(self._upper - theta, 0.0)
-        room_dn = np.maximum(theta - self._lower, 0.0)
-        cap_up = np.sqrt(self._acc * room_up)
-        cap_dn = np.sqrt(self._acc * room_dn)
+        room_up = np.maximum(lim.upper - theta, 0.0)
+        room_dn = np.maximum(theta - lim.lower, 0.0)
+        cap_up = np.sqrt(lim.acc * room_up)
+        cap_dn = np.sqrt(lim.acc * room_dn)
         return np.clip(w, -cap_dn, cap_up)
 
     def _torque_rows(self, step: Step, x: np.ndarray):
         """(C, l, u): the torque rows l ≤ C a_{k+1} ≤ u at the knot that x reaches [N m]."""
         if self._dynamics is None:
-            return self._empty, None, None
+            return self._qp.no_rows, None, None
         theta, w = step.position(x), step.velocity(x)
         # without gravity the torques do not depend on where the COM is: the origin
         A, c = torque_terms(self._dynamics, np.zeros(3), theta[None], w[None])
-        return A[0], -self._effort - c[0], self._effort - c[0]
+        effort = self._qp_limits.effort
+        return A[0], -effort - c[0], effort - c[0]
 
     def _solve(self, R, c, w_req, lo, hi, torque) -> np.ndarray:
         """The QP for a_{k+1} [rad/s²] with R frozen: a verified point, or raises _NoStep."""
@@ -241,7 +308,7 @@ class Extender:
         A = R / scale
         b = -(2.0 / self.h) * (A @ c)
         tol = _tolerance(b)
-        x = self._proxqp(g, A, b, lo, hi, torque)
+        x = self._qp.point(g, A, b, lo, hi, torque)
         # Any point that verifiably satisfies the constraints is admissible
         # physics; ProxQP's status is not trusted alone: it returned false
         # infeasibility certificates, with the correct point (θ̇_req in the row
@@ -251,14 +318,14 @@ class Extender:
             # ProxQP's point is not bit-reproducible for the same inputs (its last bits
             # vary between runs); the minimiser found from its active set is a function
             # of the inputs alone
-            exact = _on_active_set(x, g, A, b, lo, hi, torque, self._effort)
+            exact = _on_active_set(x, g, A, b, lo, hi, torque, self._qp_limits.effort)
             if exact is not None and self._admissible(exact, A, b, tol, lo, hi, torque):
                 return np.clip(exact, lo, hi)
             self.stats.inexact += 1
             return np.clip(x, lo, hi)
         self.stats.rejected += 1
         # the warm start and the preconditioner of a failed solve are worth nothing
-        self._qp_ready = False
+        self._qp.ready = False
         x = boxqp.project(-g, A, b, lo, hi, tol)
         if x is not None and self._keeps_torques(x, torque):
             self.stats.fallbacks += 1
@@ -287,21 +354,8 @@ class Extender:
         if l is None:
             return True
         tau = C @ x
-        slack = _TORQUE_TOL * self._effort
+        slack = _TORQUE_TOL * self._qp_limits.effort
         return bool(np.all(tau >= l - slack) and np.all(tau <= u + slack))
-
-    def _proxqp(self, g, A, b, lo, hi, torque) -> np.ndarray:
-        """ProxQP's point for min ½|x|² + gᵀx s.t. A x = b, l ≤ C x ≤ u, lo ≤ x ≤ hi
-        (status not checked)."""
-        C, l, u = torque
-        if not self._qp_ready:
-            self._qp.init(self._H, g, A, b, C, l, u, lo, hi)
-            self._qp_ready = True
-        else:
-            rows = {} if l is None else {"C": C, "l": l, "u": u}
-            self._qp.update(g=g, A=A, b=b, l_box=lo, u_box=hi, update_preconditioner=True, **rows)
-        self._qp.solve()
-        return self._qp.results.x
 
     def departure_acceleration(self, theta: np.ndarray, w: np.ndarray) -> np.ndarray | None:
         """An acceleration [rad/s²] that keeps a motion through (θ [rad], w [rad/s]) reactionless.
@@ -315,12 +369,12 @@ class Extender:
         Returns:
             The acceleration, or None if none within the limit was found.
         """
-        a = np.zeros(self.n)
+        a, acc = np.zeros(self.n), self._qp_limits.acc
         for _ in range(_RELINEARISATIONS):
             R = self.robot.reaction_matrix(theta + self.h * w + 0.5 * self.h**2 * a)
             A = R / np.linalg.norm(R, axis=1, keepdims=True)
             b = -(A @ w) / self.h
-            a_new = boxqp.project(np.zeros(self.n), A, b, -self._acc, self._acc, _tolerance(b))
+            a_new = boxqp.project(np.zeros(self.n), A, b, -acc, acc, _tolerance(b))
             if a_new is None:
                 return None
             converged = np.abs(a_new - a).max() <= 1e-12 * (1.0 + np.abs(a).max())
@@ -331,12 +385,13 @@ class Extender:
 
     def _bounds(self, step: Step, a: np.ndarray):
         """Bounds [rad/s²] on a_{k+1}: acceleration (eq. 9), jerk (eq. 10), velocity, position."""
-        lo = np.maximum(-self._acc, a - self._djerk)
-        hi = np.minimum(self._acc, a + self._djerk)
-        lo = np.maximum(lo, step.acceleration(-self._vel))
-        hi = np.minimum(hi, step.acceleration(self._vel))
-        lo = np.maximum(lo, step.acceleration_to(self._lower))
-        hi = np.minimum(hi, step.acceleration_to(self._upper))
+        lim = self._qp_limits
+        lo = np.maximum(-lim.acc, a - lim.djerk)
+        hi = np.minimum(lim.acc, a + lim.djerk)
+        lo = np.maximum(lo, step.acceleration(-lim.vel))
+        hi = np.minimum(hi, step.acceleration(lim.vel))
+        lo = np.maximum(lo, step.acceleration_to(lim.lower))
+        hi = np.minimum(hi, step.acceleration_to(lim.upper))
         return lo, hi
 
     def step(self, state: KnotState, target: np.ndarray) -> KnotState | None:

@@ -134,7 +134,7 @@ def test_false_infeasibility_certificate_is_overruled(generated, monkeypatch):
     original = boxqp.project
 
     def spy(v, A, b, lo, hi, tol):
-        seen.append((A, b, lo, hi, ext._qp.results.info.status))
+        seen.append((A, b, lo, hi, ext._qp.solver.results.info.status))
         return original(v, A, b, lo, hi, tol)
 
     monkeypatch.setattr(boxqp, "project", spy)
