@@ -46,6 +46,7 @@ fuzz: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[bench]'
+	$(BIN)/python benchmarks/latency.py --suite-count 50 --suite-seed 0 1
 	$(BIN)/python benchmarks/plan.py
 	$(BIN)/python benchmarks/plan.py --search-only
 	$(BIN)/python benchmarks/compare_toppra.py

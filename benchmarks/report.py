@@ -9,6 +9,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 ORDER = [
+    "latency.md",
     "plan.md",
     "plan_search.md",
     "suite.md",

@@ -35,10 +35,10 @@ The workflow in a few lines::
     retimed = retime_trajectory(outcome.robot, outcome.trajectory, 12.0).trajectory
     print(retimed.check(outcome.robot).format())
 
-:func:`plan_scenario`, :func:`load_scenario`, :func:`retime_trajectory`,
-:class:`Scenario` and :class:`CollisionModel` are imported on first use: their
-modules load the collision and NLP libraries, which a bare ``import
-reactionless_pin`` does not need.
+:func:`plan_scenario`, :class:`Trajectory` and the other exports are imported on
+first use: ``import reactionless_pin`` loads no numerical library (the
+``reactionless`` command starts in a fraction of a second), and each export loads
+only the modules it needs.
 """
 
 from importlib import import_module
@@ -49,22 +49,26 @@ try:
 except PackageNotFoundError:  # running from a source tree that is not installed
     __version__ = "0.0.0+unknown"
 
-from .capture import CaptureState, solve_capture
-from .errors import ReactionlessError
-from .limits import Limits
-from .planner import PlanResult, plan
-from .record import PlanRecord
-from .robot import SpaceRobot
-from .settings import PlannerSettings
-from .trajectory import CheckReport, Trajectory
-
-#: Exports imported on first use, by the module that defines them.
+#: The exports, each imported on first use from the module that defines it: ``import
+#: reactionless_pin`` (and the ``reactionless`` command's start) loads none of the
+#: numerical libraries until an export is used.
 _LAZY = {
+    "CaptureState": "capture",
+    "CheckReport": "trajectory",
     "CollisionModel": "collision",
+    "Limits": "limits",
+    "PlanRecord": "record",
+    "PlanResult": "planner",
+    "PlannerSettings": "settings",
+    "ReactionlessError": "errors",
     "Scenario": "scenario",
+    "SpaceRobot": "robot",
+    "Trajectory": "trajectory",
     "load_scenario": "scenario",
+    "plan": "planner",
     "plan_scenario": "pipeline",
     "retime_trajectory": "retime",
+    "solve_capture": "capture",
 }
 
 __all__ = [

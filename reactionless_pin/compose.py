@@ -40,9 +40,7 @@ import pinocchio as pin
 from . import robot_data
 from .errors import InputError, RobotError
 from .files import atomic_write
-
-#: Mount axis → index of the face normal and of the arm's forward (base x) axis.
-MOUNTS = {"x": (0, 1), "y": (1, 0), "z": (2, 0)}
+from .robot_data import MOUNTS
 
 _MOVABLE = {"revolute", "continuous", "prismatic"}
 _JOINT_MOTION_TAGS = ("axis", "limit", "mimic", "dynamics", "safety_controller", "calibration")

@@ -129,6 +129,29 @@ class Boundary:
         return KnotState(self.start, zero, zero)
 
 
+def hermite(q0, w0, q1, w1, h, s):
+    """The cubic Hermite between two states and its derivative, at fractions ``s`` of the
+    interval: (θ [rad], θ̇ [rad/s]) of the cubic with θ = q0, θ̇ = w0 at s = 0 and θ = q1,
+    θ̇ = w1 at s = 1 over an interval of ``h`` [s]. For two knots of the constant-jerk
+    model it is the model's own cubic (position and velocity fix a cubic).
+
+    Args:
+        q0, w0: Position [rad] and velocity [rad/s] at the interval's start.
+        q1, w1: Position and velocity at its end.
+        h: Interval length [s].
+        s: Fractions of the interval (broadcast against the states).
+    """
+    s2, s3 = s * s, s * s * s
+    theta = (
+        (2 * s3 - 3 * s2 + 1) * q0
+        + (s3 - 2 * s2 + s) * h * w0
+        + (3 * s2 - 2 * s3) * q1
+        + (s3 - s2) * h * w1
+    )
+    theta_dot = (6 * s2 - 6 * s) * (q0 - q1) / h + (3 * s2 - 4 * s + 1) * w0 + (3 * s2 - 2 * s) * w1
+    return theta, theta_dot
+
+
 def split(knots: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """θ, w, a of knots packed as rows [θ; w; a] (M, 3n): views (M, n) each.
 

@@ -51,6 +51,10 @@ class ArmModel:
     flange: str
 
 
+#: How :func:`~reactionless_pin.compose.compose_dual_arm` mounts the arms on the bus:
+#: mount axis → index of the face normal and of the arm's forward (base x) axis.
+MOUNTS = {"x": (0, 1), "y": (1, 0), "z": (2, 0)}
+
 #: The arms, by short name. Flanges: z1 ``gripperStator`` (the gripper housing's
 #: origin, on the flange face of link06, 0.051 m past joint6); UR5 ``tool0``
 #: (the ROS-Industrial flange frame); Panda ``panda_link8`` (the flange, 0.107 m

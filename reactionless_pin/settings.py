@@ -23,9 +23,14 @@ import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from .errors import SettingError
+
+#: Joint controllers of the simulation (:func:`~reactionless_pin.simulate.simulate`).
+SIMULATION_CONTROLLERS = ("computed-torque", "pd")
+#: Integrators of the simulation (name → order).
+SIMULATION_INTEGRATORS = {"rk4": 4}
+#: Default integration step of the simulation [s].
+SIMULATION_STEP = 1e-3
 
 
 def _check(settings, name: str, ok: bool, allowed: str) -> None:
@@ -308,7 +313,7 @@ class TimeScaleSettings:
 
 def _number(value: object) -> bool:
     """Whether ``value`` is a real number, numpy's included (a bool is not)."""
-    return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)  # np.bool_ is not Real
 
 
 def _integer(value: object) -> bool:

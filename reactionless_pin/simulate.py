@@ -40,21 +40,19 @@ import math
 import time
 from collections import deque
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
 from .errors import InputError
 from .freefloating import FreeFloatingModel
+from .knots import hermite
 from .robot import SpaceRobot
-from .trajectory import Trajectory
+from .settings import SIMULATION_CONTROLLERS, SIMULATION_INTEGRATORS, SIMULATION_STEP
 
-#: Controllers :func:`simulate` accepts.
-CONTROLLERS = ("computed-torque", "pd")
-#: Integrators :func:`simulate` accepts (name → order).
-INTEGRATORS = {"rk4": 4}
-#: Default integration step [s].
-DEFAULT_DT = 1e-3
+if TYPE_CHECKING:
+    from .trajectory import Trajectory
 
 
 @dataclass(frozen=True)
@@ -94,17 +92,7 @@ class Reference:
         """(θ [rad], θ̇ [rad/s], θ̈ [rad/s²]) at time t in sample interval k."""
         h = self.t[k + 1] - self.t[k]
         s = (t - self.t[k]) / h
-        q0, q1, w0, w1 = self.q[k], self.q[k + 1], self.qd[k], self.qd[k + 1]
-        s2, s3 = s * s, s * s * s
-        theta = (
-            (2 * s3 - 3 * s2 + 1) * q0
-            + (s3 - 2 * s2 + s) * h * w0
-            + (3 * s2 - 2 * s3) * q1
-            + (s3 - s2) * h * w1
-        )
-        theta_dot = (
-            (6 * s2 - 6 * s) * (q0 - q1) / h + (3 * s2 - 4 * s + 1) * w0 + (3 * s2 - 2 * s) * w1
-        )
+        theta, theta_dot = hermite(self.q[k], self.qd[k], self.q[k + 1], self.qd[k + 1], h, s)
         theta_ddot = (1 - s) * self.qdd[k] + s * self.qdd[k + 1]
         return theta, theta_dot, theta_ddot
 
@@ -344,7 +332,7 @@ def simulate(
     robot: SpaceRobot,
     traj: Trajectory,
     controller: str = "computed-torque",
-    dt: float = DEFAULT_DT,
+    dt: float = SIMULATION_STEP,
     integrator: str = "rk4",
     noise_std: float = 0.0,
     torque_delay: float = 0.0,
@@ -395,7 +383,7 @@ def simulate(
     return SimulationReport(
         controller=controller,
         integrator=integrator,
-        order=INTEGRATORS[integrator],
+        order=SIMULATION_INTEGRATORS[integrator],
         dt=float(longest),
         steps=len(history.t) - 1,
         duration=float(traj.duration),
@@ -410,10 +398,14 @@ def simulate(
 
 def _check_settings(controller, dt, integrator, noise_std, torque_delay, feedforward) -> None:
     """Raise :class:`InputError` for an unknown controller or integrator, or a bad value."""
-    if controller not in CONTROLLERS:
-        raise InputError(f"unknown controller {controller!r}; choose one of {list(CONTROLLERS)}")
-    if integrator not in INTEGRATORS:
-        raise InputError(f"unknown integrator {integrator!r}; choose one of {list(INTEGRATORS)}")
+    if controller not in SIMULATION_CONTROLLERS:
+        raise InputError(
+            f"unknown controller {controller!r}; choose one of {list(SIMULATION_CONTROLLERS)}"
+        )
+    if integrator not in SIMULATION_INTEGRATORS:
+        raise InputError(
+            f"unknown integrator {integrator!r}; choose one of {list(SIMULATION_INTEGRATORS)}"
+        )
     if not (math.isfinite(dt) and dt > 0):
         raise InputError(f"the integration step dt must be finite and > 0, got {dt}")
     for name, value in (("noise_std", noise_std), ("torque_delay", torque_delay)):

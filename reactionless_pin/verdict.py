@@ -41,9 +41,9 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
-from scipy.interpolate import CubicHermiteSpline
 
 from .errors import InputError
+from .knots import hermite
 
 #: Relative excess over a limit that counts as round-off: the checks compare sums of
 #: samples (finite differences, RNEA torques) with the bounds.
@@ -188,10 +188,35 @@ def _figure(value: float | None, unit: str) -> str:
 BETWEEN = (0.25, 0.5, 0.75)
 
 
-def interpolant(t: np.ndarray, q: np.ndarray, qd: np.ndarray) -> CubicHermiteSpline:
+class Hermite:
+    """The cubic Hermite interpolant of samples (what a trajectory controller plays
+    between them): on [t_k, t_k+1] the cubic with the positions q and velocities qd of
+    both ends (:func:`~reactionless_pin.knots.hermite`).
+
+    Args:
+        t: Sample times (K,) [s], increasing.
+        q: Positions (K, n) [rad].
+        qd: Velocities (K, n) [rad/s].
+    """
+
+    def __init__(self, t: np.ndarray, q: np.ndarray, qd: np.ndarray):
+        self.t, self.q, self.qd = (np.asarray(x, float) for x in (t, q, qd))
+
+    def __call__(self, times: np.ndarray, nu: int = 0) -> np.ndarray:
+        """Positions (nu 0) [rad] or velocities (nu 1) [rad/s] (M, n) at ``times`` (M,) [s]
+        (a time past an end: the cubic of the nearest interval, extended)."""
+        t, times = self.t, np.asarray(times, float)
+        k = np.clip(np.searchsorted(t, times, side="right") - 1, 0, len(t) - 2)
+        h = (t[k + 1] - t[k])[:, None]
+        s = (times - t[k])[:, None] / h
+        theta, theta_dot = hermite(self.q[k], self.qd[k], self.q[k + 1], self.qd[k + 1], h, s)
+        return theta if nu == 0 else theta_dot
+
+
+def interpolant(t: np.ndarray, q: np.ndarray, qd: np.ndarray) -> Hermite:
     """The cubic Hermite interpolant of the samples: positions q [rad] and velocities qd
-    [rad/s] at the times t [s] (what a trajectory controller plays between samples)."""
-    return CubicHermiteSpline(t, q, qd, axis=0)
+    [rad/s] at the times t [s] (:class:`Hermite`)."""
+    return Hermite(t, q, qd)
 
 
 def between_times(t: np.ndarray, fractions: tuple[float, ...] = BETWEEN) -> np.ndarray:

@@ -421,3 +421,16 @@ def test_retime_checks_clearance_with_the_recorded_scenario(planned, tmp_path, c
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "below the margin 5 m" in err
     assert not target.exists()
+
+
+def test_the_command_starts_without_the_numerical_libraries():
+    """``--version`` and ``--help`` build the whole parser (every verb registered) and load
+    none of numpy, pinocchio, scipy, casadi, fcl, trimesh: they start in a tenth of a second
+    (benchmarks/latency.py measures it); ``import reactionless_pin`` loads none either."""
+    heavy = ("numpy", "pinocchio", "scipy", "casadi", "fcl", "trimesh", "proxsuite")
+    code = (
+        "import sys, reactionless_pin; from reactionless_pin.cli import build_parser; "
+        f"build_parser(); print(sorted(m for m in sys.modules if m.split('.')[0] in {heavy!r}))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

@@ -12,6 +12,7 @@ from reactionless_pin.knots import (
     advance,
     cubic,
     defects,
+    hermite,
     split,
     subdivide,
 )
@@ -204,3 +205,23 @@ def test_packed_knots_round_trip_and_the_boundary_starts_at_rest():
     ends = Boundary(np.ones(3), np.zeros(3), np.zeros(3), np.zeros(3))
     first = ends.first()
     assert first.theta.tolist() == [1.0] * 3 and not first.w.any() and not first.a.any()
+
+
+def test_hermite_is_the_knot_models_cubic_and_scipys():
+    """Between two knots of the constant-jerk model the Hermite cubic of their positions
+    and velocities is the model's cubic; for any two states it is scipy's
+    CubicHermiteSpline, to round-off."""
+    from scipy.interpolate import CubicHermiteSpline
+
+    theta0, w0, a0, a1 = np.array([0.3]), np.array([-0.2]), np.array([0.5]), np.array([-0.4])
+    theta1, w1 = advance(theta0, w0, a0, a1, H)
+    s = np.linspace(0.0, 1.0, 7)
+    got, got_dot = hermite(theta0, w0, theta1, w1, H, s)
+    jerk = (a1 - a0) / H
+    want = cubic(theta0, w0, a0, jerk, s * H)
+    np.testing.assert_allclose(got, want[0], rtol=0, atol=ROUND_OFF)
+    np.testing.assert_allclose(got_dot, want[1], rtol=0, atol=ROUND_OFF)
+    spline = CubicHermiteSpline([0.0, 2.0], [1.0, -0.5], [0.7, 3.0])
+    q, qd = hermite(1.0, 0.7, -0.5, 3.0, 2.0, s)
+    np.testing.assert_allclose(q, spline(2.0 * s), rtol=0, atol=ROUND_OFF)
+    np.testing.assert_allclose(qd, spline(2.0 * s, 1), rtol=0, atol=ROUND_OFF)

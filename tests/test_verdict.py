@@ -27,6 +27,7 @@ from reactionless_pin.verdict import (
     Tolerances,
     acceleration_residual,
     base_rates,
+    interpolant,
     velocity_residual,
 )
 
@@ -311,3 +312,19 @@ def test_check_with_a_scenario_checks_the_clearance_of_a_bare_file(own, tmp_path
     assert report["min_clearance"] > 0 and report["collision_free"] is True
     assert main(["check", path, "--scenario", "spatial_capture"]) == 2
     assert "give the scenario of this trajectory" in capsys.readouterr().err
+
+
+def test_the_interpolant_is_scipys_cubic_hermite_spline():
+    """The numpy Hermite the verdict evaluates between samples (scipy.interpolate costs a
+    third of a second to import) against scipy's, on uneven samples, at the samples, between
+    them and past the ends, positions and velocities."""
+    from scipy.interpolate import CubicHermiteSpline
+
+    rng = np.random.default_rng(11)
+    t = np.cumsum(rng.uniform(0.005, 0.02, 12))
+    q, qd = rng.normal(size=(12, 3)), rng.normal(size=(12, 3))
+    times = np.concatenate([t, rng.uniform(t[0] - 0.01, t[-1] + 0.01, 50)])
+    ours, scipys = interpolant(t, q, qd), CubicHermiteSpline(t, q, qd, axis=0)
+    for nu in (0, 1):
+        scale = np.abs(scipys(times, nu)).max()
+        np.testing.assert_allclose(ours(times, nu), scipys(times, nu), rtol=0, atol=1e-12 * scale)

@@ -9,10 +9,6 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from ..files import json_default_or_text
-
 _FLAG_HELP = {
     "debug": "show tracebacks on errors",
     "quiet": "no progress bar",
@@ -65,6 +61,8 @@ def given_limits(args: argparse.Namespace, traj, robot, *, fallback=None):
     """
     if fallback is not None and traj.record.bounds is None:
         flags = {"acceleration": args.acceleration, "jerk": args.jerk, "velocity": args.velocity}
+        import numpy as np  # here, so that the command starts without numpy
+
         given = {k: np.full(robot.n, float(v)) for k, v in flags.items() if v is not None}
         return replace(fallback, **given)
     return traj.record.limits(
@@ -95,6 +93,8 @@ def load_trajectory(args: argparse.Namespace, *, notes: bool = True):
 
 def print_json(data: Any) -> None:
     """Print ``data`` as indented JSON (numpy values and paths included)."""
+    from ..files import json_default_or_text  # numpy: loaded when something is printed
+
     print(json.dumps(data, indent=2, default=json_default_or_text))
 
 

@@ -5,16 +5,13 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import numpy as np
-
 from ..errors import InputError
 from .common import add_flags
 
 
 def register(subparsers) -> None:
     """Add ``compose`` to the ``reactionless`` parser (``subparsers``: from ``add_subparsers``)."""
-    from ..compose import MOUNTS
-    from ..robot_data import ARMS
+    from ..robot_data import ARMS, MOUNTS
 
     p = subparsers.add_parser(
         "compose", help="mount two example-robot-data arms on a box bus (URDF)"
@@ -56,6 +53,6 @@ def run(args: argparse.Namespace) -> int:
     robot = SpaceRobot.from_urdf(path)
     print(
         f"wrote {path}: {robot.n} joints, null space dimension "
-        f"{robot.null_space_dimension(np.zeros(robot.n))}, total mass {robot.total_mass:.2f} kg"
+        f"{robot.null_space_dimension()}, total mass {robot.total_mass:.2f} kg"
     )
     return 0

@@ -5,8 +5,6 @@ from __future__ import annotations
 import argparse
 import sys
 
-import numpy as np
-
 from .common import add_flags, print_json
 
 
@@ -54,7 +52,7 @@ def robot_info(robot, capture: dict | None) -> dict:
         "body_masses": {model.names[i]: model.inertias[i].mass for i in range(1, model.njoints)},
         "total_mass": robot.total_mass,
         "reaction_constraints": robot.n_constraints,
-        "null_space_dimension": robot.null_space_dimension(np.zeros(robot.n)),
+        "null_space_dimension": robot.null_space_dimension(),
         "capture": capture,
     }
 

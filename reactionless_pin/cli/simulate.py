@@ -14,7 +14,7 @@ from .common import add_flags, add_trajectory, load_trajectory, print_json
 
 def register(subparsers) -> None:
     """Add ``simulate`` to the ``reactionless`` parser (``subparsers``: from ``add_subparsers``)."""
-    from ..simulate import CONTROLLERS, DEFAULT_DT
+    from ..settings import SIMULATION_CONTROLLERS, SIMULATION_STEP
 
     p = subparsers.add_parser(
         "simulate",
@@ -27,7 +27,7 @@ def register(subparsers) -> None:
         ),
     )
     add_trajectory(p)
-    p.add_argument("--controller", choices=CONTROLLERS, default="computed-torque")
+    p.add_argument("--controller", choices=SIMULATION_CONTROLLERS, default="computed-torque")
     p.add_argument(
         "--noise",
         type=float,
@@ -36,7 +36,9 @@ def register(subparsers) -> None:
         help="std of Gaussian noise on measured joint positions [rad] and velocities [rad/s]",
     )
     p.add_argument("--delay", type=float, default=0.0, metavar="S", help="torque delay [s]")
-    p.add_argument("--dt", type=float, default=DEFAULT_DT, metavar="S", help="integration step [s]")
+    p.add_argument(
+        "--dt", type=float, default=SIMULATION_STEP, metavar="S", help="integration step [s]"
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
     p.add_argument("--kp", type=float, default=None, help="proportional gain (see Gains)")
     p.add_argument("--kd", type=float, default=None, help="derivative gain (see Gains)")
