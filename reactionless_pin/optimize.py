@@ -159,58 +159,109 @@ class _CoarseMotion:
 
 
 @dataclass
+class _Tightening:
+    """How far the coarse limits are held back, grown by the rounds' overshoots.
+
+    Attributes:
+        margin: Share of the velocity and acceleration limits held back.
+        jerk_keep: Share of the jerk limit kept.
+        torque_keep: Share of the effort limits the torque rows keep.
+        loaded: Joints with torque rows (their torque came above :data:`EFFORT_BAND`).
+    """
+
+    margin: float
+    jerk_keep: float
+    torque_keep: float
+    loaded: set[int] = field(default_factory=set)
+
+
+@dataclass
+class _ClearanceRows:
+    """The clearance rows of the rounds.
+
+    Attributes:
+        rows: Whether the rounds linearise clearance rows (from the first motion of
+            this optimization that came closer than the margin).
+        safety: Added to the margin in the rows [m].
+        band: Pairs within margin + band of each other get rows [m].
+    """
+
+    rows: bool
+    safety: float
+    band: float
+
+
+@dataclass
+class _Progress:
+    """Where the rounds stand.
+
+    Attributes:
+        trust: Trust radius around the reference's positions [rad].
+        rounds: Rounds begun.
+        iterations: IPOPT iterations over the rounds.
+        status: IPOPT's status of the last solve.
+    """
+
+    trust: float
+    rounds: int = 0
+    iterations: int = 0
+    status: str = ""
+
+
+@dataclass(frozen=True)
 class _Problem:
-    """What one optimization keeps over its rounds."""
+    """One optimization: its fixed inputs, and the parts its rounds change.
+
+    Attributes:
+        robot: The robot.
+        limits: Its limits.
+        ends: Rest at the start and the capture state (float arrays).
+        effort: Joint torque limits (n,) [N m] (``inf``: unbounded).
+        collision: The clearance model, or None.
+        settings: The optimization's settings.
+        solvers: The solver cache of the robot.
+        deadline: :func:`time.perf_counter` value [s] after which IPOPT stops.
+        fix_first: Whether the first round first solves at the guess's own duration.
+        caps: The tightening of the coarse limits.
+        clearance: The clearance rows.
+        progress: The trust region and the counters.
+    """
 
     robot: SpaceRobot
     limits: Limits
-    start: np.ndarray
-    theta_end: np.ndarray
-    w_end: np.ndarray
-    com: np.ndarray
+    ends: Boundary
     effort: np.ndarray
     collision: ClearanceModel | None
     settings: OptimizeSettings
     solvers: MotionSolvers
     deadline: float
-    margin: float = 0.0
-    jerk_keep: float = 1.0
-    torque_keep: float = 1.0
-    fix_first: bool = True
-    clearance_rows: bool = False
-    clearance_safety: float = 0.0
-    clearance_band: float = 0.0
-    trust: float = 0.5
-    loaded: set = field(default_factory=set)
-    iterations: int = 0
-    rounds: int = 0
-    status: str = ""
+    fix_first: bool
+    caps: _Tightening
+    clearance: _ClearanceRows
+    progress: _Progress
 
     @classmethod
-    def new(cls, robot, limits, ends, effort, collision, settings, solvers, deadline) -> _Problem:
-        """The state of a new run between the ``ends`` (a :class:`Boundary`); effort None
-        takes the URDF's, deadline None is none; margins and trust from the settings."""
+    def new(
+        cls, robot, limits, ends, effort, collision, settings, solvers, deadline, fix_first=True
+    ) -> _Problem:
+        """A new run between the ``ends`` (a :class:`Boundary`); effort None takes the
+        URDF's, deadline None is none; margins and trust from the settings."""
         start, theta_end, w_end, com = (
             np.asarray(x, float) for x in (ends.start, ends.theta, ends.theta_dot, ends.com)
         )
         return cls(
             robot,
             limits,
-            start,
-            theta_end,
-            w_end,
-            com,
+            Boundary(start, theta_end, w_end, com),
             urdf_effort(robot) if effort is None else np.asarray(effort, dtype=float),
             collision,
             settings,
             solvers,
             math.inf if deadline is None else float(deadline),
-            margin=settings.margin,
-            jerk_keep=1.0 - settings.jerk_margin,
-            torque_keep=1.0 - settings.margin,
-            trust=settings.trust_radius,
-            clearance_safety=settings.clearance_safety,
-            clearance_band=settings.clearance_band,
+            fix_first,
+            _Tightening(settings.margin, 1.0 - settings.jerk_margin, 1.0 - settings.margin),
+            _ClearanceRows(False, settings.clearance_safety, settings.clearance_band),
+            _Progress(settings.trust_radius),
         )
 
 
@@ -255,18 +306,24 @@ def optimize_motion(
     """
     settings.validate()
     solvers = solvers or MotionSolvers(robot)
-    problem = _Problem.new(robot, limits, ends, effort, collision, settings, solvers, deadline)
-    problem.fix_first = not feasible
+    problem = _Problem.new(
+        robot, limits, ends, effort, collision, settings, solvers, deadline, not feasible
+    )
     t0, built0 = time.perf_counter(), solvers.build_time
     reference = _initial_motion(initial, settings)
-    problem.loaded = _loaded(_effort_ratios(problem, *split(reference.knots, robot.n)))
+    problem.caps.loaded = _loaded(_effort_ratios(problem, *split(reference.knots, robot.n)))
     if collision is not None:  # a colliding guess needs clearance rows from the first round
-        problem.clearance_rows = (
-            collision.first_collision(reference.knots[:, : robot.n], problem.com) is not None
+        problem.clearance.rows = (
+            collision.first_collision(reference.knots[:, : robot.n], problem.ends.com) is not None
         )
     best = _rounds(problem, reference)
     elapsed = time.perf_counter() - t0 - (solvers.build_time - built0)
-    return replace(best, iterations=problem.iterations, rounds=problem.rounds, solve_time=elapsed)
+    return replace(
+        best,
+        iterations=problem.progress.iterations,
+        rounds=problem.progress.rounds,
+        solve_time=elapsed,
+    )
 
 
 def direct_guess(
@@ -317,14 +374,14 @@ def _rounds(problem: _Problem, reference: _CoarseMotion) -> MotionResult:
     limit (torque, clearance), and grows back after a motion that passes.
     """
     best, failure = None, OptimizationFailed("no round finished")
-    while problem.rounds < problem.settings.rounds:
-        problem.rounds += 1
-        radius = problem.trust  # this round's trust region
+    while problem.progress.rounds < problem.settings.rounds:
+        problem.progress.rounds += 1
+        radius = problem.progress.trust  # this round's trust region
         try:
             candidate = _solve_round(problem, reference)
             result = _refine_and_check(problem, candidate)
         except _RoundFailed as exc:
-            failure, problem.trust = exc, problem.trust * 0.5
+            failure, problem.progress.trust = exc, problem.progress.trust * 0.5
             continue
         except OptimizationFailed:
             if best is not None and time.perf_counter() > problem.deadline:
@@ -333,9 +390,9 @@ def _rounds(problem: _Problem, reference: _CoarseMotion) -> MotionResult:
         except _Retry as retry:
             failure = OptimizationFailed(retry.reason, candidate.T)
             reference = retry.next_reference or reference
-            problem.trust *= 0.7
+            problem.progress.trust *= 0.7
             continue
-        problem.trust = min(problem.trust * 1.5, problem.settings.trust_radius)
+        problem.progress.trust = min(problem.progress.trust * 1.5, problem.settings.trust_radius)
         if best is None or result.duration < best.duration:
             best = result
         if _settled(problem, reference, candidate, radius):
@@ -362,7 +419,7 @@ def _settled(
         return True
     n = problem.robot.n
     moved = np.abs(candidate.knots[1:-1, :n] - reference.knots[1:-1, :n]).max(initial=0.0)
-    return problem.rounds > 1 and moved < INSIDE_TRUST * radius
+    return problem.progress.rounds > 1 and moved < INSIDE_TRUST * radius
 
 
 class _RoundFailed(OptimizationFailed):
@@ -399,14 +456,16 @@ def _solve_round(problem: _Problem, reference: _CoarseMotion) -> _CoarseMotion:
     clearance = _clearance_table(problem, reference)
     nlp = problem.solvers.nlp(N, torque.shape[0] // N, clearance.shape[0] // N)
     # d/dt (R θ̇) = R a + (∂(R θ̇)/∂θ) θ̇ = 0 at the capture, linear in a_N (scaled as R w)
-    end_reaction, end_drift = problem.solvers.reaction_rate(problem.theta_end, problem.w_end)
+    end_reaction, end_drift = problem.solvers.reaction_rate(
+        problem.ends.theta, problem.ends.theta_dot
+    )
     values = {
-        "start": problem.start,
-        "theta_end": problem.theta_end,
-        "w_end": problem.w_end,
+        "start": problem.ends.start,
+        "theta_end": problem.ends.theta,
+        "w_end": problem.ends.theta_dot,
         "t_ref": [T],
         "spacing": ds,
-        "jerk": lim.jerk * problem.jerk_keep,
+        "jerk": lim.jerk * problem.caps.jerk_keep,
         "jerk_weight": np.sqrt(ds)[None, :] / (lim.jerk[:, None] * ds[None, :] * T),
         "smoothness": [problem.settings.smoothness],
         "torque": torque,
@@ -417,14 +476,14 @@ def _solve_round(problem: _Problem, reference: _CoarseMotion) -> _CoarseMotion:
     lbx, ubx = _variable_bounds(problem, reference, nlp)
     x0 = np.clip(nlp.pack(1.0, knots), lbx, ubx)
     params = nlp.layout.pack(values)
-    if problem.rounds == 1 and problem.fix_first:
+    if problem.progress.rounds == 1 and problem.fix_first:
         # a duration-free start from a guess that is far from feasible crawls: first
         # make the guess feasible at its own duration, then let the duration go
         fixed_lbx, fixed_ubx = lbx.copy(), ubx.copy()
         fixed_lbx[0] = fixed_ubx[0] = 1.0
         x0 = _ipopt(problem, nlp, x0, params, fixed_lbx, fixed_ubx)
     x = _ipopt(problem, nlp, x0, params, lbx, ubx)
-    tau, motion = nlp.unpack(x, problem.start, problem.theta_end, problem.w_end)
+    tau, motion = nlp.unpack(x, problem.ends.start, problem.ends.theta, problem.ends.theta_dot)
     return _CoarseMotion(tau * T, ds, motion)
 
 
@@ -437,16 +496,16 @@ def _ipopt(problem: _Problem, nlp: MotionNLP, x0, params, lbx, ubx) -> np.ndarra
     nlp.deadline.deadline = problem.deadline
     sol = nlp.solver(x0=x0, p=params, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
     stats = nlp.solver.stats()
-    problem.iterations += int(stats["iter_count"])
-    problem.status = stats["return_status"]
-    if problem.status == STOPPED:
+    problem.progress.iterations += int(stats["iter_count"])
+    problem.progress.status = stats["return_status"]
+    if problem.progress.status == STOPPED:
         raise OptimizationFailed("deadline: the planning budget is spent", deadline=True)
     g = np.asarray(sol["g"]).ravel()
     violation = float(max(np.max(nlp.lbg - g, initial=0.0), np.max(g - nlp.ubg, initial=0.0)))
-    if not worth_refining(problem.status, violation):
-        raise (_RoundFailed if problem.rounds > 1 else OptimizationFailed)(
-            f"IPOPT: {problem.status}, constraint violation {violation:.3g} "
-            f"(round {problem.rounds})"
+    if not worth_refining(problem.progress.status, violation):
+        raise (_RoundFailed if problem.progress.rounds > 1 else OptimizationFailed)(
+            f"IPOPT: {problem.progress.status}, constraint violation {violation:.3g} "
+            f"(round {problem.progress.rounds})"
         )
     return np.asarray(sol["x"]).ravel()
 
@@ -458,14 +517,14 @@ def _variable_bounds(problem: _Problem, reference: _CoarseMotion, nlp: MotionNLP
     n, lim, N = problem.robot.n, problem.limits, reference.spacing.size
     H = reference.T * reference.spacing.max()
     # (on a grid too coarse for the overshoot term, 5 % of the limit: the checks decide)
-    keep = 1.0 - problem.margin
+    keep = 1.0 - problem.caps.margin
     velocity = np.maximum(lim.velocity * keep - lim.jerk * H**2 / 8, 0.05 * lim.velocity)
     acceleration = lim.acceleration * keep
     dq = lim.acceleration * H**2 / 8 + 1e-9
     lo = np.tile(np.concatenate([lim.lower + dq, -velocity, -acceleration]), (N - 1, 1))
     hi = np.tile(np.concatenate([lim.upper - dq, velocity, acceleration]), (N - 1, 1))
-    if problem.rounds > 1:
-        inner, radius = reference.knots[1:-1, :n], problem.trust
+    if problem.progress.rounds > 1:
+        inner, radius = reference.knots[1:-1, :n], problem.progress.trust
         # a reference knot inside the overshoot band stays allowed
         lo[:, :n] = np.minimum(np.maximum(lo[:, :n], inner - radius), inner)
         hi[:, :n] = np.maximum(np.minimum(hi[:, :n], inner + radius), inner)
@@ -486,15 +545,15 @@ def _torque_table(problem: _Problem, reference: _CoarseMotion) -> np.ndarray:
     torque_derivatives`), so the set of rows only grows.
     """
     n, N = problem.robot.n, reference.spacing.size
-    joints = sorted(problem.loaded)
+    joints = sorted(problem.caps.loaded)
     if not joints:
         return np.zeros((0, torque_width(n)))
     theta, w, a = split(reference.knots[1:], n)
-    A, c, d_theta, d_w = torque_derivatives(problem.solvers.dynamics, problem.com, theta, w, a)
+    A, c, d_theta, d_w = torque_derivatives(problem.solvers.dynamics, problem.ends.com, theta, w, a)
     E = 2 * len(joints)
     table = np.zeros((N, E, torque_width(n)))
     for r, i in enumerate(joints):
-        cap = problem.torque_keep * problem.effort[i]
+        cap = problem.caps.torque_keep * problem.effort[i]
         beta = -c[:, i] - np.einsum("kj,kj->k", d_theta[:, i], theta)
         for side, row in ((1.0, 2 * r), (-1.0, 2 * r + 1)):
             table[:, row, :n] = side * A[:, i]
@@ -519,7 +578,7 @@ def _clearance_table(problem: _Problem, reference: _CoarseMotion) -> np.ndarray:
     when no pair comes near); unused rows read ``0 ≥ -1``.
     """
     n, N, settings = problem.robot.n, reference.spacing.size, problem.settings
-    if problem.collision is None or not problem.clearance_rows:
+    if problem.collision is None or not problem.clearance.rows:
         return np.zeros((0, n + CLEARANCE_EXTRA))
     rows = [_segment_rows(problem, reference, k) for k in range(N)]
     if not any(rows):
@@ -535,12 +594,12 @@ def _clearance_table(problem: _Problem, reference: _CoarseMotion) -> np.ndarray:
 
 def _segment_rows(problem: _Problem, reference: _CoarseMotion, k: int) -> list:
     """(distance, pair, row) of the near pairs at the sample points of coarse segment k."""
-    n, collision, com = problem.robot.n, problem.collision, problem.com
+    n, collision, com = problem.robot.n, problem.collision, problem.ends.com
     H = reference.T * reference.spacing[k]
     start, end = reference.knots[k], reference.knots[k + 1]
     theta, w, a = start[:n], start[n : 2 * n], start[2 * n :]
     jerk = (end[2 * n :] - a) / H
-    within = collision.margin + problem.clearance_band
+    within = collision.margin + problem.clearance.band
     out = []
     for sigma in _CLEARANCE_SAMPLES:
         u = sigma * H  # time into the segment [s]
@@ -548,7 +607,7 @@ def _segment_rows(problem: _Problem, reference: _CoarseMotion, k: int) -> list:
         weights = [1.0, u, u * u / 2 - u**3 / (6 * H), u**3 / (6 * H)]
         for near in collision.proximities(point, com, within):
             g = collision.distance_gradient(point, com, near)
-            rhs = collision.margin + problem.clearance_safety - near.distance + g @ point
+            rhs = collision.margin + problem.clearance.safety - near.distance + g @ point
             out.append((near.distance, near.pair, np.concatenate([g, weights, [rhs]])))
     return out
 
@@ -589,7 +648,7 @@ def _refine_and_check(problem: _Problem, candidate: _CoarseMotion) -> MotionResu
         closer = excess is not None and excess["position"] <= 1.0
         if closer and problem.collision is not None:
             both = _samples_and_midpoints(theta, w, a, spacing)
-            closer = problem.collision.first_collision(both, problem.com) is None
+            closer = problem.collision.first_collision(both, problem.ends.com) is None
         raise _Retry(f"the refined motion leaves the {worst} limit", candidate if closer else None)
     _check_clearance(problem, theta, w, a, spacing)
     effort_ratio = _check_effort(problem, theta, w, a, candidate)
@@ -603,9 +662,9 @@ def _refine_and_check(problem: _Problem, candidate: _CoarseMotion) -> MotionResu
         w=w,
         a=a,
         segments=candidate.spacing.size,
-        status=problem.status,
-        iterations=problem.iterations,
-        rounds=problem.rounds,
+        status=problem.progress.status,
+        iterations=problem.progress.iterations,
+        rounds=problem.progress.rounds,
         solve_time=0.0,
         model_residual=float(max((spacing[:, None] * np.abs(e_theta)).max(), np.abs(e_w).max())),
         reactionless_residual=robot.reactionless_residual(theta, w),
@@ -652,8 +711,8 @@ def _tighten(problem: _Problem, excess: dict[str, float] | None) -> None:
     """Tighten the coarse rate limits by the refinement's overshoot."""
     if excess is not None:
         rates = max(excess["velocity"], excess["acceleration"], 1.0)
-        problem.margin = min(1.0 - (1.0 - problem.margin) / rates, 0.5)
-        problem.jerk_keep /= max(excess["jerk"], 1.0)
+        problem.caps.margin = min(1.0 - (1.0 - problem.caps.margin) / rates, 0.5)
+        problem.caps.jerk_keep /= max(excess["jerk"], 1.0)
 
 
 def _check_effort(problem: _Problem, theta, w, a, candidate) -> float:
@@ -663,11 +722,11 @@ def _check_effort(problem: _Problem, theta, w, a, candidate) -> float:
     ratios = _effort_ratios(problem, theta, w, a)
     over, ratio = _loaded(ratios), float(ratios.max())
     if ratio > 1.0:
-        if over <= problem.loaded:
-            problem.torque_keep *= max(0.9, min(0.99, 1.0 / ratio))
-        problem.loaded |= over
+        if over <= problem.caps.loaded:
+            problem.caps.torque_keep *= max(0.9, min(0.99, 1.0 / ratio))
+        problem.caps.loaded |= over
         raise _Retry(f"a joint torque exceeds its effort limit ({ratio:.4g} of it)", candidate)
-    problem.loaded |= over
+    problem.caps.loaded |= over
     return ratio
 
 
@@ -675,7 +734,7 @@ def _effort_ratios(problem: _Problem, theta, w, a) -> np.ndarray:
     """Largest |τ_i|/τ_max,i over the samples (n,); zeros without effort limits."""
     if not np.isfinite(problem.effort).any():
         return np.zeros(problem.robot.n)
-    tau = affine_torques(problem.solvers.dynamics, problem.com, theta, w, a)
+    tau = affine_torques(problem.solvers.dynamics, problem.ends.com, theta, w, a)
     return (np.abs(tau) / problem.effort).max(axis=0)
 
 
@@ -689,19 +748,19 @@ def _check_clearance(problem: _Problem, theta, w, a, spacing) -> None:
     if problem.collision is None:
         return
     both = _samples_and_midpoints(theta, w, a, spacing)
-    hit = problem.collision.first_collision(both, problem.com)
+    hit = problem.collision.first_collision(both, problem.ends.com)
     if hit is not None:
-        worst = problem.collision.clearance(both[hit], problem.com)
+        worst = problem.collision.clearance(both[hit], problem.ends.com)
         reason = f"clearance {worst.distance:.4g} m ({' / '.join(worst.pair)}) below the margin"
         # Linearised at a colliding motion the rows may not reach a free one: the next
         # round starts from this round's reference (free unless the guess was not). A
         # miss with rows means the linearisation (or the fine samples between the rows)
         # lost more than the safety, or a pair outside the band came near: add the
         # deficit to the safety and double the band.
-        if problem.clearance_rows:
-            problem.clearance_safety += max(problem.collision.margin - worst.distance, 0.0)
-            problem.clearance_band *= 2.0
-        problem.clearance_rows = True
+        if problem.clearance.rows:
+            problem.clearance.safety += max(problem.collision.margin - worst.distance, 0.0)
+            problem.clearance.band *= 2.0
+        problem.clearance.rows = True
         raise _Retry(reason, None)
 
 

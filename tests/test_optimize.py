@@ -165,7 +165,8 @@ def test_a_deadline_after_a_verified_round_keeps_its_motion(
 
     def stopped_after_a_verified_round(problem, reference):
         if verified:
-            problem.deadline = time.perf_counter() - 1.0
+            # the deadline passes (the run's inputs are frozen: forced for the test)
+            object.__setattr__(problem, "deadline", time.perf_counter() - 1.0)
             raise OptimizationFailed("deadline: the planning budget is spent")
         return real(problem, reference)
 
@@ -227,6 +228,8 @@ def test_torque_rows_are_the_first_order_expansion_of_the_torques(
     """On the reference time-scaled by τ (θ̄, θ̄̇/τ, θ̄̈/τ²) a row equals the exact torque
     τ̄/τ² less the cap; off it (a change δ of the path) the row's error is second order:
     halving δ quarters it."""
+    from dataclasses import replace
+
     import casadi as ca
 
     from reactionless_pin import collocation, optimize
@@ -236,8 +239,8 @@ def test_torque_rows_are_the_first_order_expansion_of_the_torques(
     m = table1_motion
     reference = optimize._initial_motion(m.motion, OptimizeSettings())
     problem = _problem_for(planar_robot, planar_limits, capture, solvers)
-    problem.effort = np.full(planar_robot.n, 50.0)
-    problem.loaded = set(range(planar_robot.n))
+    problem = replace(problem, effort=np.full(planar_robot.n, 50.0))
+    problem.caps.loaded = set(range(planar_robot.n))
     table = optimize._torque_table(problem, reference)
     N, n = reference.spacing.size, planar_robot.n
     E = table.shape[0] // N
