@@ -651,6 +651,68 @@ def steer(
     return _Steering(robot, limits, state, target, settings, solvers, collision, stop).solve()
 
 
+@dataclass(frozen=True)
+class _Ends:
+    """The two boundary states of a steering problem, in forward time.
+
+    Attributes:
+        target: Configuration (n,) [rad] to reach at rest.
+        radius: Half-width [rad] of the box about ``target`` the rest end may lie in.
+        start: Rest at the target (the end's θ clipped into the box): the first knot.
+        end: The state to connect, in forward time: the last knot.
+        end_knot: ``end`` packed (3n,) as [θ, w, a].
+        loop: The guess's null-space loop from ``start`` to ``end`` (:func:`_loop`).
+    """
+
+    target: np.ndarray
+    radius: float
+    start: KnotState
+    end: KnotState
+    end_knot: np.ndarray
+    loop: tuple
+
+    @classmethod
+    def of(cls, robot, limits, state, target, settings, symbolic) -> _Ends:
+        """The ends of a motion from rest at ``target`` to ``state`` (reverse time unless
+        ``settings.reverse_time`` is False).
+
+        Raises:
+            SteeringFailed: The state, or the rest end, breaks the limits, or the state
+                is not reactionless.
+        """
+        radius, n = settings.target_radius, robot.n
+        end = KnotState(state.theta, -state.w if settings.reverse_time else state.w, state.a)
+        _check_state(robot, limits, end, "state")
+        box = (target - radius, target + radius)
+        start = KnotState(np.clip(end.theta, *box), np.zeros(n), np.zeros(n))
+        _check_state(robot, limits, start, "target")
+        loop = _loop(robot, symbolic, start.theta, end.theta)
+        end_knot = np.concatenate([end.theta, end.w, end.a])
+        return cls(target, radius, start, end, end_knot, loop)
+
+
+@dataclass(frozen=True)
+class _Grid:
+    """The coarse grid a steering problem is solved on first.
+
+    Attributes:
+        M: Knot intervals h per coarse segment (1: the h grid itself).
+        H: Coarse segment [s], M h.
+        bounds: The NLP's bounds on this grid (:func:`_bounds`).
+    """
+
+    M: int
+    H: float
+    bounds: tuple
+
+    @classmethod
+    def of(cls, limits: Limits, settings: SteerSettings, ends: _Ends) -> _Grid:
+        """The grid of :data:`COARSE_SPACING` if ``settings.coarse``, else the h grid."""
+        M = max(1, int(round(COARSE_SPACING / settings.h))) if settings.coarse else 1
+        H = M * settings.h
+        return cls(M, H, _bounds(limits, H, M > 1, ends.target, ends.radius))
+
+
 class _Steering:
     """One steering problem: its boundary states, grids and bounds, and its attempts.
 
@@ -662,29 +724,18 @@ class _Steering:
     def __init__(self, robot, limits, state, target, settings, solvers, collision, deadline):
         self.robot, self.limits, self.settings, self.solvers = robot, limits, settings, solvers
         self.collision, self.deadline = collision, deadline
-        self.target, self.radius = target, settings.target_radius
-        n = robot.n
-        self.end = KnotState(state.theta, -state.w if settings.reverse_time else state.w, state.a)
-        _check_state(robot, limits, self.end, "state")
-        box = (target - self.radius, target + self.radius)
-        self.start = KnotState(np.clip(self.end.theta, *box), np.zeros(n), np.zeros(n))
-        _check_state(robot, limits, self.start, "target")
-        self.M = max(1, int(round(COARSE_SPACING / settings.h))) if settings.coarse else 1
-        self.H = self.M * settings.h
-        self.loop = _loop(robot, solvers.symbolic, self.start.theta, self.end.theta)
-        self.end_knot = np.concatenate([self.end.theta, self.end.w, self.end.a])
-        self.bounds = _bounds(limits, self.H, self.M > 1, target, self.radius)
+        self.ends = _Ends.of(robot, limits, state, target, settings, solvers.symbolic)
+        self.grid = _Grid.of(limits, settings, self.ends)
 
     def ladder(self) -> list[int]:
         """Horizons [coarse segments] to try, shortest first."""
         if self.settings.horizon is not None:
-            return [max(2, -(-int(self.settings.horizon) // self.M))]
+            return [max(2, -(-int(self.settings.horizon) // self.grid.M))]
         # the guess keeps the state's own rates at its end: allow at least those
-        lim, end = self.limits, self.end
+        lim, ends, H = self.limits, self.ends, self.grid.H
+        end = ends.end
         own = max(np.max(np.abs(end.w) / lim.velocity), np.max(np.abs(end.a) / lim.acceleration))
-        usage = [
-            _usage(_guess(self.start, end, N, self.H, self.loop), lim, self.H) for N in HORIZONS
-        ]
+        usage = [_usage(_guess(ends.start, end, N, H, ends.loop), lim, H) for N in HORIZONS]
         # None may fit: a moving state's own rates sweep a long quintic as far as they
         # slow a short one, so that the usage levels off (or grows again) above them.
         # Then the shortest horizon whose guess uses the limits least.
@@ -716,28 +767,29 @@ class _Steering:
 
     def attempt(self, N: int) -> SteerResult:
         """Coarse solve on N segments, refinement, checks; the h-grid fallback if a limit broke."""
+        ends, grid = self.ends, self.grid
         packed, status, iterations, violation = self._ipopt(
-            N, self.H, _guess(self.start, self.end, N, self.H, self.loop), self.bounds, ""
+            N, grid.H, _guess(ends.start, ends.end, N, grid.H, ends.loop), grid.bounds, ""
         )
         # any nearly feasible iterate is worth refining: the checks decide, not
         # IPOPT's optimality test (the objective only regularises)
         if not worth_refining(status, violation):
             theta, w, a = split(packed, self.robot.n)
-            raise SteeringFailed(_rollout(theta, w, a, self.H, self.target, self.radius), status)
+            raise SteeringFailed(_rollout(theta, w, a, grid.H, ends.target, ends.radius), status)
         try:
             return self._finish(
-                _refine_grid(packed, self.M, self.settings.h, self.robot.n), status, iterations
+                _refine_grid(packed, grid.M, self.settings.h, self.robot.n), status, iterations
             )
         except _LimitsExceeded as exc:
-            if self.M == 1:
+            if grid.M == 1:
                 raise
-            return self._fine(N * self.M, exc, iterations)
+            return self._fine(N * grid.M, exc, iterations)
 
     def _fine(self, N: int, exceeded: _LimitsExceeded, iterations: int) -> SteerResult:
         """Near a dynamic singularity of R the refinement's correction can exceed the
         coarse margins: solve on the h grid (N segments) from the refined knots."""
         h, refined = self.settings.h, exceeded.result
-        bounds = _bounds(self.limits, h, False, self.target, self.radius)
+        bounds = _bounds(self.limits, h, False, self.ends.target, self.ends.radius)
         guess = np.hstack([refined.theta, refined.w, refined.a])
         packed, status, more, violation = self._ipopt(N, h, guess, bounds, "on the h grid ")
         if worth_refining(status, violation):
@@ -747,17 +799,17 @@ class _Steering:
     def _ipopt(self, N: int, spacing: float, guess, bounds, where: str):
         """IPOPT on N segments of ``spacing`` [s] (:meth:`_NLP.solve`); raises at the deadline."""
         nlp = self.solvers.nlp(N, spacing)
-        out = nlp.solve(guess, self.end_knot, bounds, self.limits.jerk, self.deadline)
+        out = nlp.solve(guess, self.ends.end_knot, bounds, self.limits.jerk, self.deadline)
         if out[1] == STOPPED:
             raise _OutOfTime(f"IPOPT stopped {where}after {out[2]} iterations")
         return out
 
     def _finish(self, packed: np.ndarray, status: str, iterations: int) -> SteerResult:
         """Refine h-grid knots, project the velocities, verify; raises SteeringFailed."""
-        h, n = self.settings.h, self.robot.n
+        h, n, target, radius = self.settings.h, self.robot.n, self.ends.target, self.ends.radius
         try:
             self.solvers.refiner(len(packed) - 1, h).refine(
-                packed, self.end_knot, free_start=self.radius > 0
+                packed, self.ends.end_knot, free_start=radius > 0
             )
         except RuntimeError as exc:  # SuperLU: singular J Jᵀ (constraints not independent)
             raise SteeringFailed(np.inf, f"{status}, refinement failed: {exc}") from exc
@@ -765,10 +817,8 @@ class _Steering:
         for k in range(1, len(theta) - 1):
             w[k] = self.robot.project(theta[k], w[k])
         elapsed = time.perf_counter() - self.t0 - (self.solvers.build_time - self.built0)
-        result = _verify(
-            self.robot, theta, w, a, h, self.target, self.radius, status, iterations, elapsed
-        )
-        _accept(result, self.limits, self.settings.tol, self.target, self.radius, self.collision)
+        result = _verify(self.robot, theta, w, a, h, target, radius, status, iterations, elapsed)
+        _accept(result, self.limits, self.settings.tol, target, radius, self.collision)
         return result
 
 

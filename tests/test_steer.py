@@ -190,10 +190,9 @@ def test_a_state_no_guess_fits_starts_the_ladder_where_the_guess_uses_the_limits
     steering = _Steering(
         robot, limits, state, START, SteerSettings(h=H), solvers, None, float("inf")
     )
+    ends, spacing = steering.ends, steering.grid.H
     usage = [
-        _usage(
-            _guess(steering.start, steering.end, N, steering.H, steering.loop), limits, steering.H
-        )
+        _usage(_guess(ends.start, ends.end, N, spacing, ends.loop), limits, spacing)
         for N in HORIZONS
     ]
     assert min(usage) > 0.9  # nothing fits max(GUESS_USAGE, the state's own 0.9)
