@@ -124,26 +124,26 @@ class MotionNLP:
     Built once per (robot, N, E, K) and solved many times.
 
     Attributes:
-        layout: The parameter layout.
+        layout: The parameter layout (with the sizes n, N, E, K).
         nx: Number of variables, x = [τ; (θ_k, w_k, a_k), k = 1..N-1; a_N].
         lbg, ubg: Constraint bounds.
         constraints, objective: Functions (x, p) → g and f.
         jacobian, hessian: The assembled derivatives IPOPT uses (``nlp_jac_g``,
             ``nlp_hess_l``).
         deadline: The IPOPT iteration callback; set its ``deadline`` before a solve.
+        solver: The IPOPT solver (CasADi ``nlpsol``) of x given p.
     """
 
     def __init__(self, sym: SymbolicRobot, N: int, E: int, K: int):
         n, m = sym.n, (1 if sym.robot.planar else 3)
-        self.N, self.n, self.E, self.K = N, n, E, K
         self.nx = 1 + 3 * n * (N - 1) + n
         self.layout = ParameterLayout(n, N, E, K, m)
-        self.first = 2 * n * N  # the R w rows follow the model rows
-        rest = _RestFunctions(self.layout, self.nx, self.first, m * (N - 1))
+        first = 2 * n * N  # the R w rows follow the model rows
+        rest = _RestFunctions(self.layout, self.nx, first, m * (N - 1))
         self.lbg, self.ubg = rest.lbg, rest.ubg
         X, P = ca.MX.sym("x", self.nx), ca.MX.sym("p", self.layout.size)
         knots = knot_matrices(X, self.layout.split(P), n, N, ca.MX)
-        jac_g, hess_lag, g = _derivatives(sym, X, P, rest, knots, self.first)
+        jac_g, hess_lag, g = _derivatives(sym, X, P, rest, knots, first)
         self.constraints = ca.Function("g", [X, P], [g])
         self.jacobian, self.hessian = jac_g, hess_lag
         self.objective = rest.objective
@@ -159,11 +159,11 @@ class MotionNLP:
 
     def pack(self, tau: float, knots: np.ndarray) -> np.ndarray:
         """Variables from τ and knots (N+1, 3n)."""
-        return np.concatenate([[tau], knots[1:-1].ravel(), knots[-1, 2 * self.n :]])
+        return np.concatenate([[tau], knots[1:-1].ravel(), knots[-1, 2 * self.layout.n :]])
 
     def unpack(self, x: np.ndarray, start, theta_end, w_end) -> tuple[float, np.ndarray]:
         """τ and the knots (N+1, 3n) of a variable vector."""
-        n, N = self.n, self.N
+        n, N = self.layout.n, self.layout.N
         inner = x[1 : 1 + 3 * n * (N - 1)].reshape(N - 1, 3 * n)
         first = np.concatenate([start, np.zeros(2 * n)])
         last = np.concatenate([theta_end, w_end, x[1 + 3 * n * (N - 1) :]])
@@ -172,7 +172,7 @@ class MotionNLP:
     def bounds(self, knot_lower, knot_upper, tau_range) -> tuple[np.ndarray, np.ndarray]:
         """lbx, ubx from the interior knots' bounds (N-1, 3n), the last acceleration's
         (taken from the interior acceleration bounds) and τ's range."""
-        n = self.n
+        n = self.layout.n
         lbx = np.concatenate([[tau_range[0]], knot_lower.ravel(), knot_lower[0, 2 * n :]])
         ubx = np.concatenate([[tau_range[1]], knot_upper.ravel(), knot_upper[0, 2 * n :]])
         return lbx, ubx

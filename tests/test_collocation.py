@@ -43,7 +43,7 @@ def test_the_last_rows_are_the_reaction_rate_at_the_capture(problem):
     nlp, x, p, values = problem
     m = values["end_drift"].size
     g = np.asarray(nlp.constraints(x, p)).ravel()
-    expected = values["end_reaction"] @ x[-nlp.n :] + values["end_drift"]
+    expected = values["end_reaction"] @ x[-nlp.layout.n :] + values["end_drift"]
     np.testing.assert_allclose(g[-m:], expected, rtol=1e-12, atol=1e-12)
     assert np.all(nlp.lbg[-m:] == 0) and np.all(nlp.ubg[-m:] == 0)
 
