@@ -811,10 +811,37 @@ def _polish_duration(cfg: _Settings, x: np.ndarray, duration: float) -> np.ndarr
     return x + (duration - w @ _node_rates(cfg, x)) / free_w.sum()
 
 
+@dataclass(frozen=True, eq=False)
+class _Exchange:
+    """Where the exchange of violated grid points ended.
+
+    Attributes:
+        x: The free boundary rates of the last solve.
+        ratio: Each grid point's ratio to its limits at x (points, rows).
+        active: The grid rows the last NLP enforced (points, rows).
+        status: IPOPT's status of the last solve.
+        iterations: IPOPT iterations over the rounds.
+        rounds: Rounds that added rows.
+    """
+
+    x: np.ndarray
+    ratio: np.ndarray
+    active: np.ndarray
+    status: str
+    iterations: int
+    rounds: int
+
+
 def _solve(cfg: _Settings, duration: float | None) -> TimeScaling:
     """Solve eq. (19) (min T if duration is None) by exchange of violated grid points."""
     start = time.perf_counter()
     grid = _grid(cfg)
+    return _scaling(cfg, grid, _exchange(cfg, grid, duration), duration, start)
+
+
+def _exchange(cfg: _Settings, grid: _Grid, duration: float | None) -> _Exchange:
+    """Solve the NLP on the active grid rows and activate the rows its solution breaks,
+    until none is added, IPOPT fails or :data:`_MAX_ROUNDS` rounds have added rows."""
     enforced = _enforced(cfg, grid)
     floor = 1.0 / cfg.max_scale
     x = _initial_rates(cfg, duration)
@@ -840,8 +867,12 @@ def _solve(cfg: _Settings, duration: float | None) -> TimeScaling:
             break
         active |= new
         rounds += 1
-    rho_nodes = _node_rates(cfg, x)
-    excess = ratio - 1.0
+    return _Exchange(x, ratio, active, status, iterations, rounds)
+
+
+def _violations(cfg: _Settings, grid: _Grid, excess: np.ndarray) -> dict[str, float]:
+    """Largest relative excess (ratio to the limit less 1, at least 0) of each kind of
+    limit over the grid; ``excess``: the grid's ratios less 1 (points, rows)."""
     n = cfg.path.n
     violations = {
         "acceleration": float(max(excess[:, :n].max(), 0.0)),
@@ -852,6 +883,18 @@ def _solve(cfg: _Settings, duration: float | None) -> TimeScaling:
     if grid.torque is not None:
         limited = np.isfinite(cfg.limits.effort)
         violations["effort"] = float(max(excess[:, 3 * n + 1 :][:, limited].max(), 0.0))
+    return violations
+
+
+def _scaling(
+    cfg: _Settings, grid: _Grid, ex: _Exchange, duration: float | None, start: float
+) -> TimeScaling:
+    """The scaling of the exchange's rates, checked on the grid; ``start``: when the
+    solve began (:func:`time.perf_counter` [s])."""
+    rho_nodes = _node_rates(cfg, ex.x)
+    ratio = ex.ratio
+    violations = _violations(cfg, grid, ratio - 1.0)
+    n = cfg.path.n
     L = np.diff(cfg.boundaries)
     a = np.diff(rho_nodes) / L
     b = rho_nodes[:-1].copy()
@@ -859,16 +902,16 @@ def _solve(cfg: _Settings, duration: float | None) -> TimeScaling:
         a=a,
         b=b,
         boundaries=cfg.boundaries.copy(),
-        status=status,
-        success=status == "Solve_Succeeded",
+        status=ex.status,
+        success=ex.status == "Solve_Succeeded",
         max_violation=max(violations.values()),
         violations=violations,
         T=float(np.sum(a / 2 * L**2 + b * L)),
         requested=duration,
         solve_time=time.perf_counter() - start,
-        iterations=iterations,
-        rounds=rounds,
-        active_rows=int(active.sum()),
+        iterations=ex.iterations,
+        rounds=ex.rounds,
+        active_rows=int(ex.active.sum()),
         grid_points=grid.solver_points,
         acceleration_ratio=float(ratio[:, :n].max()),
         jerk_ratio=float(ratio[:, n + 1 : 3 * n + 1].max()),
