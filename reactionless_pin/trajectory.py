@@ -378,7 +378,8 @@ class Trajectory:
         motion = _MotionMeasures.of(self, robot)
         gates = [
             *self._reaction_gates(motion, tol),
-            *self._consistency_gates(robot, motion, limits, tol),
+            *self._consistency_gates(limits, tol),
+            *self._base_gates(robot, motion, tol),
             *self._limit_gates(robot, limits),
             *self._state_gates(start, capture, tol),
         ]
@@ -417,11 +418,9 @@ class Trajectory:
             ),
         ]
 
-    def _consistency_gates(
-        self, robot, motion: _MotionMeasures, limits: Limits, tol: Tolerances
-    ) -> list[Gate]:
-        """The saved qd, qdd and base pose against the positions (not applicable to what
-        the file lacked and was computed)."""
+    def _consistency_gates(self, limits: Limits, tol: Tolerances) -> list[Gate]:
+        """The saved qd against q and qdd against qd (not applicable to what the file
+        lacked and was computed)."""
         gates = []
         if "qd" in self.derived:
             gates.append(Gate.unchecked("qd_consistency", "qd against q", "rad/s", "qd computed"))
@@ -454,6 +453,12 @@ class Trajectory:
                     note="trapezoid rule",
                 )
             )
+        return gates
+
+    def _base_gates(self, robot, motion: _MotionMeasures, tol: Tolerances) -> list[Gate]:
+        """The saved base position against the fixed COM and its attitude against the
+        integrated one (not applicable if the base was computed)."""
+        gates = []
         if "base" in self.derived:
             why = "base computed from the COM"
             gates.append(Gate.unchecked("base_position", "base position", "m", why))
