@@ -1,7 +1,7 @@
 """Minimum duration of the piecewise time scaling (paper Section IV) against toppra.
 
 toppra computes the time-optimal parameterisation of the SAME path (a toppra path
-object that evaluates :class:`~reactionless_pin.timescale.PathEvaluator`, path
+object that evaluates :class:`~reactionless_pin.path.PathEvaluator`, path
 parameter = the path's own time t, so toppra's path velocity ṡ is exactly our
 scaling value dt/dτ), under the same joint acceleration and velocity limits and
 the same boundary velocities: rest at the start (ṡ = 0) and the capture velocity at

@@ -19,7 +19,7 @@ scenario       scenario
 record         record, verdict, trajectory, exchange
 planning       capture, extend, steer, collocation, refine, optimize, tree, connect,
                search, shorten, planner
-timing         timescale, topp, retime
+timing         path, topp, timescale, retime
 simulation     dynamics, simulate
 orchestration  pipeline, problems, batch, template
 views          viz

@@ -394,3 +394,22 @@ class CheckFailed(SolverError):
             f"the result fails its own check: {reason}; nothing was written (plan with another "
             f"seed, or report it: the toolkit's own plans are meant to pass)"
         )
+
+
+class TimeScalingFailed(SolverError):
+    """IPOPT did not find a scaling, or its scaling violates the limits on the check grid
+    (or :mod:`reactionless_pin.topp`'s profile violates its constraints: ``status``
+    "reachability").
+
+    Attributes:
+        status: IPOPT return status.
+        violation: Largest relative limit excess on the dense check grid.
+        detail: What was being solved and what to change.
+    """
+
+    def __init__(self, status: str, violation: float, detail: str = ""):
+        self.status = status
+        self.violation = float(violation)
+        self.detail = detail
+        msg = f"time scaling failed ({status}): largest relative limit excess {violation:.3g}"
+        super().__init__(f"{msg}; {detail}" if detail else msg)

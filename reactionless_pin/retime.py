@@ -16,17 +16,11 @@ import numpy as np
 
 from .freefloating import FreeFloatingModel, torque_terms
 from .limits import SOLVER_TIGHTENING, Limits
+from .path import TorqueMap, as_path
 from .record import TimeScalingRecord
 from .robot import SpaceRobot
 from .settings import TimeScaleSettings
-from .timescale import (
-    TimeScaling,
-    TorqueMap,
-    as_path,
-    minimum_time_scaling,
-    retime_samples,
-    time_scale,
-)
+from .timescale import TimeScaling, minimum_time_scaling, retime_samples, time_scale
 from .trajectory import MAX_SPACING, Trajectory
 
 
@@ -109,7 +103,7 @@ def retime_trajectory(
 
 def torque_map(robot: SpaceRobot, com: np.ndarray) -> TorqueMap:
     """The joint torques along a path for the time scaling (:data:`~reactionless_pin.
-    timescale.TorqueMap`): P = Ā(θ) θ'' + c(θ, θ') and Q = Ā(θ) θ' [N m], from
+    path.TorqueMap`): P = Ā(θ) θ'' + c(θ, θ') and Q = Ā(θ) θ' [N m], from
     :func:`~reactionless_pin.freefloating.torque_terms` (zero momentum, no gravity, so c
     is quadratic in the velocity and the retimed torque is (P ρ - Q a_r) / ρ³)."""
     model = FreeFloatingModel(robot)

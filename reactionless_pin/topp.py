@@ -15,7 +15,7 @@ u = d²t/dτ² = s ds/dt = b'/2 (b' = db/dt). Then (chain rule, eq. 12 and 16)
     torque = P b + Q u,         |P_j b + Q_j u| ≤ τ_j   (joints with a finite effort)
 
 with P = Ā θ'' + c(θ, θ') and Q = Ā θ' of the torque map
-(:data:`~reactionless_pin.timescale.TorqueMap`; the time scaling's (P ρ - Q a_r)/ρ³
+(:data:`~reactionless_pin.path.TorqueMap`; the time scaling's (P ρ - Q a_r)/ρ³
 is the same expression in ρ = 1/s, a_r = dρ/dt), and 0 < s ≤ ``max_scale`` (the
 scaling's own positivity bound, b ≤ max_scale²). Every constraint is linear in (b, u)
 at a given t; the duration T = ∫ dt / √b is convex in b. The end condition is the
@@ -69,9 +69,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InputError, SolverError
+from .errors import InputError, SolverError, TimeScalingFailed
 from .limits import Limits
-from .timescale import TimeScalingFailed, TorqueMap, as_path
+from .path import TorqueMap, as_path
 
 #: Stages of the default grid (at least; every knot interval is split into an even number
 #: of equal parts, so that every other grid point is again the knots split equally).
@@ -183,7 +183,7 @@ def minimum_duration_bound(
     allowance. The returned profile is checked against every stage's constraints.
 
     Args:
-        path: The path (:class:`~reactionless_pin.timescale.PathEvaluator` or an object
+        path: The path (:class:`~reactionless_pin.path.PathEvaluator` or an object
             with t, q, qd, qdd); its parameter is its own time t.
         limits: Per-joint limits; the acceleration, velocity and effort bounds are used
             (the jerk is not: that is the relaxation).

@@ -34,10 +34,11 @@ from reactionless_pin.capture import capture_velocity
 from reactionless_pin.errors import CaptureUnreachable, TrajectoryFileError
 from reactionless_pin.extend import Extender, KnotState
 from reactionless_pin.limits import Limits
+from reactionless_pin.path import PathEvaluator
 from reactionless_pin.record import PlanRecord
 from reactionless_pin.robot import SpaceRobot
 from reactionless_pin.settings import TimeScaleSettings
-from reactionless_pin.timescale import PathEvaluator, retime_samples, time_scale
+from reactionless_pin.timescale import retime_samples, time_scale
 from reactionless_pin.trajectory import MAX_SPACING, Trajectory
 
 from .urdf_factory import OTHER_PLANAR, SMALL_SPATIAL, dual_arm_urdf

@@ -15,11 +15,11 @@ import pytest
 
 from reactionless_pin.capture import solve_capture
 from reactionless_pin.cli import main
-from reactionless_pin.errors import InfeasibleDuration
+from reactionless_pin.errors import InfeasibleDuration, TimeScalingFailed
+from reactionless_pin.path import as_path
 from reactionless_pin.planner import plan
 from reactionless_pin.retime import retime_trajectory, torque_map
 from reactionless_pin.settings import PlannerSettings
-from reactionless_pin.timescale import TimeScalingFailed, as_path
 from reactionless_pin.topp import minimum_duration_bound
 from reactionless_pin.trajectory import Trajectory
 

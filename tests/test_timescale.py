@@ -9,14 +9,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from reactionless_pin.errors import DurationNotFound, InfeasibleDuration, InputError
+from reactionless_pin.errors import (
+    DurationNotFound,
+    InfeasibleDuration,
+    InputError,
+    TimeScalingFailed,
+)
 from reactionless_pin.limits import Limits
+from reactionless_pin.path import PathEvaluator
 from reactionless_pin.robot import SpaceRobot
 from reactionless_pin.settings import TimeScaleSettings
 from reactionless_pin.timescale import (
-    PathEvaluator,
     TimeScaling,
-    TimeScalingFailed,
     minimum_duration,
     minimum_time_scaling,
     retime_samples,

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from reactionless_pin import topp
-from reactionless_pin.errors import InputError
+from reactionless_pin.errors import InputError, TimeScalingFailed
 from reactionless_pin.limits import Limits
-from reactionless_pin.timescale import PathEvaluator, TimeScalingFailed
+from reactionless_pin.path import PathEvaluator
 from reactionless_pin.topp import NoTimeScaling, minimum_duration_bound
 
 _BENCH = Path(__file__).resolve().parent.parent / "benchmarks" / "compare_toppra.py"
