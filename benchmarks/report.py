@@ -18,6 +18,7 @@ ORDER = [
     "clearance.md",
     "toppra.md",
     "ompl.md",
+    "drake.md",
     "batch.md",
 ]
 
