@@ -1,4 +1,4 @@
-"""The extend step of Algorithm 1: the QP of eq. (7)-(10) on ProxSuite.
+"""The extend step of Algorithm 1: the QP of eq. (7)-(10), exactly through its dual.
 
 One *edge* integrates the shared knot model (:mod:`reactionless_pin.knots`): knots
 every ``h`` seconds, constant jerk between knots. At every knot the QP chooses the
@@ -20,13 +20,16 @@ Exactness: R is re-evaluated at the knot the solution reaches and the QP re-solv
 projected exactly onto the null space (a correction of the size of the QP
 tolerance), so every knot satisfies ``R(θ_k) w_k = 0`` to round-off.
 
-Trust: ProxQP's status is not the verdict. Its point is verified against the
-constraints; if it fails, the QP is solved exactly through its m-dimensional
-dual (:func:`reactionless_pin.boxqp.project`, the QP being the projection of -g
-onto {A x = b} ∩ box; its point is accepted only if it also keeps the torque rows),
-and only if that fails too is a Farkas certificate of emptiness of {A x = b} ∩ box
-sought (:func:`reactionless_pin.boxqp.certify_empty`; empty without the torque rows
-is empty with them).
+Solution and trust. Without the torque rows the QP is the projection of -g onto
+{A x = b} ∩ box, solved exactly through its m-dimensional dual (m ≤ 3,
+:func:`reactionless_pin.boxqp.project`); when that point also keeps the torque rows it
+is the QP's minimiser, and it answers almost every step (``QPStats.dual``). Only a step
+whose projection breaks a torque row goes to ProxQP, whose status is not the verdict:
+its point is verified against the constraints and made exact on its active set; if it
+fails, the dual solve is tried again, and only if that fails too is a Farkas
+certificate of emptiness of {A x = b} ∩ box sought
+(:func:`reactionless_pin.boxqp.certify_empty`; empty without the torque rows is empty
+with them). Every answer is verified against every constraint.
 
 What a refusal proves. A step is *infeasible* only when its bounds cross: the box of
 the acceleration, jerk, velocity and position limits is empty, whatever R, so no
@@ -90,6 +93,9 @@ class QPStats:
 
     Attributes:
         solves: QPs solved (one per pass of the relinearisation).
+        dual: QPs answered by the exact dual solve of the projection without the
+            torque rows (:func:`~reactionless_pin.boxqp.project`), verified against
+            every constraint, the torque rows included; the others go to ProxQP.
         rejected: ProxQP points that failed the verification.
         fallbacks: QPs whose verified point came from the exact dual solver
             after ProxQP's point was rejected.
@@ -108,6 +114,7 @@ class QPStats:
     """
 
     solves: int = 0
+    dual: int = 0
     rejected: int = 0
     fallbacks: int = 0
     proven_infeasible: int = 0
@@ -308,6 +315,19 @@ class Extender:
         A = R / scale
         b = -(2.0 / self.h) * (A @ c)
         tol = _tolerance(b)
+        # The QP is the projection of -g onto {A x = b} ∩ box, plus the torque rows: the
+        # projection without them (the exact m-dimensional dual solve), when it keeps
+        # them, is the QP's minimiser (rows it keeps inactive change nothing).
+        x = boxqp.project(-g, A, b, lo, hi, tol)
+        if x is not None and self._admissible(x, A, b, tol, lo, hi, torque):
+            self.stats.dual += 1
+            return x
+        return self._solve_with_rows(g, A, b, tol, lo, hi, torque)
+
+    def _solve_with_rows(self, g, A, b, tol, lo, hi, torque) -> np.ndarray:
+        """The QP where the projection breaks a torque row (or did not converge): ProxQP's
+        point, verified, then the exact minimiser on its active set; else the exact dual
+        solve again or a proof of emptiness; raises _NoStep without a verified point."""
         x = self._qp.point(g, A, b, lo, hi, torque)
         # Any point that verifiably satisfies the constraints is admissible
         # physics; ProxQP's status is not trusted alone: it returned false

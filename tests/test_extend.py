@@ -120,36 +120,42 @@ def generated(tmp_path_factory):
     return robot, limits, sc.start, capture
 
 
-def test_false_infeasibility_certificate_is_overruled(generated, monkeypatch):
-    """ProxQP says infeasible, HiGHS finds a point, the exact fallback returns a verified knot."""
+def test_a_qp_proxqp_misjudges_is_answered_by_the_exact_dual_solve(generated, monkeypatch):
+    """ProxQP declares this step's QP primal infeasible, HiGHS finds a point: the step does
+    not depend on ProxQP (without torque rows it is not asked), the exact dual solve
+    answers, and the knot is verified independently."""
     import proxsuite
     from scipy.optimize import linprog
 
     import reactionless_pin.boxqp as boxqp
+    from reactionless_pin.extend import _qp
 
     robot, limits, start, capture = generated
-    # the QP of {A x = b} ∩ box alone (no torque rows): the set ProxQP misjudged
+    # the QP of {A x = b} ∩ box alone (no torque rows): the set ProxQP misjudges
     ext = Extender(robot, replace(limits, effort=np.full(robot.n, np.inf)))
     seen = []
     original = boxqp.project
 
     def spy(v, A, b, lo, hi, tol):
-        seen.append((A, b, lo, hi, ext._qp.solver.results.info.status))
+        seen.append((v, A, b, lo, hi))
         return original(v, A, b, lo, hi, tol)
 
     monkeypatch.setattr(boxqp, "project", spy)
     root = KnotState(capture.theta, -capture.theta_dot, np.zeros(robot.n))
     knot = ext.step(root, start)
-    assert seen, "ProxQP's point was accepted: the false certificate is not reproduced"
-    A, b, lo, hi, status = seen[0]
-    assert status == proxsuite.proxqp.QPSolverOutput.PROXQP_PRIMAL_INFEASIBLE
+    v, A, b, lo, hi = seen[0]
     assert A.shape[0] == 3  # spatial: three reaction rows
-    # An independent solver finds a point of the same set: the certificate is false.
+    # ProxQP on the same QP still returns its false certificate ...
+    qp = _qp(robot.n, A.shape[0])
+    qp.init(np.eye(robot.n), -v, A, b, None, None, None, lo, hi)
+    qp.solve()
+    assert qp.results.info.status == proxsuite.proxqp.QPSolverOutput.PROXQP_PRIMAL_INFEASIBLE
+    # ... an independent solver finds a point of the same set: the certificate is false
     lp = linprog(
         np.zeros(lo.size), A_eq=A, b_eq=b, bounds=list(zip(lo, hi, strict=True)), method="highs"
     )
     assert lp.status == 0 and np.abs(A @ lp.x - b).max() <= 1e-12
-    assert ext.stats.fallbacks >= 1 and ext.stats.rejected == ext.stats.fallbacks
+    assert ext.stats.dual == ext.stats.solves and ext.stats.rejected == 0
     assert ext.stats.proven_infeasible == 0 and ext.stats.unresolved == 0
     # The knot is verified independently: model, null space, limits.
     theta1, w1 = advance(root.theta, root.w, root.a, knot.a, ext.h)
@@ -315,3 +321,19 @@ def test_the_active_set_solve_gives_the_minimiser_bit_for_bit_from_noisy_points(
         assert np.all(y >= lo - 1e-12) and np.all(y <= hi + 1e-12)
         assert np.all(np.abs(torque[0] @ y) <= 2.0 + 1e-9)
     assert len(answers) == 1, "the answer depends on the last bits of the starting point"
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_dual_answer_is_the_minimiser_when_it_keeps_the_torque_rows(seed):
+    """The projection onto {A y = b} ∩ box (the exact dual solve), when it keeps the torque
+    rows, is the minimiser of the whole QP: the active-set solve from it, which checks the
+    multipliers of every constraint, the rows included, returns the same point."""
+    import reactionless_pin.boxqp as boxqp
+    from reactionless_pin.extend import _on_active_set
+
+    g, A, b, lo, hi, (C, _, _) = _random_qp(seed)
+    y = boxqp.project(-g, A, b, lo, hi, 1e-12)
+    tau = C @ y
+    wide = (C, tau - 1.0, tau + 1.0)  # rows the projection keeps with room to spare
+    exact = _on_active_set(y, g, A, b, lo, hi, wide, np.ones(g.size))
+    np.testing.assert_allclose(y, exact, rtol=0, atol=1e-10)

@@ -378,6 +378,7 @@ def test_counters_are_reported(table1_plan):
     qp = summary["qp"]
     assert set(qp) == {
         "solves",
+        "dual",
         "rejected",
         "fallbacks",
         "proven_infeasible",
