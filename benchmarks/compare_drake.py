@@ -50,7 +50,7 @@ from reactionless_pin.knots import hermite  # noqa: E402
 from reactionless_pin.pipeline import Prepared, plan_scenario, prepare  # noqa: E402
 from reactionless_pin.record import PlanRecord  # noqa: E402
 from reactionless_pin.scenario import Scenario, builtin_scenarios, load_scenario  # noqa: E402
-from reactionless_pin.timescale import PathEvaluator  # noqa: E402
+from reactionless_pin.path import PathEvaluator  # noqa: E402
 from reactionless_pin.trajectory import Trajectory  # noqa: E402
 from reactionless_pin.verdict import Tolerances, base_rates  # noqa: E402
 
