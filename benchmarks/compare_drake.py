@@ -47,10 +47,10 @@ from machine import RESULTS, machine_line, revision, versions  # noqa: E402
 
 from reactionless_pin.errors import ReactionlessError  # noqa: E402
 from reactionless_pin.knots import hermite  # noqa: E402
+from reactionless_pin.path import PathEvaluator  # noqa: E402
 from reactionless_pin.pipeline import Prepared, plan_scenario, prepare  # noqa: E402
 from reactionless_pin.record import PlanRecord  # noqa: E402
 from reactionless_pin.scenario import Scenario, builtin_scenarios, load_scenario  # noqa: E402
-from reactionless_pin.path import PathEvaluator  # noqa: E402
 from reactionless_pin.trajectory import Trajectory  # noqa: E402
 from reactionless_pin.verdict import Tolerances, base_rates  # noqa: E402
 
