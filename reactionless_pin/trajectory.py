@@ -28,7 +28,6 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-from scipy.interpolate import CubicSpline
 
 from .errors import TrajectoryFileError
 from .files import atomic_write
@@ -274,6 +273,8 @@ class Trajectory:
         if "qd" in derived:
             # The cubic spline: exact for the planner's C² piecewise cubics but near the
             # ends (whose error decays by 2 - √3 an interval), O(h⁴) for a smooth motion.
+            from scipy.interpolate import CubicSpline  # 0.3 s to import: only for such files
+
             spline = CubicSpline(t, q, axis=0)
             traj.qd = spline(t, 1)
             if "qdd" in derived:
