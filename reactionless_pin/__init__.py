@@ -20,7 +20,7 @@ record         record, verdict, trajectory, exchange
 planning       capture, extend, steer, collocation, refine, optimize, tree, connect,
                search, shorten, planner
 timing         path, topp, timescale, retime
-simulation     dynamics, simulate
+simulation     dynamics, simulate, robustness
 orchestration  pipeline, problems, batch, template
 views          viz
 entry          cli

@@ -27,7 +27,6 @@ unit norm).
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import linprog
 
 __all__ = ["certify_empty", "project", "separation"]
 
@@ -132,6 +131,8 @@ def certify_empty(
     """
     m, n = A.shape
     eye = np.eye(m)
+    from scipy.optimize import linprog  # 0.4 s to import: only when a proof is sought
+
     res = linprog(
         np.concatenate([np.zeros(n), np.ones(2 * m)]),
         A_eq=np.hstack([A, eye, -eye]),

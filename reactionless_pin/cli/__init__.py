@@ -32,6 +32,7 @@ VERBS = (
     "retime",
     "compose",
     "simulate",
+    "robustness",
     "replay",
     "plot",
     "batch",
@@ -47,7 +48,7 @@ VERBS = (
 GLOBAL_FLAGS = {
     "debug": "show tracebacks on errors",
     "quiet": "no progress bar (plan, batch, generate)",
-    "json": "print the result as JSON (plan, check, retime, simulate, generate, info)",
+    "json": "print the result as JSON (plan, check, retime, simulate, robustness, generate, info)",
 }
 
 

@@ -1,0 +1,146 @@
+"""``reactionless robustness TRAJ.npz``: how far the base turns when the mass model is off.
+
+Replays the plan's joint motion on models drawn within the given mass-property errors
+(:mod:`reactionless_pin.robustness`) and reports the attitude change at capture and the
+peak base rate (median, 95th percentile, maximum) and the errors that cause most of it;
+``--true-robot`` replays it on one given model instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from .common import add_flags, add_trajectory, load_trajectory, print_json
+
+#: The error flags: name → (ModelErrors field, relative?, help).
+ERRORS = {
+    "bus-mass": ("bus_mass", True, "bus mass error, e.g. 5%"),
+    "bus-inertia": ("bus_inertia", True, "error of each principal moment of the bus, e.g. 10%"),
+    "bus-com": ("bus_com", False, "error of each coordinate of the bus's COM [m], e.g. 0.01"),
+    "link-mass": ("link_mass", True, "mass error of every other link, e.g. 5%"),
+    "link-inertia": ("link_inertia", True, "principal-moment error of every other link"),
+    "link-com": ("link_com", False, "COM coordinate error of every other link [m]"),
+}
+
+
+def register(subparsers) -> None:
+    """Add ``robustness`` to the ``reactionless`` parser (``subparsers``: add_subparsers')."""
+    p = subparsers.add_parser(
+        "robustness",
+        help="replay a plan on models with mass-property errors: how far the base turns",
+        description=(
+            "Sample models whose masses, centres of mass and inertias are off by up to the "
+            "given bounds (uniformly, independently), replay the plan's joint motion on each "
+            "(the base moves as zero momentum dictates) and report the base attitude change "
+            "at capture, the peak base rate and the errors that matter most."
+        ),
+    )
+    add_trajectory(p)
+    for flag, (_, relative, text) in ERRORS.items():
+        p.add_argument(f"--{flag}", type=_relative if relative else _metres, default=0.0,
+                       metavar="E", help=text)  # fmt: skip
+    p.add_argument("--samples", type=int, default=500, help="models to sample (default 500)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the samples")
+    p.add_argument(
+        "--true-robot", metavar="URDF", help="replay on this model only (a URDF or built-in)"
+    )
+    p.add_argument("--out", type=Path, help="the samples and sensitivities (.npz)")
+    p.add_argument("--plot", type=Path, help="histogram and worst case (.png)")
+    add_flags(p, "json")
+    p.set_defaults(func=run)
+
+
+def _relative(text: str) -> float:
+    """'5%' or '0.05' → 0.05."""
+    try:
+        return float(text[:-1]) / 100.0 if text.endswith("%") else float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"not a relative error: {text!r} (e.g. 5% or 0.05)"
+        ) from None
+
+
+def _metres(text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"not a distance in metres: {text!r} (e.g. 0.01)"
+        ) from None
+
+
+def run(args: argparse.Namespace) -> int:
+    """Sample, replay, report; exit code 0 (bad input raises: exit code 2)."""
+    from ..robot import SpaceRobot
+    from ..robustness import ModelErrors, Replay, replay_on, study
+
+    traj, robot = load_trajectory(args)
+    if args.true_robot is not None:
+        true = SpaceRobot.from_urdf(args.true_robot)
+        angle, rate = replay_on(true, traj.t, traj.q, traj.qd, traj.joint_names)
+        result = {"true_robot": str(args.true_robot), "attitude_change": float(angle[-1]),
+                  "peak_rate": float(rate.max())}  # fmt: skip
+        _print(args, result)
+        return 0
+    errors = ModelErrors(**{field: getattr(args, flag.replace("-", "_"))
+                            for flag, (field, _, _) in ERRORS.items()})  # fmt: skip
+    errors.validate()
+    replay = Replay(robot, traj.t, traj.q, traj.qd, traj.joint_names)
+    result = study(replay, errors, samples=args.samples, seed=args.seed)
+    if args.out is not None:
+        _save(args.out, result)
+    if args.plot is not None:
+        _plot(args.plot, result)
+    _print(args, result.summary())
+    return 0
+
+
+def _print(args: argparse.Namespace, summary: dict) -> None:
+    if args.json:
+        print_json(summary)
+        return
+    if "true_robot" in summary:
+        print(f"on {summary['true_robot']}: attitude change at capture "
+              f"{summary['attitude_change']:.3e} rad, peak base rate {summary['peak_rate']:.3e} "
+              "rad/s")  # fmt: skip
+        return
+    a, r = summary["attitude_change"], summary["peak_rate"]
+    print(f"{summary['samples']} models (seed {summary['seed']})")
+    print(
+        f"attitude change at capture [rad]: median {a['median']:.3e}, 95% {a['p95']:.3e}, "
+        f"max {a['max']:.3e} (linear prediction 95% {summary['linear_attitude_p95']:.3e})"
+    )
+    print(f"peak base rate [rad/s]: median {r['median']:.3e}, 95% {r['p95']:.3e}, "
+          f"max {r['max']:.3e}")  # fmt: skip
+    for item in summary["ranking"]:
+        print(f"  {100 * item['share']:5.1f} % of the variance: {item['error']}")
+
+
+def _save(path: Path, result) -> None:
+    import numpy as np
+
+    from ..files import atomic_write
+
+    arrays = {"attitude": result.attitude, "peak_rate": result.peak_rate, "t": result.t,
+              "worst": result.worst, "sensitivity": result.sensitivity,
+              "names": np.array(result.names), "shares": result.shares}  # fmt: skip
+    atomic_write(path, lambda f: np.savez(f, **arrays))
+
+
+def _plot(path: Path, result) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..files import atomic_write
+
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 3.8))
+    left.hist(result.attitude, bins=30)
+    left.set(xlabel="attitude change at capture [rad]", ylabel="models")
+    right.plot(result.t, result.worst)
+    right.set(xlabel="t [s]", ylabel="attitude of the worst model [rad]")
+    fig.tight_layout()
+    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=120))
+    plt.close(fig)

@@ -1,0 +1,181 @@
+"""The robustness study: replay on perturbed models, its sensitivities, the CLI verb."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from reactionless_pin.cli import main
+from reactionless_pin.errors import InputError
+from reactionless_pin.robot import SpaceRobot
+from reactionless_pin.robustness import ModelErrors, Replay, replay_on, study
+from reactionless_pin.trajectory import Trajectory
+
+#: Errors of the study's acceptance: 5-10 % of masses and inertias, millimetres of COM.
+ERRORS = ModelErrors(bus_mass=0.05, bus_inertia=0.1, bus_com=0.01, link_mass=0.05,
+                     link_inertia=0.1, link_com=0.005)  # fmt: skip
+
+
+def _reactionless_motion(robot: SpaceRobot, seconds: float = 2.0, h: float = 0.01):
+    """(t, q, qd): the null-space flow of a fixed joint velocity (θ̇ = P(θ) w at every
+    sample, so the base does not turn on this model at the samples)."""
+    rng = np.random.default_rng(4)
+    w = rng.uniform(-0.3, 0.3, robot.n)
+    t = np.arange(0.0, seconds + h / 2, h)
+    q = np.empty((t.size, robot.n))
+    qd = np.empty_like(q)
+    q[0] = rng.uniform(-0.5, 0.5, robot.n)
+    for k in range(t.size):
+        qd[k] = robot.project(q[k], w * np.sin(np.pi * t[k] / seconds) ** 2)
+        if k + 1 < t.size:
+            q[k + 1] = q[k] + h * qd[k]
+    return t, q, qd
+
+
+@pytest.fixture(scope="module", params=["planar_dual_arm", "spatial_dual_arm"])
+def motion(request):
+    robot = SpaceRobot.from_urdf(request.param)
+    t, q, qd = _reactionless_motion(robot)
+    return robot, t, q, qd, Replay(robot, t, q, qd, robot.joint_names)
+
+
+def _attitude_vector(replay: Replay, u: np.ndarray) -> np.ndarray:
+    """Rotation vector of the base at the last sample on the model with errors u."""
+    omega = replay.rates(replay.parameters(u[None]))[0]
+    rot = np.eye(3)
+    for j in range(len(replay.t) - 1):
+        rot = rot @ pin.exp3(0.5 * (omega[j] + omega[j + 1]) * (replay.t[j + 1] - replay.t[j]))
+    return pin.log3(rot)
+
+
+def test_the_nominal_model_does_not_turn_the_base(motion):
+    robot, t, q, qd, replay = motion
+    omega = replay.rates(replay.nominal[None])[0]
+    assert np.abs(omega).max() <= 1e-12  # the motion is projected onto the null space
+    np.testing.assert_allclose(replay.parameters(np.zeros((1, 7 * len(replay.bodies))))[0],
+                               replay.nominal, rtol=0, atol=1e-12)  # fmt: skip
+
+
+def test_the_regressor_replay_is_the_crba_replay_of_the_perturbed_urdf(motion, tmp_path):
+    """A heavier bus written into the URDF, replayed by the CRBA (a second method), against
+    the regressor replay with the same mass error: the same base rate to round-off."""
+    robot, t, q, qd, replay = motion
+    text = robot.urdf_path.read_text()
+    bus = replay.bodies[0]
+    pattern = re.compile(r'(<link name="' + re.escape(bus.name) + r'">.*?<mass value=")([^"]+)"',
+                         re.S)  # fmt: skip
+    heavier = pattern.sub(lambda m: f'{m.group(1)}{float(m.group(2)) * 1.07!r}"', text, count=1)
+    assert heavier != text, "the bus mass was not found in the URDF"
+    path = tmp_path / "heavier.urdf"
+    path.write_text(heavier)
+    true = SpaceRobot.from_urdf(path, planar=robot.planar)
+    assert true.model.inertias[1].mass == pytest.approx(1.07 * bus.mass, rel=1e-12)
+    angle, rate = replay_on(true, t, q, qd, robot.joint_names)
+    u = np.zeros(7 * len(replay.bodies))
+    u[0] = 0.07
+    omega = replay.rates(replay.parameters(u[None]))[0]
+    np.testing.assert_allclose(np.linalg.norm(omega, axis=1), rate, rtol=1e-9, atol=1e-15)
+    assert rate.max() > 1e-6  # the heavier bus does turn it: there was something to compare
+
+
+def test_the_sensitivities_are_the_finite_differences_of_the_replay(motion):
+    """dφ/du against central differences of the replayed attitude, error by error: to
+    1e-6 relative (the differences' own error is O(h²) of a smooth map)."""
+    robot, t, q, qd, replay = motion
+    S = replay.error_sensitivity()
+    scale = np.abs(S).max()
+    for j in range(S.shape[1]):
+        h = 1e-5 if j % 7 in (0, 4, 5, 6) else 1e-6  # relative [1] or a COM offset [m]
+        e = np.zeros(S.shape[1])
+        e[j] = h
+        fd = (_attitude_vector(replay, e) - _attitude_vector(replay, -e)) / (2 * h)
+        np.testing.assert_allclose(S[:, j], fd, rtol=0, atol=1e-6 * scale)
+
+
+def test_the_linear_prediction_is_within_20_percent_of_the_sampled_drift(motion):
+    robot, t, q, qd, replay = motion
+    result = study(replay, ERRORS, samples=200, seed=1)
+    sampled = np.percentile(result.attitude, 95)
+    predicted = np.percentile(result.linear_attitude, 95)
+    assert sampled > 0 and abs(predicted - sampled) <= 0.2 * sampled
+    assert abs(result.shares.sum() - 1.0) <= 1e-12 and np.all(result.shares >= 0)
+
+
+def test_a_study_is_reproducible_by_seed_and_its_inertias_are_physical(motion):
+    robot, t, q, qd, replay = motion
+    one = study(replay, ERRORS, samples=40, seed=3)
+    two = study(replay, ERRORS, samples=40, seed=3)
+    other = study(replay, ERRORS, samples=40, seed=4)
+    assert one.attitude.tobytes() == two.attitude.tobytes()
+    assert one.attitude.tobytes() != other.attitude.tobytes()
+    u = np.random.default_rng(0).uniform(-1, 1, (50, 7 * len(replay.bodies)))
+    u *= ERRORS.bounds(len(replay.bodies)) * 9.9  # up to 99 %: still physical
+    u[:, 1:4] = u[:, 8:11] = 0.0  # COM offsets are metres, not fractions
+    for row in replay.parameters(np.clip(u, -0.99, 0.99)):
+        for i in range(len(replay.bodies)):
+            inertia = pin.Inertia.FromDynamicParameters(row[10 * i : 10 * i + 10])
+            moments = np.linalg.eigvalsh(np.asarray(inertia.inertia))
+            assert inertia.mass > 0 and moments.min() > 0
+            assert 2 * moments.max() <= moments.sum() * (1 + 1e-12)  # triangle inequality
+
+
+@pytest.mark.parametrize(
+    "errors",
+    [
+        ModelErrors(bus_mass=1.0),
+        ModelErrors(link_inertia=-0.05),
+        ModelErrors(bus_com=-1e-3),
+        ModelErrors(link_mass=float("nan")),
+    ],  # fmt: skip
+)
+def test_bad_error_bounds_are_refused(errors):
+    with pytest.raises(InputError, match="must be"):
+        errors.validate()
+
+
+@pytest.fixture(scope="module")
+def planned(tmp_path_factory):
+    path = tmp_path_factory.mktemp("robustness") / "plan.npz"
+    assert main(["plan", "planar_table1", "--out", str(path), "--quiet"]) == 0
+    return path
+
+
+def test_the_command_reports_the_study_as_json(planned, capsys, tmp_path):
+    files = ["--out", str(tmp_path / "study.npz"), "--plot", str(tmp_path / "study.png")]
+    errors = ["--bus-mass", "5%", "--bus-inertia", "10%", "--bus-com", "0.01", "--link-mass", "5%"]
+    args = ["robustness", str(planned), *errors, "--samples", "30", "--json", *files]
+    assert main(args) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["samples"] == 30 and report["attitude_change"]["p95"] > 0
+    assert report["ranking"] and report["ranking"][0]["share"] > 0
+    saved = np.load(tmp_path / "study.npz")
+    assert saved["attitude"].shape == (30,) and (tmp_path / "study.png").stat().st_size > 0
+
+
+def test_the_true_robot_is_replayed_alone(planned, capsys):
+    traj = Trajectory.load(planned)
+    robot = SpaceRobot.from_urdf("planar_dual_arm")
+    expected, _ = replay_on(robot, traj.t, traj.q, traj.qd, traj.joint_names)
+    assert main(["robustness", str(planned), "--true-robot", str(robot.urdf_path), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["attitude_change"] == pytest.approx(expected[-1], abs=1e-15)
+    assert report["attitude_change"] <= 1e-10  # its own model: the plan is reactionless
+
+
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (["--bus-mass", "100%"], "bus_mass must be"),
+        (["--link-com", "-0.01"], "link_com must"),
+        (["--true-robot", "dual_z1"], "no joint"),
+    ],  # fmt: skip
+)
+def test_bad_input_exits_2_with_one_line(planned, capsys, tmp_path, flags, message):
+    assert main(["robustness", str(planned), *flags, "--out", str(tmp_path / "s.npz")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and "\n" not in err
+    assert not (tmp_path / "s.npz").exists()
