@@ -53,6 +53,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/compare_toppra.py --scenario planar_table1 --out benchmarks/results/toppra_planar_table1.md
 	$(BIN)/python benchmarks/quality.py
 	$(BIN)/python benchmarks/compare_ompl.py
+	$(BIN)/python benchmarks/compare_drake.py
 	$(BIN)/python benchmarks/batch_dask.py
 	mkdir -p out && rm -rf out/suite-0 && $(BIN)/reactionless generate --count 50 --seed 0 --out out/suite-0
 	$(BIN)/python benchmarks/suite.py out/suite-0 --workers 2 --markdown benchmarks/results/suite.md
