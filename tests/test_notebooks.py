@@ -39,6 +39,7 @@ NAMES = [
     "03_spatial_capture",
     "04_time_scaling",
     "05_robot_families",
+    "06_model_errors",
 ]
 #: Per-cell budget [s]: a cell plans or retimes once (seconds); generous for a loaded CI machine.
 CELL_TIMEOUT = 300
@@ -110,7 +111,7 @@ def outputs(nb: nbformat.NotebookNode) -> list:
     return [o for cell in nb.cells if cell.cell_type == "code" for o in cell.outputs]
 
 
-def test_the_five_notebooks_are_there():
+def test_the_six_notebooks_are_there():
     assert sorted(p.stem for p in NOTEBOOKS.glob("*.ipynb")) == NAMES
 
 
