@@ -105,6 +105,29 @@ _IPOPT_OPTIONS = {
 VelocityConstraint = tuple[Callable[[np.ndarray], np.ndarray], Sequence[float]]
 
 
+@dataclass(frozen=True)
+class LimitExcess:
+    """The largest relative excess (ratio to the limit less 1, at least 0) of each kind
+    of limit on a scaling's dense check grid.
+
+    Attributes:
+        acceleration: Of the acceleration limits.
+        velocity: Of the velocity limits (|θ' s| ≤ v_max and A θ' s ≤ c together).
+        jerk: Of the jerk limits, when enforced (else None).
+        effort: Of the torque limits, when some are finite (else None).
+    """
+
+    acceleration: float
+    velocity: float
+    jerk: float | None = None
+    effort: float | None = None
+
+    def largest(self) -> float:
+        """The largest excess of the kinds checked."""
+        return max(x for x in (self.acceleration, self.velocity, self.jerk, self.effort)
+                   if x is not None)  # fmt: skip
+
+
 @dataclass(frozen=True, eq=False)
 class TimeScaling:
     """Piecewise scaling dt/dτ = 1/(a_r (t - t_r) + b_r) of eq. (15), with its report.
@@ -119,8 +142,7 @@ class TimeScaling:
         max_violation: Largest relative excess of an enforced limit on a grid 10x
             denser than the solver's, recomputed here (not IPOPT's number); 0 when every
             limit holds.
-        violations: That excess per kind: "acceleration", "velocity" (|θ' s| ≤ v_max
-            and A θ' s ≤ c together) and "jerk" if enforced.
+        violations: That excess per kind of limit (:class:`LimitExcess`).
         T: Achieved duration [s], eq. (18) with the solution.
         requested: Requested duration [s]; None for a minimum-time scaling.
         solve_time: Wall time of the whole solve (grid, NLP builds, IPOPT, checks) [s].
@@ -141,7 +163,7 @@ class TimeScaling:
     status: str
     success: bool
     max_violation: float
-    violations: dict[str, float]
+    violations: LimitExcess
     T: float
     requested: float | None
     solve_time: float
@@ -704,20 +726,19 @@ def _exchange(cfg: _Settings, grid: _Grid, duration: float | None) -> _Exchange:
     return _Exchange(x, ratio, active, status, iterations, rounds)
 
 
-def _violations(cfg: _Settings, grid: _Grid, excess: np.ndarray) -> dict[str, float]:
+def _violations(cfg: _Settings, grid: _Grid, excess: np.ndarray) -> LimitExcess:
     """Largest relative excess (ratio to the limit less 1, at least 0) of each kind of
     limit over the grid; ``excess``: the grid's ratios less 1 (points, rows)."""
     n = cfg.path.n
-    violations = {
-        "acceleration": float(max(excess[:, :n].max(), 0.0)),
-        "velocity": float(max(excess[:, n].max(), 0.0)),
-    }
+    jerk = effort = None
     if cfg.enforce_jerk:
-        violations["jerk"] = float(max(excess[:, n + 1 : 3 * n + 1].max(), 0.0))
+        jerk = float(max(excess[:, n + 1 : 3 * n + 1].max(), 0.0))
     if grid.torque is not None:
         limited = np.isfinite(cfg.limits.effort)
-        violations["effort"] = float(max(excess[:, 3 * n + 1 :][:, limited].max(), 0.0))
-    return violations
+        effort = float(max(excess[:, 3 * n + 1 :][:, limited].max(), 0.0))
+    return LimitExcess(
+        float(max(excess[:, :n].max(), 0.0)), float(max(excess[:, n].max(), 0.0)), jerk, effort
+    )
 
 
 def _scaling(
@@ -738,7 +759,7 @@ def _scaling(
         boundaries=cfg.boundaries.copy(),
         status=ex.status,
         success=ex.status == "Solve_Succeeded",
-        max_violation=max(violations.values()),
+        max_violation=violations.largest(),
         violations=violations,
         T=float(np.sum(a / 2 * L**2 + b * L)),
         requested=duration,

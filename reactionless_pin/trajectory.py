@@ -827,7 +827,7 @@ class CheckReport:
     effort_joint: str | None = None  # the joint of max_effort_ratio
     notes: list[str] = field(default_factory=list)  # Trajectory.notes: what the file lacked
     gates: list[Gate] = field(default_factory=list)
-    tolerances: dict[str, float] = field(default_factory=dict)
+    tolerances: Tolerances = field(default_factory=Tolerances)
 
     @classmethod
     def of(
@@ -868,7 +868,7 @@ class CheckReport:
             effort_joint=by["effort"].where or None,
             notes=traj.notes,
             gates=gates,
-            tolerances=tol.to_dict(),
+            tolerances=tol,
         )
 
     @property

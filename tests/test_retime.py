@@ -103,7 +103,7 @@ def test_retiming_enforces_the_effort_limits(paper_path, planar_robot):
             planar_robot, paper_path, None, k=20, limits=replace(free, effort=0.9 * peak)
         )
     within = retime_trajectory(planar_robot, paper_path, None, k=20, limits=limits)
-    assert "effort" in within.scaling.violations
+    assert within.scaling.violations.effort is not None
     ratio = np.abs(_rnea_torques(planar_robot, within.trajectory)) / limits.effort
     assert ratio.max() <= 1.0 + 1e-6  # the scaling's accuracy on its check grid
 

@@ -300,7 +300,7 @@ def test_jerk_can_be_enforced(path, limits):
         path, 0.6 * path.duration, limits, TimeScaleSettings(k=8, enforce_jerk=True)
     )
     assert scaling.jerk_ratio <= 1 + 1e-6
-    assert scaling.violations["jerk"] <= 1e-6
+    assert scaling.violations.jerk <= 1e-6
 
 
 def test_given_boundaries_and_fixed_start(path, limits):
@@ -323,7 +323,7 @@ def test_minimum_duration_is_tight(path, limits, fastest):
     assert 0.7 * path.duration > fastest.T
     assert fastest.max_violation <= 1e-6
     # A minimum touches a limit somewhere.
-    assert max(fastest.acceleration_ratio, 1 - fastest.violations["velocity"]) > 1 - 1e-6
+    assert max(fastest.acceleration_ratio, 1 - fastest.violations.velocity) > 1 - 1e-6
     assert abs(minimum_duration(path, limits, TimeScaleSettings(k=6)) - fastest.T) < 1e-9
     slightly_longer = time_scale(path, 1.01 * fastest.T, limits, TimeScaleSettings(k=6))
     assert slightly_longer.max_violation <= 1e-6
@@ -520,7 +520,7 @@ def test_torque_limits_hold_on_the_retimed_samples(robot, path, torque_limited):
     """τ = (P ρ - Q a_r) / ρ³ with the map's P, Q is the torque of the retimed motion: the
     limits bind (ratio ~1 somewhere) and hold (RNEA on the samples, not the map)."""
     fastest, limited, _, slower = torque_limited
-    assert slower.T > fastest.T and slower.violations["effort"] <= 1e-6
+    assert slower.T > fastest.T and slower.violations.effort <= 1e-6
     ratio = np.abs(_rnea_torques(robot, *retime_samples(path, slower, dt=H)[1:])) / limited.effort
     assert ratio.max() <= 1.0 + 1e-6  # the scaling's accuracy on its check grid
     assert ratio.max() >= 0.99, "the effort limits do not bind: nothing was tested"

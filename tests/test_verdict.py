@@ -67,7 +67,8 @@ def turned(traj: Trajectory, robot, amplitude: float = 3e-3) -> Trajectory:
 def test_own_plan_passes_every_gate(own):
     traj, robot, report, _ = own
     assert report.ok, report.format()
-    assert report.tolerances == Tolerances.own().to_dict() == traj.record.tolerances
+    assert report.tolerances == Tolerances.own()
+    assert report.to_dict()["tolerances"] == Tolerances.own().to_dict() == traj.record.tolerances
     # DESIGN's bounds, with the margins the plan keeps (a regression by orders of magnitude
     # fails here, not only at the bound)
     assert report.max_base_rate <= 1e-12 and report.max_base_rate_between <= 1e-6
