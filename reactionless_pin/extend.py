@@ -26,8 +26,8 @@ Solution and trust. Without the torque rows the QP is the projection of -g onto
 is the QP's minimiser, and it answers almost every step (``QPStats.dual``). Only a step
 whose projection breaks a torque row goes to ProxQP, whose status is not the verdict:
 its point is verified against the constraints and made exact on its active set; if it
-fails, the dual solve is tried again, and only if that fails too is a Farkas
-certificate of emptiness of {A x = b} ∩ box sought
+fails (the dual solve having failed first), a Farkas certificate of emptiness of
+{A x = b} ∩ box is sought
 (:func:`reactionless_pin.boxqp.certify_empty`; empty without the torque rows is empty
 with them). Every answer is verified against every constraint.
 
@@ -97,8 +97,6 @@ class QPStats:
             torque rows (:func:`~reactionless_pin.boxqp.project`), verified against
             every constraint, the torque rows included; the others go to ProxQP.
         rejected: ProxQP points that failed the verification.
-        fallbacks: QPs whose verified point came from the exact dual solver
-            after ProxQP's point was rejected.
         proven_infeasible: Steps proven to have no admissible acceleration: their
             bounds cross (a proof about the exact step, whatever R).
         linearisation_infeasible: Steps stopped by a verified Farkas certificate that
@@ -116,7 +114,6 @@ class QPStats:
     solves: int = 0
     dual: int = 0
     rejected: int = 0
-    fallbacks: int = 0
     proven_infeasible: int = 0
     linearisation_infeasible: int = 0
     unresolved: int = 0
@@ -326,8 +323,8 @@ class Extender:
 
     def _solve_with_rows(self, g, A, b, tol, lo, hi, torque) -> np.ndarray:
         """The QP where the projection breaks a torque row (or did not converge): ProxQP's
-        point, verified, then the exact minimiser on its active set; else the exact dual
-        solve again or a proof of emptiness; raises _NoStep without a verified point."""
+        point, verified, then the exact minimiser on its active set; else a proof of
+        emptiness is sought; raises _NoStep without a verified point."""
         x = self._qp.point(g, A, b, lo, hi, torque)
         # Any point that verifiably satisfies the constraints is admissible
         # physics; ProxQP's status is not trusted alone: it returned false
@@ -346,10 +343,8 @@ class Extender:
         self.stats.rejected += 1
         # the warm start and the preconditioner of a failed solve are worth nothing
         self._qp.ready = False
-        x = boxqp.project(-g, A, b, lo, hi, tol)
-        if x is not None and self._keeps_torques(x, torque):
-            self.stats.fallbacks += 1
-            return x
+        # (the exact dual solve of the same QP was tried first, in _solve, and its point
+        # broke a torque row or it did not converge: solving it again gives the same)
         self.stats.unresolved += 1
         if boxqp.certify_empty(A, b, lo, hi, tol, slack=_BOX_TOL) is not None:
             # no point the verification accepts exists for this R; the step's own R,

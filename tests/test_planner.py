@@ -380,7 +380,6 @@ def test_counters_are_reported(table1_plan):
         "solves",
         "dual",
         "rejected",
-        "fallbacks",
         "proven_infeasible",
         "linearisation_infeasible",
         "unresolved",
@@ -388,7 +387,7 @@ def test_counters_are_reported(table1_plan):
     }
     assert qp["inexact"] == 0  # every step's answer came from the active-set solve
     assert qp["solves"] >= table1_plan.nodes - 1  # at least one QP per knot of the tree
-    assert qp["fallbacks"] <= qp["rejected"]
+    assert 0 < qp["dual"] <= qp["solves"]  # the exact dual solve answered, ProxQP the rest
     # no step of this plan was refused, proved or not
     assert summary["infeasible"] == summary["unresolved"] == summary["parked"] == 0
     assert qp["proven_infeasible"] == qp["linearisation_infeasible"] == 0
