@@ -36,6 +36,7 @@ import pinocchio as pin
 
 from .errors import InputError
 from .robot import SpaceRobot
+from .settings import require
 from .verdict import base_rates, integrated_attitudes, rotation_angles
 
 #: Per body: mass (relative), centre of mass x, y, z [m], principal moments 1-3 (relative).
@@ -65,18 +66,18 @@ class ModelErrors:
     link_com: float = 0.0
 
     def validate(self) -> None:
-        """Raise InputError for a bound out of its range (names it)."""
+        """Check every bound's range.
+
+        Raises:
+            SettingError: A bound out of its range (names it and the range).
+        """
         for name in ("bus_mass", "bus_inertia", "link_mass", "link_inertia"):
             value = getattr(self, name)
-            if not (math.isfinite(value) and 0.0 <= value < 1.0):
-                raise InputError(
-                    f"{name} must be a relative error in [0, 100%), got {value:g}; "
-                    "a mass or inertia error of 100% or more admits no physical model"
-                )
+            allowed = "a relative error in [0, 100%) (at 100% no physical model is left)"
+            require(self, name, math.isfinite(value) and 0.0 <= value < 1.0, allowed)
         for name in ("bus_com", "link_com"):
             value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise InputError(f"{name} must be a distance ≥ 0 [m], got {value:g}")
+            require(self, name, math.isfinite(value) and value >= 0.0, "a distance ≥ 0 [m]")
 
     def bounds(self, bodies: int) -> np.ndarray:
         """The bound of every error u (bodies × 7,), body 0 the bus (:data:`PARAMETERS`)."""
@@ -159,23 +160,18 @@ class Replay:
         t: Sample times (K,) [s].
         q: Joint positions (K, n) [rad], in ``joint_names`` order.
         qd: Joint velocities (K, n) [rad/s].
-        joint_names: Column order of q and qd.
+        joint_names: Column order of q and qd (any order: matched by name).
 
     Raises:
-        InputError: A joint of the plan is not a joint of the robot.
+        InputError: The robot's joints are not the plan's (:func:`in_robot_order`).
     """
 
     def __init__(self, robot: SpaceRobot, t, q, qd, joint_names):
-        missing = sorted(set(joint_names) - set(robot.joint_names))
-        if missing:
-            raise InputError(
-                f"the robot has no joint {', '.join(missing)} of the plan; give the URDF "
-                "the plan was made for (--robot)"
-            )
+        q, qd = in_robot_order(robot, joint_names, q, qd)
         model, data = robot.model, robot.model.createData()
         self.t = np.asarray(t, float)
         self.bodies = [Body.of(model, j) for j in range(1, model.njoints)]
-        idx = [model.joints[model.getJointId(n)].idx_v for n in joint_names]
+        idx = [model.joints[model.getJointId(n)].idx_v for n in robot.joint_names]
         self.basis, self.joints = _regressors(robot, model, data, q, qd, idx)
         self.nominal = np.concatenate([b.parameters(np.zeros(7)) for b in self.bodies])
 
@@ -326,15 +322,29 @@ def replay_on(robot: SpaceRobot, t, q, qd, joint_names) -> tuple[np.ndarray, np.
     (attitude angle against time (K,) [rad], |ω| (K,) [rad/s]).
 
     Raises:
-        InputError: A joint of the plan is not a joint of the robot.
+        InputError: The robot's joints are not the plan's (:func:`in_robot_order`).
     """
-    missing = sorted(set(joint_names) - set(robot.joint_names))
-    if missing:
-        raise InputError(
-            f"the robot has no joint {', '.join(missing)} of the plan: --true-robot must have "
-            "the plan's joints"
-        )
-    omega = base_rates(robot, list(joint_names), q, qd)
+    q, qd = in_robot_order(robot, joint_names, q, qd)
+    omega = base_rates(robot, robot.joint_names, q, qd)
     return rotation_angles(integrated_attitudes(np.asarray(t, float), omega)), np.linalg.norm(
         omega, axis=1
     )
+
+
+def in_robot_order(robot: SpaceRobot, joint_names, *columns: np.ndarray) -> list[np.ndarray]:
+    """Arrays (K, n) whose columns follow ``joint_names``, reordered to the robot's joint
+    order (Pinocchio's, which another URDF of the same joints may order otherwise).
+
+    Raises:
+        InputError: The robot lacks a joint of the plan, or has one the plan lacks.
+    """
+    names = list(joint_names)
+    missing = sorted(set(names) - set(robot.joint_names))
+    extra = sorted(set(robot.joint_names) - set(names))
+    if missing or extra:
+        raise InputError(
+            f"the robot has no joint {', '.join(missing) or '-'} of the plan and joints "
+            f"{', '.join(extra) or '-'} the plan lacks: give a URDF with the plan's joints"
+        )
+    order = [names.index(n) for n in robot.joint_names]
+    return [np.asarray(c, float)[:, order] for c in columns]

@@ -179,3 +179,19 @@ def test_bad_input_exits_2_with_one_line(planned, capsys, tmp_path, flags, messa
     err = capsys.readouterr().err.strip()
     assert message in err and "\n" not in err
     assert not (tmp_path / "s.npz").exists()
+
+
+def test_the_plans_columns_are_matched_to_the_robot_by_name(motion):
+    """The same motion with its columns (and names) permuted replays the same: the joints
+    are matched by name, never by position."""
+    robot, t, q, qd, replay = motion
+    perm = np.random.default_rng(8).permutation(robot.n)
+    names = [robot.joint_names[i] for i in perm]
+    shuffled = Replay(robot, t, q[:, perm], qd[:, perm], names)
+    u = np.random.default_rng(9).uniform(-0.05, 0.05, (3, 7 * len(replay.bodies)))
+    expected = replay.rates(replay.parameters(u))
+    np.testing.assert_array_equal(shuffled.rates(shuffled.parameters(u)), expected)
+    angle, _ = replay_on(robot, t, q[:, perm], qd[:, perm], names)
+    np.testing.assert_array_equal(angle, replay_on(robot, t, q, qd, robot.joint_names)[0])
+    with pytest.raises(InputError, match="has no joint x of the plan"):
+        Replay(robot, t, q, qd, [*robot.joint_names[:-1], "x"])
