@@ -33,8 +33,9 @@ SIMULATION_INTEGRATORS = {"rk4": 4}
 SIMULATION_STEP = 1e-3
 
 
-def _check(settings, name: str, ok: bool, allowed: str) -> None:
-    """Raise :class:`SettingError` for ``settings.name`` unless ``ok``."""
+def require(settings, name: str, ok: bool, allowed: str) -> None:
+    """Raise :class:`SettingError` for ``settings.name`` unless ``ok`` (``allowed``: the
+    range, as the message and the scenario reader state it)."""
     if not ok:
         raise SettingError(type(settings).__name__, name, getattr(settings, name), allowed)
 
@@ -97,11 +98,11 @@ class SteerSettings:
         Raises:
             SettingError: A setting is out of its range.
         """
-        _check(self, "h", self.h > 0.0, "positive [s]")
-        _check(self, "horizon", self.horizon is None or self.horizon >= 1, "None or ≥ 1")
-        _check(self, "tol", self.tol > 0.0, "positive")
-        _check(self, "target_radius", self.target_radius >= 0.0, "non-negative [rad]")
-        _check(self, "attempts", self.attempts >= 1, "a positive integer")
+        require(self, "h", self.h > 0.0, "positive [s]")
+        require(self, "horizon", self.horizon is None or self.horizon >= 1, "None or ≥ 1")
+        require(self, "tol", self.tol > 0.0, "positive")
+        require(self, "target_radius", self.target_radius >= 0.0, "non-negative [rad]")
+        require(self, "attempts", self.attempts >= 1, "a positive integer")
 
 
 @dataclass(frozen=True)
@@ -151,16 +152,16 @@ class OptimizeSettings:
         Raises:
             SettingError: A setting is out of its range.
         """
-        _check(self, "spacing", 0.0 < self.spacing <= 1.0, "in (0, 1] s")
-        _check(self, "min_segments", self.min_segments >= 2, "an integer ≥ 2")
-        _check(self, "max_segments", self.max_segments >= self.min_segments, "≥ min_segments")
-        _check(self, "margin", 0.0 <= self.margin < 0.5, "in [0, 0.5)")
-        _check(self, "jerk_margin", 0.0 <= self.jerk_margin < 1.0, "in [0, 1)")
-        _check(self, "rounds", self.rounds >= 1, "a positive integer")
-        _check(self, "trust_radius", self.trust_radius > 0.0, "positive [rad]")
-        _check(self, "rows_per_segment", self.rows_per_segment >= 1, "a positive integer")
+        require(self, "spacing", 0.0 < self.spacing <= 1.0, "in (0, 1] s")
+        require(self, "min_segments", self.min_segments >= 2, "an integer ≥ 2")
+        require(self, "max_segments", self.max_segments >= self.min_segments, "≥ min_segments")
+        require(self, "margin", 0.0 <= self.margin < 0.5, "in [0, 0.5)")
+        require(self, "jerk_margin", 0.0 <= self.jerk_margin < 1.0, "in [0, 1)")
+        require(self, "rounds", self.rounds >= 1, "a positive integer")
+        require(self, "trust_radius", self.trust_radius > 0.0, "positive [rad]")
+        require(self, "rows_per_segment", self.rows_per_segment >= 1, "a positive integer")
         for name in ("smoothness", "clearance_band", "clearance_safety", "settle"):
-            _check(self, name, getattr(self, name) >= 0.0, "non-negative")
+            require(self, name, getattr(self, name) >= 0.0, "non-negative")
 
 
 @dataclass(frozen=True)
@@ -230,18 +231,18 @@ class PlannerSettings:
         Raises:
             SettingError: A setting is out of its range (names it and the range).
         """
-        _check(self, "seed", self.seed >= 0, "a non-negative integer")
-        _check(self, "goal_bias", 0.0 < self.goal_bias <= 1.0, "in (0, 1]")
+        require(self, "seed", self.seed >= 0, "a non-negative integer")
+        require(self, "goal_bias", 0.0 < self.goal_bias <= 1.0, "in (0, 1]")
         for name in ("goal_tolerance", "time_limit", "gain", "steer_time_limit"):
-            _check(self, name, getattr(self, name) > 0.0, "positive")
-        _check(self, "optimize_time_limit", self.optimize_time_limit > 0.0, "positive")
-        _check(self, "max_nodes", self.max_nodes >= 1, "a positive integer")
-        _check(self, "h", 0.0 < self.h <= 0.01, "in (0, 0.01] s")
-        _check(self, "edge_steps", self.edge_steps >= 1, "a positive integer")
-        _check(self, "lookahead", self.lookahead >= 0.0, "non-negative [s]")
-        _check(self, "connect_radius", self.connect_radius > 0.0, "positive [rad]")
-        _check(self, "connect_every", self.connect_every >= 1, "a positive integer")
-        _check(self, "sample_margin", self.sample_margin >= 0.0, "non-negative [rad]")
+            require(self, name, getattr(self, name) > 0.0, "positive")
+        require(self, "optimize_time_limit", self.optimize_time_limit > 0.0, "positive")
+        require(self, "max_nodes", self.max_nodes >= 1, "a positive integer")
+        require(self, "h", 0.0 < self.h <= 0.01, "in (0, 0.01] s")
+        require(self, "edge_steps", self.edge_steps >= 1, "a positive integer")
+        require(self, "lookahead", self.lookahead >= 0.0, "non-negative [s]")
+        require(self, "connect_radius", self.connect_radius > 0.0, "positive [rad]")
+        require(self, "connect_every", self.connect_every >= 1, "a positive integer")
+        require(self, "sample_margin", self.sample_margin >= 0.0, "non-negative [rad]")
         try:
             self.optimizer.validate()
         except SettingError as exc:
@@ -296,14 +297,14 @@ class TimeScaleSettings:
         Raises:
             SettingError: A setting is out of its range.
         """
-        _check(self, "k", _integer(self.k) and self.k >= 2, "an integer ≥ 2")
+        require(self, "k", _integer(self.k) and self.k >= 2, "an integer ≥ 2")
         for name in ("s1", "s2"):
             value = getattr(self, name)
             positive = _number(value) and math.isfinite(value) and value > 0.0
-            _check(self, name, positive or (name == "s1" and value is None), "a positive dt/dτ")
+            require(self, name, positive or (name == "s1" and value is None), "a positive dt/dτ")
         finite = _number(self.max_scale) and math.isfinite(self.max_scale)
-        _check(self, "max_scale", finite and self.max_scale > 1.0, "finite and > 1")
-        _check(
+        require(self, "max_scale", finite and self.max_scale > 1.0, "finite and > 1")
+        require(
             self,
             "grid_per_segment",
             _integer(self.grid_per_segment) and self.grid_per_segment >= 0,
