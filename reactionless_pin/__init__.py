@@ -14,7 +14,8 @@ layer          modules
 =============  ===============================================================
 foundation     errors, files, boxqp, ipopt, knots, limits, obstacles, protocols,
                settings
-model          robot, robot_data, symbolic, compose, collision, freefloating
+model          robot, robot_data, symbolic, compose, urdf_geometry, collision,
+               freefloating
 scenario       scenario
 record         record, verdict, trajectory, exchange
 planning       capture, extend, steer, collocation, refine, optimize, tree, connect,

@@ -1,12 +1,13 @@
 """Collision checking: URDF collision geometry, Pinocchio poses, python-fcl queries.
 
 A :class:`CollisionModel` holds one python-fcl object per ``<collision>`` element
-of the robot's URDF (read with yourdfpy; meshes loaded with trimesh into BVH
-models) and one per static obstacle of the scenario. For a state (θ, COM) it
-places the robot geometry by Pinocchio forward kinematics, with the base
-position that keeps the system COM fixed (paper eq. 4, base attitude the
-identity), and queries python-fcl broadphase managers (robot against itself,
-robot against obstacles) whose callbacks skip the pairs that are not checked.
+of the robot's URDF (read by :mod:`reactionless_pin.urdf_geometry`; meshes
+loaded with trimesh, imported only for a URDF that has some, into BVH models) and
+one per static obstacle of the scenario. For a state (θ, COM) it places the robot
+geometry by Pinocchio forward kinematics, with the base position that keeps the
+system COM fixed (paper eq. 4, base attitude the identity), and queries python-fcl
+broadphase managers (robot against itself, robot against obstacles) whose callbacks
+skip the pairs that are not checked.
 
 Checked pairs: every pair of robot links except links of the same rigid body
 (links joined by fixed joints), bodies joined by a movable joint (adjacent), and
@@ -60,12 +61,11 @@ from urllib.parse import unquote
 import fcl
 import numpy as np
 import pinocchio as pin
-import trimesh
-import yourdfpy
 
 from .errors import CollisionError, InputError, RobotError
 from .obstacles import ObstacleSpec, check_obstacle, obstacle_rotation
 from .robot import SpaceRobot
+from .urdf_geometry import UrdfGeometry, UrdfShape, read_geometry
 
 #: Depth [m] reported for an intersecting pair whose depth fcl cannot compute
 #: (meshes), and the least depth reported for any intersecting pair.
@@ -634,7 +634,7 @@ class CollisionModel:
         if not (math.isfinite(margin) and margin >= 0.0):
             raise InputError(f"collision margin must be a finite number >= 0 [m], got {margin:g}")
         urdf_path = Path(robot.urdf_path).resolve()
-        urdf = _load_urdf(urdf_path)
+        urdf = read_geometry(urdf_path)
         body = _rigid_bodies(urdf)
         checked = _checked_bodies(urdf, body, ignore_pairs, urdf_path.name)
         roots = [urdf_path.parent] + [Path(d).resolve() for d in package_dirs]
@@ -1071,28 +1071,8 @@ class CollisionModel:
         )
 
 
-def _load_urdf(urdf_path: Path) -> yourdfpy.Robot:
-    """The URDF's robot description (yourdfpy), without meshes.
-
-    Raises:
-        RobotError: The URDF does not parse.
-    """
-    try:
-        urdf = yourdfpy.URDF.load(
-            str(urdf_path),
-            build_scene_graph=False,
-            build_collision_scene_graph=False,
-            load_meshes=False,
-            load_collision_meshes=False,
-        )
-    except Exception as exc:  # yourdfpy raises lxml, KeyError, ValueError, ...
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise RobotError(urdf_path, f"does not parse for collision: {first}") from exc
-    return urdf.robot
-
-
 def _checked_bodies(
-    urdf_robot: yourdfpy.Robot,
+    urdf: UrdfGeometry,
     body: dict[str, int],
     ignore_pairs: Sequence[tuple[str, str]],
     urdf_name: str,
@@ -1103,9 +1083,7 @@ def _checked_bodies(
         InputError: An ``ignore_pairs`` entry is not two links of the URDF.
     """
     adjacent = {
-        tuple(sorted((body[j.parent], body[j.child])))
-        for j in urdf_robot.joints
-        if j.type != "fixed"
+        tuple(sorted((body[j.parent], body[j.child]))) for j in urdf.joints if j.type != "fixed"
     }
     ignored = set()
     for pair in ignore_pairs:
@@ -1125,7 +1103,7 @@ def _checked_bodies(
 
 def _robot_geometries(
     robot: SpaceRobot,
-    urdf_robot: yourdfpy.Robot,
+    urdf: UrdfGeometry,
     body: dict[str, int],
     urdf_path: Path,
     roots: Sequence[Path],
@@ -1137,17 +1115,13 @@ def _robot_geometries(
             mesh is missing, unreadable or outside ``roots``.
     """
     geometries = []
-    for link in urdf_robot.links:
-        if not link.collisions:
-            continue
-        if not robot.model.existFrame(link.name, pin.BODY):
-            raise RobotError(urdf_path.name, f"link {link.name!r} is not in the model")
-        frame = robot.model.getFrameId(link.name, pin.BODY)
-        for element in link.collisions:
-            shape = _urdf_shape(element.geometry, link.name, urdf_path, roots)
-            origin = np.eye(4) if element.origin is None else np.asarray(element.origin)
-            offset = pin.SE3(origin[:3, :3].copy(), origin[:3, 3].copy())
-            geometries.append(_RobotGeometry(shape, link.name, body[link.name], frame, offset))
+    for element in urdf.collisions:
+        if not robot.model.existFrame(element.link, pin.BODY):
+            raise RobotError(urdf_path.name, f"link {element.link!r} is not in the model")
+        frame = robot.model.getFrameId(element.link, pin.BODY)
+        shape = _urdf_shape(element.shape, element.link, urdf_path, roots)
+        offset = pin.SE3(element.origin[:3, :3].copy(), element.origin[:3, 3].copy())
+        geometries.append(_RobotGeometry(shape, element.link, body[element.link], frame, offset))
     return geometries
 
 
@@ -1162,58 +1136,52 @@ def _direction(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return gap / length if length > 0 else np.array([1.0, 0.0, 0.0])
 
 
-def _rigid_bodies(robot: yourdfpy.Robot) -> dict[str, int]:
+def _rigid_bodies(urdf: UrdfGeometry) -> dict[str, int]:
     """Rigid body index of every link: links joined by fixed joints share one."""
-    parent = {link.name: link.name for link in robot.links}
+    parent = {link: link for link in urdf.links}
 
     def root(name: str) -> str:
         while parent[name] != name:
             name = parent[name]
         return name
 
-    for joint in robot.joints:
+    for joint in urdf.joints:
         if joint.type == "fixed":
             parent[root(joint.child)] = root(joint.parent)
     index: dict[str, int] = {}
     body = {}
-    for link in robot.links:
-        body[link.name] = index.setdefault(root(link.name), len(index))
+    for link in urdf.links:
+        body[link] = index.setdefault(root(link), len(index))
     return body
 
 
-def _urdf_shape(
-    geometry: yourdfpy.Geometry, link: str, urdf_path: Path, roots: Sequence[Path]
-) -> _Shape:
+def _urdf_shape(shape: UrdfShape, link: str, urdf_path: Path, roots: Sequence[Path]) -> _Shape:
     """fcl shape of a URDF ``<geometry>``."""
-    if geometry.box is not None:
-        return _primitive("box", np.asarray(geometry.box.size, dtype=float))
-    if geometry.cylinder is not None:  # URDF and fcl cylinders both lie along z
-        size = np.array([geometry.cylinder.radius, geometry.cylinder.length], dtype=float)
-        return _primitive("cylinder", size)
-    if geometry.sphere is not None:
-        return _primitive("sphere", np.array([geometry.sphere.radius], dtype=float))
-    if geometry.mesh is not None:
-        path = _resolve_mesh(geometry.mesh.filename, link, urdf_path, roots)
-        scale = 1.0 if geometry.mesh.scale is None else geometry.mesh.scale
-        mesh = _load_mesh(path, link)
-        vertices = np.asarray(mesh.vertices, dtype=float) * np.asarray(scale, dtype=float)
-        bvh = _bvh(vertices, np.asarray(mesh.faces))
-        low, high = vertices.min(axis=0), vertices.max(axis=0)
-        centre = (low + high) / 2
-        radius = float(np.linalg.norm(vertices - centre, axis=1).max())
-        return _Shape("mesh", high - low, centre, radius, bvh, bvh)
-    raise RobotError(
-        urdf_path.name,
-        f"link {link!r} has a <collision> without box, cylinder, sphere or mesh; add a geometry "
-        f"or remove the element",
-    )
+    if shape.kind != "mesh":
+        return _primitive(shape.kind, shape.size)
+    path = _resolve_mesh(shape.filename, link, urdf_path, roots)
+    scale = 1.0 if shape.scale is None else shape.scale
+    mesh = _load_mesh(path, link)
+    vertices = np.asarray(mesh.vertices, dtype=float) * np.asarray(scale, dtype=float)
+    bvh = _bvh(vertices, np.asarray(mesh.faces))
+    low, high = vertices.min(axis=0), vertices.max(axis=0)
+    centre = (low + high) / 2
+    radius = float(np.linalg.norm(vertices - centre, axis=1).max())
+    return _Shape("mesh", high - low, centre, radius, bvh, bvh)
+
+
+#: A unit box's corners, x slowest (trimesh's order), and its 12 triangles, outward.
+_BOX_CORNERS = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)]) - 0.5
+_BOX_TRIANGLES = np.array(
+    [[1, 3, 0], [4, 1, 0], [0, 3, 2], [2, 4, 0], [1, 7, 3], [5, 1, 4],
+     [5, 7, 1], [3, 7, 2], [6, 4, 2], [2, 7, 6], [6, 5, 4], [7, 5, 6]]
+)  # fmt: skip
 
 
 def _primitive(kind: str, size: np.ndarray) -> _Shape:
     """A box (full extents), sphere ([r]) or cylinder ([r, length]) [m]."""
     if kind == "box":  # primitive for collisions, triangles for distances
-        triangles = trimesh.creation.box(extents=size)
-        distance = _bvh(triangles.vertices, triangles.faces)
+        distance = _bvh(_BOX_CORNERS * size, _BOX_TRIANGLES)
         radius = float(np.linalg.norm(size)) / 2
         return _Shape(kind, size, np.zeros(3), radius, fcl.Box(*size), distance)
     if kind == "sphere":
@@ -1257,7 +1225,17 @@ def _resolve_mesh(filename: str, link: str, urdf_path: Path, roots: Sequence[Pat
     )
 
 
-def _load_mesh(path: Path, link: str) -> trimesh.Trimesh:
+def _load_mesh(path: Path, link: str):
+    """The mesh file's triangles (a ``trimesh.Trimesh``).
+
+    trimesh is imported here, not with the module: it takes ~0.6 s to import, and only a
+    URDF with mesh collision geometry needs it.
+
+    Raises:
+        RobotError: The file cannot be read or has no triangles.
+    """
+    import trimesh
+
     try:
         mesh = trimesh.load(str(path), force="mesh")
     except Exception as exc:  # trimesh raises ValueError, KeyError, ... by format

@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -967,3 +969,18 @@ def test_penetrating_pair_has_a_separating_normal(tmp_path):
         moved = theta + 1e-3 * grad / np.linalg.norm(grad)
         after = [p for p in model.proximities(moved, com, 1.0) if p.elements == prox.elements]
         assert after[0].distance > prox.distance  # the gradient separates the pair
+
+
+def test_a_primitive_urdf_builds_without_the_mesh_library():
+    """trimesh (~0.6 s to import) is loaded only for a URDF with mesh collision geometry:
+    the collision model of the planar robot (boxes only) and a plan's whole import path
+    leave it out (benchmarks/latency.py measures what it saves)."""
+    code = (
+        "import sys; from reactionless_pin import pipeline; "
+        "from reactionless_pin.collision import CollisionModel; "
+        "from reactionless_pin.robot import SpaceRobot; "
+        "CollisionModel.from_robot(SpaceRobot.from_urdf('planar_dual_arm')); "
+        "print('trimesh' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
