@@ -14,7 +14,7 @@ layer          modules
 =============  ===============================================================
 foundation     errors, files, boxqp, ipopt, knots, limits, obstacles, protocols,
                settings
-model          robot, robot_data, symbolic, compose, urdf_geometry, collision,
+model          robot, robot_data, symbolic, robust, compose, urdf_geometry, collision,
                freefloating
 scenario       scenario
 record         record, verdict, trajectory, exchange

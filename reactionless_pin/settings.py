@@ -165,6 +165,59 @@ class OptimizeSettings:
 
 
 @dataclass(frozen=True)
+class RobustSettings:
+    """Settings of the robust stage of the whole-motion optimization (issue 26.4): among
+    the motions that stay reactionless on the nominal model and within every limit, the
+    one that turns the base least, to first order, under these mass-property errors
+    (:mod:`reactionless_pin.robust`), at most ``1 + slack`` times as long as the
+    shortest. The error bounds are those of the robustness study
+    (:class:`~reactionless_pin.robustness.ModelErrors`), each drawn uniformly within ±bound.
+
+    Attributes:
+        bus_mass: Relative error of the bus's (root link's) mass, in [0, 1).
+        bus_inertia: Relative error of each principal second moment of the bus, in [0, 1).
+        bus_com: Error of each coordinate of the bus's centre of mass [m], ≥ 0.
+        link_mass: Relative error of every other link's mass, in [0, 1).
+        link_inertia: Relative error of every other link's principal moments, in [0, 1).
+        link_com: Error of each coordinate of every other link's centre of mass [m], ≥ 0.
+        slack: Longest robust motion as a share over the shortest's duration, in [0, 1].
+    """
+
+    bus_mass: float = 0.0
+    bus_inertia: float = 0.0
+    bus_com: float = 0.0
+    link_mass: float = 0.0
+    link_inertia: float = 0.0
+    link_com: float = 0.0
+    slack: float = 0.15
+
+    def validate(self) -> None:
+        """Check every setting's range.
+
+        Raises:
+            SettingError: A setting is out of its range, or no error bound is positive.
+        """
+        for name in ("bus_mass", "bus_inertia", "link_mass", "link_inertia"):
+            value = getattr(self, name)
+            allowed = "a relative error in [0, 100%) (at 100% no physical model is left)"
+            require(self, name, _number(value) and 0.0 <= value < 1.0, allowed)
+        for name in ("bus_com", "link_com"):
+            value = getattr(self, name)
+            ok = _number(value) and math.isfinite(value) and value >= 0.0
+            require(self, name, ok, "a distance ≥ 0 [m]")
+        require(self, "slack", _number(self.slack) and 0.0 <= self.slack <= 1.0, "in [0, 1]")
+        positive = any(bound > 0.0 for bound in self.bounds(2))
+        require(self, "bus_mass", positive, "one error bound > 0 at least (else no robust stage)")
+
+    def bounds(self, bodies: int) -> list[float]:
+        """The bound of every error u (7·bodies), body 0 the bus: mass, COM x, y, z,
+        principal moments 1-3 (the order of the robustness study)."""
+        bus = [self.bus_mass, *[self.bus_com] * 3, *[self.bus_inertia] * 3]
+        link = [self.link_mass, *[self.link_com] * 3, *[self.link_inertia] * 3]
+        return bus + link * (bodies - 1)
+
+
+@dataclass(frozen=True)
 class PlannerSettings:
     """Settings of :func:`plan`.
 

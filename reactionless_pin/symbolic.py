@@ -69,6 +69,11 @@ class SymbolicRobot:
             :meth:`SpaceRobot.com_offset`.
         reaction_scale: Typical size ‖R‖₂ [kg m²] over a few configurations inside
             the limits, for scaling constraints.
+        rotations: World rotation (3, 3) of every joint frame, functions of ``theta``
+            (index = Pinocchio joint id; 1 = the base, at the identity).
+        positions: World position (3,) [m] of every joint frame, base at the origin.
+        axes: Unit axis of each joint (n) in its own frame.
+        revolute: Whether each joint (n) is revolute (else prismatic).
 
     Raises:
         RobotError: A joint type other than revolute, continuous or prismatic.
@@ -79,9 +84,9 @@ class SymbolicRobot:
         self.n = robot.n
         model = robot.model
         self.theta = ca.SX.sym("theta", self.n)
-        self._axes, self._revolute = self._joint_axes(robot)
+        self.axes, self.revolute = self._joint_axes(robot)
         rot, pos = self._placements(model)
-        self._rot, self._pos = rot, pos
+        self.rotations, self.positions = rot, pos
         # body COMs and world inertias (index = Pinocchio joint id; 0 = universe, 1 = base)
         masses = [float(model.inertias[i].mass) for i in range(model.njoints)]
         coms = [pos[i] + rot[i] @ ca.DM(model.inertias[i].lever) for i in range(model.njoints)]
@@ -92,10 +97,10 @@ class SymbolicRobot:
         c = sum(m * ci for m, ci in zip(masses, coms, strict=True)) / total
         columns = []
         for k, jid in enumerate(range(2, model.njoints)):
-            z = rot[jid] @ ca.DM(self._axes[k])
+            z = rot[jid] @ ca.DM(self.axes[k])
             col = ca.SX.zeros(3)
             for i in self._subtree(model, jid):
-                if self._revolute[k]:
+                if self.revolute[k]:
                     lin = ca.cross(z, coms[i] - pos[jid])
                     col += inertias[i] @ z + masses[i] * ca.cross(coms[i] - c, lin)
                 else:
@@ -151,10 +156,10 @@ class SymbolicRobot:
             R0 = rot[parent] @ ca.DM(M.rotation)
             p0 = pos[parent] + rot[parent] @ ca.DM(M.translation)
             q = self.theta[k]
-            if self._revolute[k]:
-                rot[jid], pos[jid] = R0 @ _rotation(self._axes[k], q), p0
+            if self.revolute[k]:
+                rot[jid], pos[jid] = R0 @ _rotation(self.axes[k], q), p0
             else:
-                rot[jid], pos[jid] = R0, p0 + R0 @ (q * ca.DM(self._axes[k]))
+                rot[jid], pos[jid] = R0, p0 + R0 @ (q * ca.DM(self.axes[k]))
         return rot, pos
 
     @staticmethod
@@ -193,7 +198,7 @@ class SymbolicRobot:
         for name in frames:
             frame = model.frames[self.robot.frame_id(name)]
             j = frame.parentJoint
-            cols.append(self._pos[j] + self._rot[j] @ ca.DM(frame.placement.translation))
+            cols.append(self.positions[j] + self.rotations[j] @ ca.DM(frame.placement.translation))
         return ca.Function(
             "frame_positions", [self.theta], [ca.horzcat(*cols)], ["theta"], ["positions"]
         )
