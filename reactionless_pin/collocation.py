@@ -31,6 +31,18 @@ row equals τ̄_i/τ² on the scaled reference and follows a change of the path'
 to first order.
 The objective is τ plus a small multiple of the squared jerk.
 
+*Robust variant* (given an :class:`~reactionless_pin.robust.ErrorSensitivity`: the
+robust stage, issue 26.4). The variables gain z (3·errors,), the weighted first-order
+attitude change at capture by the trapezoid rule over the knots,
+
+    z = σ τ T_ref Σ_k ω_k g(θ_k, w_k),    ω_k = (Δs_{k-1} + Δs_k)/2 (ω_N = Δs_{N-1}/2),
+
+with g the weighted attitude rate (:attr:`~reactionless_pin.robust.ErrorSensitivity.
+weighted`: |z|²/σ² is E|φ|² [rad²]) and σ a scale (a parameter: 1/√ of the nominal
+motion's variance, so |z|² starts near 1); the objective becomes |z|² +
+:data:`ROBUST_DURATION_WEIGHT` τ plus the squared jerk. Every other row is the same;
+the duration's bound is the caller's (the stage bounds τ).
+
 Only R w is nonlinear in a knot's own variables; its Jacobian and Hessian come from
 one small SX block per knot scattered into place
 (:func:`~reactionless_pin.ipopt.block_diagonal`, as in :mod:`reactionless_pin.steer`),
@@ -43,6 +55,7 @@ import casadi as ca
 import numpy as np
 
 from .ipopt import Deadline, block_diagonal, nlpsol
+from .robust import ErrorSensitivity
 from .symbolic import SymbolicRobot
 
 #: IPOPT options: feasibility is held tight (and verified afterwards); optimality to 1e-4
@@ -60,6 +73,10 @@ IPOPT_OPTIONS = {
     "ipopt.max_iter": 150,
 }
 
+#: Weight of τ in the robust variant's objective (against |z|², ~1 at the nominal motion):
+#: among motions that turn the base alike, the shorter.
+ROBUST_DURATION_WEIGHT = 1e-2
+
 #: Coefficients per clearance row: gradient (n), the weights (c0, c1, c2, c3) of θ_k,
 #: τ w_k, τ² a_k, τ² a_{k+1} in θ(σ), and the right-hand side.
 CLEARANCE_EXTRA = 5
@@ -73,8 +90,8 @@ def torque_width(n: int) -> int:
 class ParameterLayout:
     """Names, sizes and order of the NLP's parameter vector."""
 
-    def __init__(self, n: int, N: int, E: int, K: int, m: int):
-        self.n, self.N, self.E, self.K, self.m = n, N, E, K, m
+    def __init__(self, n: int, N: int, E: int, K: int, m: int, J: int = 0):
+        self.n, self.N, self.E, self.K, self.m, self.J = n, N, E, K, m, J
         self.sizes = {
             "start": n,
             "theta_end": n,
@@ -89,6 +106,8 @@ class ParameterLayout:
             "end_reaction": m * n,
             "end_drift": m,
         }
+        if J:  # the robust variant's scale σ
+            self.sizes["robust_scale"] = 1
         self.size = sum(self.sizes.values())
 
     def split(self, P) -> dict:
@@ -121,11 +140,17 @@ class ParameterLayout:
 class MotionNLP:
     """IPOPT on N segments with E torque rows per knot and K clearance rows per segment.
 
-    Built once per (robot, N, E, K) and solved many times.
+    Built once per (robot, N, E, K, robust) and solved many times.
+
+    Args:
+        sym: The robot's symbolic model.
+        N, E, K: Segments, torque rows per knot, clearance rows per segment.
+        robust: The errors' attitude rate for the robust variant (module docstring);
+            None: the shortest motion.
 
     Attributes:
-        layout: The parameter layout (with the sizes n, N, E, K).
-        nx: Number of variables, x = [τ; (θ_k, w_k, a_k), k = 1..N-1; a_N].
+        layout: The parameter layout (with the sizes n, N, E, K and J = size of z).
+        nx: Number of variables, x = [τ; (θ_k, w_k, a_k), k = 1..N-1; a_N; z].
         lbg, ubg: Constraint bounds.
         constraints, objective: Functions (x, p) → g and f.
         jacobian, hessian: The assembled derivatives IPOPT uses (``nlp_jac_g``,
@@ -134,16 +159,23 @@ class MotionNLP:
         solver: The IPOPT solver (CasADi ``nlpsol``) of x given p.
     """
 
-    def __init__(self, sym: SymbolicRobot, N: int, E: int, K: int):
+    def __init__(
+        self, sym: SymbolicRobot, N: int, E: int, K: int, robust: ErrorSensitivity | None = None
+    ):
         n, m = sym.n, (1 if sym.robot.planar else 3)
-        self.nx = 1 + 3 * n * (N - 1) + n
-        self.layout = ParameterLayout(n, N, E, K, m)
+        J = 0 if robust is None else robust.weighted.size1_out(0)
+        self.nx = 1 + 3 * n * (N - 1) + n + J
+        self.layout = ParameterLayout(n, N, E, K, m, J)
         first = 2 * n * N  # the R w rows follow the model rows
         rest = _RestFunctions(self.layout, self.nx, first, m * (N - 1))
         self.lbg, self.ubg = rest.lbg, rest.ubg
         X, P = ca.MX.sym("x", self.nx), ca.MX.sym("p", self.layout.size)
         knots = knot_matrices(X, self.layout.split(P), n, N, ca.MX)
         jac_g, hess_lag, g = _derivatives(sym, X, P, rest, knots, first)
+        if robust is not None:
+            jac_g, hess_lag, g, attitude = _robust_rows(robust, X, P, self.layout, knots, jac_g,
+                                                        hess_lag, g)  # fmt: skip
+            self._attitude = ca.Function("attitude", [X, P], [attitude])
         self.constraints = ca.Function("g", [X, P], [g])
         self.jacobian, self.hessian = jac_g, hess_lag
         self.objective = rest.objective
@@ -157,24 +189,30 @@ class MotionNLP:
         nlp = {"x": X, "p": P, "f": rest.objective(X, P), "g": g}
         self.solver = nlpsol("motion", nlp, options)
 
-    def pack(self, tau: float, knots: np.ndarray) -> np.ndarray:
-        """Variables from τ and knots (N+1, 3n)."""
-        return np.concatenate([[tau], knots[1:-1].ravel(), knots[-1, 2 * self.layout.n :]])
+    def pack(self, tau: float, knots: np.ndarray, params: np.ndarray | None = None) -> np.ndarray:
+        """Variables from τ and knots (N+1, 3n); the robust variant's z follows from them
+        and the parameters ``params`` (required then)."""
+        x = np.concatenate([[tau], knots[1:-1].ravel(), knots[-1, 2 * self.layout.n :]])
+        if not self.layout.J:
+            return x
+        x = np.concatenate([x, np.zeros(self.layout.J)])
+        x[-self.layout.J :] = np.asarray(self._attitude(x, params)).ravel()
+        return x
 
     def unpack(self, x: np.ndarray, start, theta_end, w_end) -> tuple[float, np.ndarray]:
         """τ and the knots (N+1, 3n) of a variable vector."""
         n, N = self.layout.n, self.layout.N
         inner = x[1 : 1 + 3 * n * (N - 1)].reshape(N - 1, 3 * n)
         first = np.concatenate([start, np.zeros(2 * n)])
-        last = np.concatenate([theta_end, w_end, x[1 + 3 * n * (N - 1) :]])
+        last = np.concatenate([theta_end, w_end, x[1 + 3 * n * (N - 1) : 1 + 3 * n * N - 2 * n]])
         return float(x[0]), np.vstack([first, inner, last])
 
     def bounds(self, knot_lower, knot_upper, tau_range) -> tuple[np.ndarray, np.ndarray]:
         """lbx, ubx from the interior knots' bounds (N-1, 3n), the last acceleration's
         (taken from the interior acceleration bounds) and τ's range."""
-        n = self.layout.n
-        lbx = np.concatenate([[tau_range[0]], knot_lower.ravel(), knot_lower[0, 2 * n :]])
-        ubx = np.concatenate([[tau_range[1]], knot_upper.ravel(), knot_upper[0, 2 * n :]])
+        n, free = self.layout.n, np.full(self.layout.J, np.inf)
+        lbx = np.concatenate([[tau_range[0]], knot_lower.ravel(), knot_lower[0, 2 * n :], -free])
+        ubx = np.concatenate([[tau_range[1]], knot_upper.ravel(), knot_upper[0, 2 * n :], free])
         return lbx, ubx
 
 
@@ -184,13 +222,14 @@ def knot_matrices(X, par: dict, n: int, N: int, kind):
     inner = ca.reshape(X[1 : 1 + 3 * n * (N - 1)], 3 * n, N - 1)
     Th = ca.horzcat(par["start"], inner[:n, :], par["theta_end"])
     W = ca.horzcat(kind.zeros(n), inner[n : 2 * n, :], par["w_end"])
-    A = ca.horzcat(kind.zeros(n), inner[2 * n :, :], X[1 + 3 * n * (N - 1) :])
+    A = ca.horzcat(kind.zeros(n), inner[2 * n :, :], X[1 + 3 * n * (N - 1) : 1 + 3 * n * N - 2 * n])
     return Th, W, A, tau
 
 
 class _RestFunctions:
     """SX functions of everything but R w = 0: constraint values (with zero R rows), their
-    Jacobian, the objective and the Hessian of the Lagrangian's rest."""
+    Jacobian, the objective and the Hessian of the Lagrangian's rest; in the robust
+    variant the last rows are z (the rest of z's rows is :func:`_robust_rows`')."""
 
     def __init__(self, layout: ParameterLayout, nx: int, first: int, rw_rows: int):
         n, N = layout.n, layout.N
@@ -198,11 +237,15 @@ class _RestFunctions:
         par = layout.split(P)
         Th, W, A, tau = knot_matrices(X, par, n, N, ca.SX)
         rest, lbg, ubg = _constraints(Th, W, A, tau, par, N)
-        g = ca.vertcat(rest[:first], ca.SX.zeros(rw_rows), rest[first:])
-        self.lbg = np.concatenate([lbg[:first], np.zeros(rw_rows), lbg[first:]])
-        self.ubg = np.concatenate([ubg[:first], np.zeros(rw_rows), ubg[first:]])
+        z, zero = X[nx - layout.J :], np.zeros(layout.J)
+        g = ca.vertcat(rest[:first], ca.SX.zeros(rw_rows), rest[first:], z)
+        self.lbg = np.concatenate([lbg[:first], np.zeros(rw_rows), lbg[first:], zero])
+        self.ubg = np.concatenate([ubg[:first], np.zeros(rw_rows), ubg[first:], zero])
         jerk = (A[:, 1:] - A[:, :-1]) * par["jerk_weight"]
-        f = tau + par["smoothness"] * ca.sumsqr(jerk)
+        if layout.J:
+            f = ca.sumsqr(z) + ROBUST_DURATION_WEIGHT * tau + par["smoothness"] * ca.sumsqr(jerk)
+        else:
+            f = tau + par["smoothness"] * ca.sumsqr(jerk)
         lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.shape[0])
         self.values = ca.Function("rest", [X, P], [g])
         self.objective = ca.Function("objective", [X, P], [f])
@@ -317,4 +360,65 @@ def _derivatives(sym: SymbolicRobot, X, P, rest: _RestFunctions, knots, first: i
             ["triu_hess_gamma_x_x"],
         ),
         g,
+    )
+
+
+def _robust_rows(robust: ErrorSensitivity, X, P, layout: ParameterLayout, knots, jac_g, hess_l, g):
+    """The robust variant: z - σ τ T_ref Σ_k ω_k g(θ_k, w_k) = 0 in the last J rows (their
+    ``z`` part is the rest's), with its Jacobian and Hessian blocks added to IPOPT's.
+
+    Returns:
+        ``nlp_jac_g``, ``nlp_hess_l``, the constraint expression and z's consistent
+        value σ τ T_ref Σ_k ω_k g_k (for a start).
+    """
+    n, N, J = layout.n, layout.N, layout.J
+    par = layout.split(P)
+    Th, W, _, tau = knots
+    nx, rows = X.shape[0], g.shape[0]
+    th, w, lam = ca.SX.sym("theta", n), ca.SX.sym("w", n), ca.SX.sym("lam", J)
+    z = ca.vertcat(th, w)
+    rate = robust.weighted(th, w)
+    jac_block = ca.densify(ca.jacobian(rate, z))
+    hess_block, grad_block = ca.hessian(ca.dot(lam, rate), z)
+    hess_block = ca.triu(hess_block)
+    inner = ca.Function("rate", [th, w], [rate]).map(N - 1)(Th[:, 1:-1], W[:, 1:-1])
+    ds = par["spacing"]
+    omega = (ds[:, :-1] + ds[:, 1:]) / 2  # (1, N-1): knots 1..N-1
+    scale = par["robust_scale"] * par["t_ref"]
+    total = inner @ omega.T + robust.weighted(Th[:, N], W[:, N]) * ds[:, N - 1] / 2
+    attitude = scale * tau * total
+    g = ca.vertcat(g[: rows - J], g[rows - J :] - attitude)
+    weights = ca.repmat(ca.kron(omega, ca.DM.ones(1, 2 * n)), J, 1)
+    blocks = ca.Function("rate_jacobian", [th, w], [jac_block]).map(N - 1)
+    knot_jac = -scale * tau * weights * blocks(Th[:, 1:-1], W[:, 1:-1])
+    row0 = rows - J
+    dense = ca.Sparsity.dense
+    jac = (
+        jac_g(X, P)[1]
+        + block_diagonal(knot_jac, dense(J, 2 * n), (rows, nx), row0, 1, 0, 3 * n)
+        + block_diagonal(-scale * total, dense(J, 1), (rows, nx), row0, 0, 0, 1)
+    )
+    lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", rows)
+    lam_z = lam_g[row0:]
+    second = ca.Function("rate_hessian", [th, w, lam], [hess_block, ca.densify(grad_block.T)])
+    hess_blocks, grads = second.map(N - 1)(Th[:, 1:-1], W[:, 1:-1], ca.repmat(lam_z, 1, N - 1))
+    spread = ca.kron(omega, ca.DM.ones(1, 2 * n))
+    knot_hess = -scale * tau * hess_blocks * ca.kron(omega, ca.DM.ones(2 * n, 2 * n))
+    cross = -scale * grads * spread  # d²/dτ dx_k: row τ, the knots' columns
+    hess = (
+        hess_l(X, P, lam_f, lam_g)
+        + block_diagonal(knot_hess, hess_block.sparsity(), (nx, nx), 1, 1, 3 * n, 3 * n)
+        + block_diagonal(cross, dense(1, 2 * n), (nx, nx), 0, 1, 0, 3 * n)
+    )
+    return (
+        ca.Function("nlp_jac_g", [X, P], [g, jac], ["x", "p"], ["g", "jac_g_x"]),
+        ca.Function(
+            "nlp_hess_l",
+            [X, P, lam_f, lam_g],
+            [hess],
+            ["x", "p", "lam_f", "lam_g"],
+            ["triu_hess_gamma_x_x"],
+        ),
+        g,
+        attitude,
     )

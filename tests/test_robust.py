@@ -3,9 +3,11 @@ mass-property errors as CasADi expressions, and the robust stage of the optimize
 
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 import pytest
 
+from reactionless_pin.collocation import CLEARANCE_EXTRA, MotionNLP, torque_width
 from reactionless_pin.errors import SettingError
 from reactionless_pin.robot import SpaceRobot
 from reactionless_pin.robust import ErrorSensitivity
@@ -83,3 +85,68 @@ def test_no_errors_is_no_robust_stage():
         with pytest.raises(SettingError):
             RobustSettings(**{"link_mass": 0.05, **bad}).validate()
     RobustSettings(link_com=0.001).validate()
+
+
+@pytest.fixture(scope="module")
+def robust_nlp():
+    """The robust variant of the collocation NLP of the spatial dual arm on 6 segments,
+    with torque and clearance rows, at a random point."""
+    robot = SpaceRobot.from_urdf("spatial_dual_arm")
+    sym = SymbolicRobot(robot)
+    N, E, K = 6, 2, 1
+    nlp = MotionNLP(sym, N, E, K, ErrorSensitivity(sym, ROBUST))
+    rng = np.random.default_rng(4)
+    n, m = robot.n, 3
+    values = {
+        "start": rng.uniform(-1, 1, n),
+        "theta_end": rng.uniform(-1, 1, n),
+        "w_end": rng.uniform(-0.2, 0.2, n),
+        "t_ref": [2.5],
+        "spacing": rng.dirichlet(np.ones(N)),
+        "jerk": rng.uniform(5, 10, n),
+        "jerk_weight": rng.uniform(0.1, 1.0, (n, N)),
+        "smoothness": [1e-3],
+        "torque": rng.normal(size=(N * E, torque_width(n))),
+        "clearance": rng.normal(size=(N * K, n + CLEARANCE_EXTRA)),
+        "end_reaction": rng.normal(size=(m, n)),
+        "end_drift": rng.normal(size=m),
+        "robust_scale": [30.0],
+    }
+    x = np.concatenate([[0.8], rng.normal(scale=0.5, size=nlp.nx - 1)])
+    return nlp, x, nlp.layout.pack(values), values, sym
+
+
+def test_the_robust_rows_are_the_trapezoid_of_the_weighted_rate(robust_nlp):
+    nlp, x, p, values, sym = robust_nlp
+    J, n, N = nlp.layout.J, nlp.layout.n, nlp.layout.N
+    tau, knots = nlp.unpack(x, values["start"], values["theta_end"], values["w_end"])
+    t = tau * 2.5 * np.concatenate([[0.0], np.cumsum(values["spacing"])])
+    g = np.asarray(nlp.constraints(x, p)).ravel()
+    weighted = ErrorSensitivity(sym, ROBUST).weighted
+    rates = np.asarray(weighted.map(N + 1)(knots[:, :n].T, knots[:, n : 2 * n].T))
+    trapezoid = (rates[:, 1:] + rates[:, :-1]) @ np.diff(t) / 2
+    # z - σ ∫ g dt: round-off of sums of ~30 terms (1e-12 of their size)
+    np.testing.assert_allclose(g[-J:], x[-J:] - 30.0 * trapezoid, rtol=0, atol=1e-11)
+    assert np.all(nlp.lbg[-J:] == 0) and np.all(nlp.ubg[-J:] == 0)
+    # pack puts z at its consistent value: the rows vanish there
+    start = nlp.pack(tau, knots, p)
+    assert np.abs(np.asarray(nlp.constraints(start, p)).ravel()[-J:]).max() < 1e-13
+
+
+def test_the_robust_jacobian_and_hessian_are_the_exact_ones(robust_nlp):
+    # IPOPT's derivatives are assembled from per-knot blocks; the exact ones here come
+    # from CasADi's automatic differentiation of the whole constraint vector: the same
+    # derivatives in another order, equal to round-off (1e-10 of their largest entry).
+    nlp, x, p, _, _ = robust_nlp
+    X = ca.MX.sym("x", nlp.nx)
+    exact = ca.Function("J", [X], [ca.jacobian(nlp.constraints(X, p), X)])(x)
+    _, jac = nlp.jacobian(x, p)
+    scale = np.abs(ca.DM(exact)).max()
+    np.testing.assert_allclose(ca.DM(jac).full(), ca.DM(exact).full(), rtol=0, atol=1e-10 * scale)
+    rng = np.random.default_rng(5)
+    lam_f, lam_g = 0.7, rng.normal(size=nlp.lbg.size)
+    lagrangian = lam_f * nlp.objective(X, p) + ca.dot(lam_g, nlp.constraints(X, p))
+    exact = ca.Function("H", [X], [ca.triu(ca.hessian(lagrangian, X)[0])])(x)
+    H = nlp.hessian(x, p, lam_f, lam_g)
+    scale = np.abs(ca.DM(exact)).max()
+    np.testing.assert_allclose(ca.DM(H).full(), ca.DM(exact).full(), rtol=0, atol=1e-10 * scale)
