@@ -384,7 +384,7 @@ class PlanRecord(_Table):
         """
         if self.scenario_table is None:
             return None
-        # Deferred for load time only: scenario loads the collision libraries (fcl, trimesh).
+        # Deferred for load time only: scenario loads the collision library (fcl).
         from .scenario import scenario_from_dict
 
         return scenario_from_dict(self.scenario_table, path="<trajectory meta>")
