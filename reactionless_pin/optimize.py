@@ -15,10 +15,23 @@ Pinocchio and python-fcl, independently of the symbolic model: model defects, R 
 at every sample, every limit, torques at every sample, clearance at every sample
 and every sample midpoint. The coarse grid is uniform: N = T/spacing segments of
 the initial motion, within the settings' range.
+
+*Robust stage* (issue 26.4, ``robust``: a :class:`~reactionless_pin.settings.
+RobustSettings`). After the shortest motion is found, the rounds run again from it on
+the robust variant of the NLP (:mod:`reactionless_pin.collocation`): the same rows,
+checks and refinement, so the motion stays reactionless on the nominal model and within
+every limit, but the objective is the expected squared first-order attitude change at
+capture under the stated mass-property errors (:mod:`reactionless_pin.robust`), the
+duration bounded by ``1 + slack`` times the shortest's, and the trust region on from the
+first round. Its verified motion with the smallest variance (on the fine samples) is
+returned if it turns the base less than the shortest; otherwise the shortest is, and the
+:class:`RobustReport` says why: no room (the null space leaves a single path from rest),
+no gain, or the stage failed.
 """
 
 from __future__ import annotations
 
+import enum
 import math
 import time
 from dataclasses import dataclass, field, replace
@@ -35,7 +48,8 @@ from .limits import Limits, urdf_effort
 from .protocols import ClearanceModel
 from .refine import FineRefiner, fine_grid
 from .robot import SpaceRobot
-from .settings import OptimizeSettings
+from .robust import ErrorSensitivity
+from .settings import OptimizeSettings, RobustSettings
 from .steer import SteeringSolvers, initial_motion
 from .symbolic import SymbolicRobot
 from .verdict import Tolerances, interval_rates
@@ -62,6 +76,47 @@ class OptimizationFailed(SolverError):
         super().__init__(f"whole-motion optimization failed: {reason}")
 
 
+class RobustStatus(enum.Enum):
+    """Outcome of the robust stage."""
+
+    IMPROVED = "improved"  # a motion that turns the base less is returned
+    NO_ROOM = "no room"  # one reactionless direction: the path from rest is fixed
+    NO_GAIN = "no gain"  # no verified motion turned the base less than the shortest
+    FAILED = "failed"  # no robust round passed every check (or the deadline came first)
+
+
+@dataclass(frozen=True)
+class RobustReport:
+    """What the robust stage did (module docstring).
+
+    Attributes:
+        status: Its outcome.
+        nominal_rms: √E|φ|² of the shortest motion [rad]: the root mean square
+            first-order attitude change at capture under the errors.
+        rms: √E|φ|² of the returned motion [rad].
+        nominal_duration: Duration of the shortest motion [s].
+        duration: Duration of the returned motion [s].
+        max_duration: The bound of the robust motions' duration [s].
+        rounds: Rounds of the robust stage.
+        reason: Why no robust motion is returned (None if one is).
+    """
+
+    status: RobustStatus
+    nominal_rms: float
+    rms: float
+    nominal_duration: float
+    duration: float
+    max_duration: float
+    rounds: int = 0
+    reason: str | None = None
+
+    def to_dict(self) -> dict:
+        """JSON values: the fields that are set, ``status`` its name."""
+        out = {k: v for k, v in vars(self).items() if v is not None}
+        out["status"] = self.status.value
+        return out
+
+
 @dataclass(frozen=True)
 class MotionResult:
     """A verified motion from rest at the start to the capture state, forward time.
@@ -79,6 +134,7 @@ class MotionResult:
         model_residual: Largest defect of the knot model (h·e_θ [rad], e_w [rad/s]).
         reactionless_residual: max_k |R(θ_k) w_k| / (‖R(θ_k)‖₂ max_k ‖w_k‖), Pinocchio's R.
         effort_ratio: Largest |τ|/τ_max over the samples (0 without effort limits).
+        robust: What the robust stage did (None without one).
     """
 
     t: np.ndarray
@@ -93,6 +149,7 @@ class MotionResult:
     model_residual: float
     reactionless_residual: float
     effort_ratio: float
+    robust: RobustReport | None = None
 
     @property
     def duration(self) -> float:
@@ -137,15 +194,23 @@ class MotionSolvers:
         self.steering = SteeringSolvers(robot, self.symbolic)
         self.build_time = 0.0
         self._built: dict = {}
+        self._sensitivities: dict[RobustSettings, ErrorSensitivity] = {}
 
-    def nlp(self, N: int, E: int, K: int) -> MotionNLP:
-        """The NLP on N segments, E torque rows per knot and K clearance rows per segment."""
-        key = (N, E, K)
+    def nlp(self, N: int, E: int, K: int, robust: ErrorSensitivity | None = None) -> MotionNLP:
+        """The NLP on N segments, E torque rows per knot and K clearance rows per segment;
+        its robust variant for the errors of ``robust``."""
+        key = (N, E, K) if robust is None else (N, E, K, id(robust))
         if key not in self._built:
             tic = time.perf_counter()
-            self._built[key] = MotionNLP(self.symbolic, N, E, K)
+            self._built[key] = MotionNLP(self.symbolic, N, E, K, robust)
             self.build_time += time.perf_counter() - tic
         return self._built[key]
+
+    def sensitivity(self, settings: RobustSettings) -> ErrorSensitivity:
+        """The first-order attitude rate under the errors of ``settings`` (built once)."""
+        if settings not in self._sensitivities:
+            self._sensitivities[settings] = ErrorSensitivity(self.symbolic, settings)
+        return self._sensitivities[settings]
 
 
 # ------------------------------------------------------------------------ driver
@@ -208,6 +273,27 @@ class _Progress:
     status: str = ""
 
 
+@dataclass
+class _RobustStage:
+    """The robust stage's objective and bound.
+
+    Attributes:
+        sensitivity: The errors' attitude rate.
+        scale: σ of the NLP [1/rad]: 1/√E|φ|² of the shortest motion.
+        max_duration: Longest duration of a robust motion [s].
+        last: E|φ|² [rad²] of the last verified round's motion (inf before one).
+    """
+
+    sensitivity: ErrorSensitivity
+    scale: float
+    max_duration: float
+    last: float = math.inf
+
+    def variance(self, result: MotionResult) -> float:
+        """E|φ|² [rad²] of a verified motion's samples."""
+        return self.sensitivity.variance(result.t, result.theta, result.w)
+
+
 @dataclass(frozen=True)
 class _Problem:
     """One optimization: its fixed inputs, and the parts its rounds change.
@@ -225,6 +311,7 @@ class _Problem:
         caps: The tightening of the coarse limits.
         clearance: The clearance rows.
         progress: The trust region and the counters.
+        robust: The robust stage's objective (None: the shortest motion).
     """
 
     robot: SpaceRobot
@@ -239,6 +326,7 @@ class _Problem:
     caps: _Tightening
     clearance: _ClearanceRows
     progress: _Progress
+    robust: _RobustStage | None = None
 
     @classmethod
     def new(
@@ -277,8 +365,10 @@ def optimize_motion(
     solvers: MotionSolvers | None = None,
     deadline: float | None = None,
     feasible: bool = False,
+    robust: RobustSettings | None = None,
 ) -> MotionResult:
-    """The shortest reactionless motion from rest at ``start`` to the capture state.
+    """The shortest reactionless motion from rest at ``start`` to the capture state; with
+    ``robust``, the one of them that turns the base least under mass-property errors.
 
     Args:
         robot: The robot.
@@ -295,9 +385,12 @@ def optimize_motion(
         feasible: Whether ``initial`` already keeps every constraint (a plan): the first
             round then frees the duration at once; otherwise it first makes the guess
             feasible at its own duration.
+        robust: The errors and the duration slack of the robust stage (module
+            docstring); None: no robust stage.
 
     Returns:
-        The verified motion (the shortest over the rounds).
+        The verified motion: the shortest over the rounds, or the robust stage's (its
+        ``robust`` report says which, and how far each turns the base).
 
     Raises:
         OptimizationFailed: No round gave a motion that passes every check, or the
@@ -317,13 +410,63 @@ def optimize_motion(
             collision.first_collision(reference.knots[:, : robot.n], problem.ends.com) is not None
         )
     best = _rounds(problem, reference)
+    rounds = problem.progress.rounds
+    if robust is not None:
+        best, problem = _robust_stage(problem, best, robust)
+        rounds += best.robust.rounds
     elapsed = time.perf_counter() - t0 - (solvers.build_time - built0)
     return replace(
         best,
         iterations=problem.progress.iterations,
-        rounds=problem.progress.rounds,
+        rounds=rounds,
         solve_time=elapsed,
     )
+
+
+def _robust_stage(
+    problem: _Problem, shortest: MotionResult, settings: RobustSettings
+) -> tuple[MotionResult, _Problem]:
+    """The rounds again from the shortest motion, on the robust variant of the NLP
+    (module docstring); the motion to return with its report, and the stage's problem
+    (for its counters)."""
+    sensitivity = problem.solvers.sensitivity(settings)
+    nominal = sensitivity.variance(shortest.t, shortest.theta, shortest.w)
+    cap = (1.0 + settings.slack) * shortest.duration
+    report = RobustReport(
+        RobustStatus.NO_ROOM, math.sqrt(nominal), math.sqrt(nominal), shortest.duration,
+        shortest.duration, cap,
+    )  # fmt: skip
+    if not sensitivity.room:
+        m = 1 if problem.robot.planar else 3
+        reason = f"{problem.robot.n} joints and {m} reaction rows leave one reactionless path"
+        return replace(shortest, robust=replace(report, reason=reason)), problem
+    if nominal == 0.0:
+        reason = "the errors do not turn the base along the shortest motion"
+        return replace(
+            shortest, robust=replace(report, status=RobustStatus.NO_GAIN, reason=reason)
+        ), problem
+    stage = _RobustStage(sensitivity, 1.0 / math.sqrt(nominal), cap)
+    robust_problem = replace(
+        problem,
+        fix_first=False,
+        progress=_Progress(problem.settings.trust_radius, iterations=problem.progress.iterations),
+        robust=stage,
+    )
+    try:
+        best = _rounds(robust_problem, _initial_motion(shortest.motion, problem.settings))
+    except OptimizationFailed as exc:
+        done = replace(report, status=RobustStatus.FAILED, rounds=robust_problem.progress.rounds,
+                       reason=exc.reason)  # fmt: skip
+        return replace(shortest, robust=done), robust_problem
+    variance = stage.variance(best)
+    rounds = robust_problem.progress.rounds
+    if variance >= nominal:
+        reason = f"the least-turning verified motion turns it {math.sqrt(variance):.3g} rad rms"
+        done = replace(report, status=RobustStatus.NO_GAIN, rounds=rounds, reason=reason)
+        return replace(shortest, robust=done), robust_problem
+    done = replace(report, status=RobustStatus.IMPROVED, rms=math.sqrt(variance),
+                   duration=best.duration, rounds=rounds)  # fmt: skip
+    return replace(best, robust=done), robust_problem
 
 
 def direct_guess(
@@ -373,7 +516,7 @@ def _rounds(problem: _Problem, reference: _CoarseMotion) -> MotionResult:
     The trust region shrinks when a round's NLP fails or its motion breaks a linearised
     limit (torque, clearance), and grows back after a motion that passes.
     """
-    best, failure = None, OptimizationFailed("no round finished")
+    best, best_score, failure = None, math.inf, OptimizationFailed("no round finished")
     while problem.progress.rounds < problem.settings.rounds:
         problem.progress.rounds += 1
         radius = problem.progress.trust  # this round's trust region
@@ -393,9 +536,10 @@ def _rounds(problem: _Problem, reference: _CoarseMotion) -> MotionResult:
             problem.progress.trust *= 0.7
             continue
         problem.progress.trust = min(problem.progress.trust * 1.5, problem.settings.trust_radius)
-        if best is None or result.duration < best.duration:
-            best = result
-        if _settled(problem, reference, candidate, radius):
+        score = result.duration if problem.robust is None else problem.robust.variance(result)
+        if best is None or score < best_score:
+            best, best_score = result, score
+        if _settled(problem, reference, candidate, radius, score):
             break
         reference = candidate
     if best is None:
@@ -409,13 +553,23 @@ INSIDE_TRUST = 0.9
 
 
 def _settled(
-    problem: _Problem, reference: _CoarseMotion, candidate: _CoarseMotion, radius: float
+    problem: _Problem,
+    reference: _CoarseMotion,
+    candidate: _CoarseMotion,
+    radius: float,
+    score: float,
 ) -> bool:
-    """Whether a verified round ends the rounds: its duration changed by less than
-    ``settle``, or (after round 1, the first with a trust region) no position moved as
-    far as :data:`INSIDE_TRUST` of the trust radius [rad], so the linearised problem's
-    own optimum was reached and another round changes it only to second order."""
-    if abs(candidate.T - reference.T) <= problem.settings.settle * candidate.T:
+    """Whether a verified round ends the rounds: its duration (in the robust stage: its
+    variance ``score``) changed by less than ``settle`` from the round before, or (after
+    round 1, the first with a trust region) no position moved as far as
+    :data:`INSIDE_TRUST` of the trust radius [rad], so the linearised problem's own
+    optimum was reached and another round changes it only to second order."""
+    stage, settle = problem.robust, problem.settings.settle
+    if stage is not None:
+        last, stage.last = stage.last, score
+        if abs(score - last) <= settle * score:
+            return True
+    elif abs(candidate.T - reference.T) <= settle * candidate.T:
         return True
     n = problem.robot.n
     moved = np.abs(candidate.knots[1:-1, :n] - reference.knots[1:-1, :n]).max(initial=0.0)
@@ -454,7 +608,9 @@ def _solve_round(problem: _Problem, reference: _CoarseMotion) -> _CoarseMotion:
     T, knots, ds = reference.T, reference.knots, reference.spacing
     torque = _torque_table(problem, reference)
     clearance = _clearance_table(problem, reference)
-    nlp = problem.solvers.nlp(N, torque.shape[0] // N, clearance.shape[0] // N)
+    stage = problem.robust
+    rows = (N, torque.shape[0] // N, clearance.shape[0] // N)
+    nlp = problem.solvers.nlp(*rows, None if stage is None else stage.sensitivity)
     # d/dt (R θ̇) = R a + (∂(R θ̇)/∂θ) θ̇ = 0 at the capture, linear in a_N (scaled as R w)
     end_reaction, end_drift = problem.solvers.reaction_rate(
         problem.ends.theta, problem.ends.theta_dot
@@ -473,9 +629,11 @@ def _solve_round(problem: _Problem, reference: _CoarseMotion) -> _CoarseMotion:
         "end_reaction": np.asarray(end_reaction),
         "end_drift": np.asarray(end_drift).ravel(),
     }
+    if stage is not None:
+        values["robust_scale"] = [stage.scale]
     lbx, ubx = _variable_bounds(problem, reference, nlp)
-    x0 = np.clip(nlp.pack(1.0, knots), lbx, ubx)
     params = nlp.layout.pack(values)
+    x0 = np.clip(nlp.pack(1.0, knots, params), lbx, ubx)
     if problem.progress.rounds == 1 and problem.fix_first:
         # a duration-free start from a guess that is far from feasible crawls: first
         # make the guess feasible at its own duration, then let the duration go
@@ -503,7 +661,8 @@ def _ipopt(problem: _Problem, nlp: MotionNLP, x0, params, lbx, ubx) -> np.ndarra
     g = np.asarray(sol["g"]).ravel()
     violation = float(max(np.max(nlp.lbg - g, initial=0.0), np.max(g - nlp.ubg, initial=0.0)))
     if not worth_refining(problem.progress.status, violation):
-        raise (_RoundFailed if problem.progress.rounds > 1 else OptimizationFailed)(
+        retry = problem.progress.rounds > 1 or problem.robust is not None
+        raise (_RoundFailed if retry else OptimizationFailed)(
             f"IPOPT: {problem.progress.status}, constraint violation {violation:.3g} "
             f"(round {problem.progress.rounds})"
         )
@@ -512,8 +671,9 @@ def _ipopt(problem: _Problem, nlp: MotionNLP, x0, params, lbx, ubx) -> np.ndarra
 
 def _variable_bounds(problem: _Problem, reference: _CoarseMotion, nlp: MotionNLP):
     """lbx, ubx: the rate limits tightened by the margin and by the overshoot between knots,
-    the position limits less their overshoot, and after the first round a trust region
-    around the reference's positions."""
+    the position limits less their overshoot, and after the first round (in the robust
+    stage from the first) a trust region around the reference's positions; τ within
+    (0.05, 20), in the robust stage up to its longest duration."""
     n, lim, N = problem.robot.n, problem.limits, reference.spacing.size
     H = reference.T * reference.spacing.max()
     # (on a grid too coarse for the overshoot term, 5 % of the limit: the checks decide)
@@ -523,12 +683,13 @@ def _variable_bounds(problem: _Problem, reference: _CoarseMotion, nlp: MotionNLP
     dq = lim.acceleration * H**2 / 8 + 1e-9
     lo = np.tile(np.concatenate([lim.lower + dq, -velocity, -acceleration]), (N - 1, 1))
     hi = np.tile(np.concatenate([lim.upper - dq, velocity, acceleration]), (N - 1, 1))
-    if problem.progress.rounds > 1:
+    if problem.progress.rounds > 1 or problem.robust is not None:
         inner, radius = reference.knots[1:-1, :n], problem.progress.trust
         # a reference knot inside the overshoot band stays allowed
         lo[:, :n] = np.minimum(np.maximum(lo[:, :n], inner - radius), inner)
         hi[:, :n] = np.maximum(np.minimum(hi[:, :n], inner + radius), inner)
-    return nlp.bounds(lo, hi, (0.05, 20.0))
+    longest = 20.0 if problem.robust is None else problem.robust.max_duration / reference.T
+    return nlp.bounds(lo, hi, (0.05, longest))
 
 
 #: Joints whose torque exceeds this fraction of their effort limit get torque rows.
