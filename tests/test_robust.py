@@ -7,13 +7,19 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from reactionless_pin.capture import solve_capture
 from reactionless_pin.collocation import CLEARANCE_EXTRA, MotionNLP, torque_width
 from reactionless_pin.errors import SettingError
+from reactionless_pin.knots import Boundary
+from reactionless_pin.optimize import MotionSolvers, RobustStatus, direct_guess, optimize_motion
 from reactionless_pin.robot import SpaceRobot
 from reactionless_pin.robust import ErrorSensitivity
-from reactionless_pin.robustness import ModelErrors, Replay
-from reactionless_pin.settings import RobustSettings
+from reactionless_pin.robustness import ModelErrors, Replay, study
+from reactionless_pin.settings import OptimizeSettings, RobustSettings
 from reactionless_pin.symbolic import SymbolicRobot
+from reactionless_pin.trajectory import Trajectory
+
+from .conftest import TABLE1_CAPTURE, TABLE1_EE_VELOCITY, TABLE1_START
 
 #: The study's errors of the acceptance (5-10 % of masses and inertias, mm of COM).
 BOUNDS = dict(bus_mass=0.05, bus_inertia=0.1, bus_com=0.01, link_mass=0.05,
@@ -150,3 +156,67 @@ def test_the_robust_jacobian_and_hessian_are_the_exact_ones(robust_nlp):
     H = nlp.hessian(x, p, lam_f, lam_g)
     scale = np.abs(ca.DM(exact)).max()
     np.testing.assert_allclose(ca.DM(H).full(), ca.DM(exact).full(), rtol=0, atol=1e-10 * scale)
+
+
+@pytest.fixture(scope="module")
+def table1_robust(planar_robot, planar_limits):
+    """table1's capture without obstacles (the URDF's effort limits), from the direct
+    guess: the shortest motion, and the robust stage from it (4 rounds each at most)."""
+    capture = solve_capture(planar_robot, TABLE1_START, ["arm1_ee", "arm2_ee"],
+                            joints=TABLE1_CAPTURE, ee_velocity=TABLE1_EE_VELOCITY)  # fmt: skip
+    ends = Boundary(np.array(TABLE1_START), capture.theta, capture.theta_dot, capture.com)
+    solvers = MotionSolvers(planar_robot)
+    initial = direct_guess(planar_robot, planar_limits, ends, solvers=solvers)
+    options = dict(initial=initial, solvers=solvers, settings=OptimizeSettings(rounds=4))
+    shortest = optimize_motion(planar_robot, planar_limits, ends, **options)
+    robust = optimize_motion(planar_robot, planar_limits, ends, robust=ROBUST, **options)
+    return capture, shortest, robust
+
+
+def _rms(robot, result) -> float:
+    """√E|φ|² of a motion by the study's regressors (independent of the NLP's model)."""
+    S = Replay(robot, result.t, result.theta, result.w, robot.joint_names).error_sensitivity()
+    return float(np.sqrt(((S * ROBUST.bounds(S.shape[1] // 7)) ** 2).sum() / 3))
+
+
+def test_the_robust_stage_turns_the_base_less_within_its_slack(
+    planar_robot, planar_limits, table1_robust
+):
+    capture, shortest, robust = table1_robust
+    report = robust.robust
+    assert shortest.robust is None and report.status is RobustStatus.IMPROVED
+    # the stage starts from the shortest motion: the same one the plain call returns
+    assert report.nominal_duration == shortest.duration
+    # its figures are the study's (regressors): same samples, round-off apart (1e-9)
+    assert report.nominal_rms == pytest.approx(_rms(planar_robot, shortest), rel=1e-9)
+    assert report.rms == pytest.approx(_rms(planar_robot, robust), rel=1e-9)
+    # measured 7.09e-3 -> 5.78e-3 rad rms (-19 %); the bus COM's tilt, fixed by the ends to
+    # first order, bounds the gain (notes/robustness.md): at least 10 % lower
+    assert report.rms <= 0.9 * report.nominal_rms
+    assert robust.duration == report.duration <= report.max_duration
+    assert report.max_duration == pytest.approx(1.15 * shortest.duration, rel=1e-12)
+
+
+def test_the_robust_motion_is_exact_on_the_nominal_model(
+    planar_robot, planar_limits, table1_robust
+):
+    capture, _, robust = table1_robust
+    traj = Trajectory.from_knots(planar_robot, robust.t, robust.theta, robust.w, robust.a,
+                                 capture.com, {"com": capture.com.tolist()})  # fmt: skip
+    report = traj.check(planar_robot, limits=planar_limits, start=TABLE1_START,
+                        capture=(capture.theta, capture.theta_dot))  # fmt: skip
+    assert report.max_base_rate <= 1e-12  # the verdict's bound, CRBA base block
+    assert report.ok, report.reason()
+
+
+def test_the_study_measures_less_drift_on_the_robust_motion(planar_robot, table1_robust):
+    # the sampled (not first-order) attitude change of the study, same models for both
+    _, shortest, robust = table1_robust
+    errors = ModelErrors(**BOUNDS)
+    p95 = [
+        study(
+            Replay(planar_robot, r.t, r.theta, r.w, planar_robot.joint_names), errors, 200
+        ).summary()["attitude_change"]["p95"]
+        for r in (shortest, robust)
+    ]
+    assert p95[1] < 0.95 * p95[0]
