@@ -9,10 +9,12 @@ For each problem (the built-ins planar_table1, spatial_capture, dual_z1_capture 
 every problem of ``--suite``, e.g. ``reactionless generate --count 12 --seed 0 --out
 /tmp/robust-suite``):
 
-1. the nominal plan: ``plan_scenario`` with the scenario's own settings;
-2. the robust plan: the whole-motion optimization from the nominal plan with
-   ``robust = RobustSettings(errors, slack)`` (its nominal stage first, then the robust
-   stage; duration at most (1 + slack) times the nominal stage's);
+1. the planner's plan (``plan_scenario``, the scenario's own settings), optimized again
+   by the whole-motion optimization from it: the nominal plan, the shortest motion;
+2. the same call with a robust stage (``settings.with_robust(RobustSettings(errors,
+   slack))``, the scenario's ``[planner.optimizer.robust]``): the same nominal
+   stage, then the robust stage from its motion (duration at most (1 + slack) times
+   the nominal's), so the two differ by the robust stage alone;
 3. both measured independently by ``reactionless robustness FILE --json`` with the same
    errors, samples and seed (the study's replay on sampled models, not the optimizer's
    first-order model), and the robust plan checked by ``reactionless check FILE --json``.
@@ -41,7 +43,7 @@ from machine import RESULTS, machine_line, revision  # noqa: E402
 
 from reactionless_pin.connect import PlanningProblem, motion_trajectory  # noqa: E402
 from reactionless_pin.errors import ReactionlessError  # noqa: E402
-from reactionless_pin.optimize import optimize_motion  # noqa: E402
+from reactionless_pin.optimize import MotionSolvers, optimize_motion  # noqa: E402
 from reactionless_pin.pipeline import plan_scenario, prepare  # noqa: E402
 from reactionless_pin.scenario import load_scenario  # noqa: E402
 from reactionless_pin.settings import RobustSettings  # noqa: E402
@@ -78,22 +80,23 @@ def run_one(name: str, scenario_path, args, folder: Path) -> dict:
     problem = PlanningProblem(
         robot, np.asarray(sc.start, float), prepared.capture, prepared.limits, prepared.collision
     )
-    tic = time.perf_counter()
-    motion = optimize_motion(
-        robot,
-        prepared.limits,
-        problem.boundary(),
-        initial=trajectory.motion(),
-        effort=prepared.limits.effort,
-        collision=prepared.collision,
-        settings=sc.planner.optimizer,
-        deadline=tic + args.time_limit,
-        feasible=True,
-        robust=RobustSettings(**ERRORS, slack=args.slack),
-    )
+    solvers = MotionSolvers(robot)
+    options = dict(initial=trajectory.motion(), effort=prepared.limits.effort,
+                   collision=prepared.collision, settings=sc.planner.optimizer,
+                   solvers=solvers, feasible=True)  # fmt: skip
+    ends = problem.boundary()
+    robust = sc.planner.optimizer.with_robust(RobustSettings(**ERRORS, slack=args.slack))
+    try:
+        shortest = optimize_motion(robot, prepared.limits, ends, **options)
+        tic = time.perf_counter()
+        options["settings"] = robust
+        motion = optimize_motion(robot, prepared.limits, ends, **options,
+                                 deadline=tic + args.time_limit)  # fmt: skip
+    except ReactionlessError as exc:
+        return {**row, "error": f"optimization: {type(exc).__name__}"}
     row["stage_time"] = time.perf_counter() - tic
-    report = motion.robust
-    row.update(report.to_dict())
+    row.update(motion.robust.to_dict())
+    trajectory = motion_trajectory(problem, shortest, trajectory.record)
     robust = motion_trajectory(problem, motion, trajectory.record)
     paths = folder / f"{name}-nominal.npz", folder / f"{name}-robust.npz"
     trajectory.save(paths[0])
@@ -110,7 +113,7 @@ def run_one(name: str, scenario_path, args, folder: Path) -> dict:
 def _table(rows: list[dict]) -> list[str]:
     out = [
         "| problem | status | T nominal [s] | T robust [s] | longer | p95 nominal [rad] "
-        "| p95 robust [rad] | p95 lower | rms (1st order) | check | stage [s] |",
+        "| p95 robust [rad] | p95 lower | rms (1st order) | check | robust call [s] |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:

@@ -16,8 +16,9 @@ at every sample, every limit, torques at every sample, clearance at every sample
 and every sample midpoint. The coarse grid is uniform: N = T/spacing segments of
 the initial motion, within the settings' range.
 
-*Robust stage* (issue 26.4, ``robust``: a :class:`~reactionless_pin.settings.
-RobustSettings`). After the shortest motion is found, the rounds run again from it on
+*Robust stage* (issue 26.4: settings with a robust stage,
+:class:`~reactionless_pin.settings.RobustOptimizeSettings`, the scenario's
+``[planner.optimizer.robust]``). After the shortest motion is found, the rounds run again from it on
 the robust variant of the NLP (:mod:`reactionless_pin.collocation`): the same rows,
 checks and refinement, so the motion stays reactionless on the nominal model and within
 every limit, but the objective is the expected squared first-order attitude change at
@@ -365,10 +366,10 @@ def optimize_motion(
     solvers: MotionSolvers | None = None,
     deadline: float | None = None,
     feasible: bool = False,
-    robust: RobustSettings | None = None,
 ) -> MotionResult:
-    """The shortest reactionless motion from rest at ``start`` to the capture state; with
-    ``robust``, the one of them that turns the base least under mass-property errors.
+    """The shortest reactionless motion from rest at ``start`` to the capture state; with a
+    robust stage (``settings.robust``), the one that turns the base least under
+    mass-property errors within its slack.
 
     Args:
         robot: The robot.
@@ -379,14 +380,12 @@ def optimize_motion(
         effort: Joint torque limits (n,) [N m]; the URDF's if None; ``inf``: unbounded.
         collision: The collision model (a :class:`ClearanceModel`, e.g. a
             :class:`~reactionless_pin.collision.CollisionModel`), or None: no clearance.
-        settings: Optimization settings.
+        settings: Optimization settings (with a robust stage: module docstring).
         solvers: Solver cache for this robot (built if None).
         deadline: :func:`time.perf_counter` value [s] after which IPOPT stops.
         feasible: Whether ``initial`` already keeps every constraint (a plan): the first
             round then frees the duration at once; otherwise it first makes the guess
             feasible at its own duration.
-        robust: The errors and the duration slack of the robust stage (module
-            docstring); None: no robust stage.
 
     Returns:
         The verified motion: the shortest over the rounds, or the robust stage's (its
@@ -411,8 +410,8 @@ def optimize_motion(
         )
     best = _rounds(problem, reference)
     rounds = problem.progress.rounds
-    if robust is not None:
-        best, problem = _robust_stage(problem, best, robust)
+    if settings.robust.enabled:
+        best, problem = _robust_stage(problem, best, settings.robust)
         rounds += best.robust.rounds
     elapsed = time.perf_counter() - t0 - (solvers.build_time - built0)
     return replace(

@@ -36,7 +36,7 @@ import math
 import casadi as ca
 import numpy as np
 
-from .settings import RobustSettings
+from .settings import RobustSettings, require
 from .symbolic import SymbolicRobot
 
 
@@ -63,6 +63,7 @@ class ErrorSensitivity:
 
     def __init__(self, sym: SymbolicRobot, settings: RobustSettings):
         settings.validate()
+        require(settings, "bus_mass", settings.enabled, "> 0 for one error at least")
         robot, model = sym.robot, sym.robot.model
         m = 1 if robot.planar else 3
         self.room = robot.n - m >= 2

@@ -21,7 +21,8 @@ from __future__ import annotations
 import math
 import numbers
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
+from typing import ClassVar
 
 from .errors import SettingError
 
@@ -106,6 +107,64 @@ class SteerSettings:
 
 
 @dataclass(frozen=True)
+class RobustSettings:
+    """Settings of the robust stage of the whole-motion optimization (issue 26.4, the
+    scenario's ``[planner.optimizer.robust]`` table): among the motions that stay
+    reactionless on the nominal model and within every limit, the one that turns the
+    base least, to first order, under these mass-property errors
+    (:mod:`reactionless_pin.robust`), at most ``1 + slack`` times as long as the
+    shortest. The error bounds are those of the robustness study
+    (:class:`~reactionless_pin.robustness.ModelErrors`), each drawn uniformly within
+    ±bound; all zero (the default) is no robust stage.
+
+    Attributes:
+        bus_mass: Relative error of the bus's (root link's) mass, in [0, 1).
+        bus_inertia: Relative error of each principal second moment of the bus, in [0, 1).
+        bus_com: Error of each coordinate of the bus's centre of mass [m], ≥ 0.
+        link_mass: Relative error of every other link's mass, in [0, 1).
+        link_inertia: Relative error of every other link's principal moments, in [0, 1).
+        link_com: Error of each coordinate of every other link's centre of mass [m], ≥ 0.
+        slack: Longest robust motion as a share over the shortest's duration, in [0, 1].
+    """
+
+    bus_mass: float = 0.0
+    bus_inertia: float = 0.0
+    bus_com: float = 0.0
+    link_mass: float = 0.0
+    link_inertia: float = 0.0
+    link_com: float = 0.0
+    slack: float = 0.15
+
+    def validate(self) -> None:
+        """Check every setting's range.
+
+        Raises:
+            SettingError: A setting is out of its range.
+        """
+        for name in ("bus_mass", "bus_inertia", "link_mass", "link_inertia"):
+            value = getattr(self, name)
+            allowed = "a relative error in [0, 100%) (at 100% no physical model is left)"
+            require(self, name, _number(value) and 0.0 <= value < 1.0, allowed)
+        for name in ("bus_com", "link_com"):
+            value = getattr(self, name)
+            ok = _number(value) and math.isfinite(value) and value >= 0.0
+            require(self, name, ok, "a distance ≥ 0 [m]")
+        require(self, "slack", _number(self.slack) and 0.0 <= self.slack <= 1.0, "in [0, 1]")
+
+    @property
+    def enabled(self) -> bool:
+        """Whether an error bound is positive (else there is no robust stage)."""
+        return any(bound > 0.0 for bound in self.bounds(2))
+
+    def bounds(self, bodies: int) -> list[float]:
+        """The bound of every error u (7·bodies), body 0 the bus: mass, COM x, y, z,
+        principal moments 1-3 (the order of the robustness study)."""
+        bus = [self.bus_mass, *[self.bus_com] * 3, *[self.bus_inertia] * 3]
+        link = [self.link_mass, *[self.link_com] * 3, *[self.link_inertia] * 3]
+        return bus + link * (bodies - 1)
+
+
+@dataclass(frozen=True)
 class OptimizeSettings:
     """Settings of :func:`~reactionless_pin.optimize.optimize_motion` (the scenario's
     ``[planner.optimizer]`` table: every field is a key of it).
@@ -131,6 +190,10 @@ class OptimizeSettings:
             region, :data:`~reactionless_pin.optimize.INSIDE_TRUST`).
         jerk_margin: Relative tightening of the jerk limit on the coarse grid: the
             refinement's correction of the jerk does not shrink with the coarse spacing.
+        robust: The robust stage's errors and slack (``[planner.optimizer.robust]``):
+            none here (a class attribute, all bounds zero), a field of
+            :class:`RobustOptimizeSettings` (:meth:`with_robust`). Not a field, so that
+            the settings of a plan without one record (``asdict``) as they always did.
     """
 
     spacing: float = 0.08
@@ -145,6 +208,7 @@ class OptimizeSettings:
     rows_per_segment: int = 4
     settle: float = 0.01
     jerk_margin: float = 0.1
+    robust: ClassVar[RobustSettings] = RobustSettings()
 
     def validate(self) -> None:
         """Check every setting's range.
@@ -163,58 +227,35 @@ class OptimizeSettings:
         for name in ("smoothness", "clearance_band", "clearance_safety", "settle"):
             require(self, name, getattr(self, name) >= 0.0, "non-negative")
 
+    def with_robust(self, robust: RobustSettings) -> RobustOptimizeSettings:
+        """These settings with a robust stage of ``robust``'s errors and slack."""
+        return RobustOptimizeSettings(
+            **{f.name: getattr(self, f.name) for f in fields(self)}, robust=robust
+        )
+
 
 @dataclass(frozen=True)
-class RobustSettings:
-    """Settings of the robust stage of the whole-motion optimization (issue 26.4): among
-    the motions that stay reactionless on the nominal model and within every limit, the
-    one that turns the base least, to first order, under these mass-property errors
-    (:mod:`reactionless_pin.robust`), at most ``1 + slack`` times as long as the
-    shortest. The error bounds are those of the robustness study
-    (:class:`~reactionless_pin.robustness.ModelErrors`), each drawn uniformly within ±bound.
+class RobustOptimizeSettings(OptimizeSettings):
+    """:class:`OptimizeSettings` with a robust stage (``robust``, at least one error
+    bound > 0): the optimizer's settings of a scenario with ``[planner.optimizer.robust]``."""
 
-    Attributes:
-        bus_mass: Relative error of the bus's (root link's) mass, in [0, 1).
-        bus_inertia: Relative error of each principal second moment of the bus, in [0, 1).
-        bus_com: Error of each coordinate of the bus's centre of mass [m], ≥ 0.
-        link_mass: Relative error of every other link's mass, in [0, 1).
-        link_inertia: Relative error of every other link's principal moments, in [0, 1).
-        link_com: Error of each coordinate of every other link's centre of mass [m], ≥ 0.
-        slack: Longest robust motion as a share over the shortest's duration, in [0, 1].
-    """
-
-    bus_mass: float = 0.0
-    bus_inertia: float = 0.0
-    bus_com: float = 0.0
-    link_mass: float = 0.0
-    link_inertia: float = 0.0
-    link_com: float = 0.0
-    slack: float = 0.15
+    robust: RobustSettings = field(default_factory=RobustSettings)
 
     def validate(self) -> None:
-        """Check every setting's range.
+        """Check every setting's range, the robust stage's as ``robust.<name>``.
 
         Raises:
             SettingError: A setting is out of its range, or no error bound is positive.
         """
-        for name in ("bus_mass", "bus_inertia", "link_mass", "link_inertia"):
-            value = getattr(self, name)
-            allowed = "a relative error in [0, 100%) (at 100% no physical model is left)"
-            require(self, name, _number(value) and 0.0 <= value < 1.0, allowed)
-        for name in ("bus_com", "link_com"):
-            value = getattr(self, name)
-            ok = _number(value) and math.isfinite(value) and value >= 0.0
-            require(self, name, ok, "a distance ≥ 0 [m]")
-        require(self, "slack", _number(self.slack) and 0.0 <= self.slack <= 1.0, "in [0, 1]")
-        positive = any(bound > 0.0 for bound in self.bounds(2))
-        require(self, "bus_mass", positive, "one error bound > 0 at least (else no robust stage)")
-
-    def bounds(self, bodies: int) -> list[float]:
-        """The bound of every error u (7·bodies), body 0 the bus: mass, COM x, y, z,
-        principal moments 1-3 (the order of the robustness study)."""
-        bus = [self.bus_mass, *[self.bus_com] * 3, *[self.bus_inertia] * 3]
-        link = [self.link_mass, *[self.link_com] * 3, *[self.link_inertia] * 3]
-        return bus + link * (bodies - 1)
+        super().validate()
+        try:
+            self.robust.validate()
+            allowed = "> 0 for one error at least (no errors, no robust stage)"
+            require(self.robust, "bus_mass", self.robust.enabled, allowed)
+        except SettingError as exc:
+            raise SettingError(
+                type(self).__name__, f"robust.{exc.name}", exc.value, exc.allowed
+            ) from None
 
 
 @dataclass(frozen=True)

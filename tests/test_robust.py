@@ -3,6 +3,8 @@ mass-property errors as CasADi expressions, and the robust stage of the optimize
 
 from __future__ import annotations
 
+from dataclasses import asdict
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -84,13 +86,19 @@ def test_the_sensitivity_does_not_depend_on_the_timing(robot):
 
 
 def test_no_errors_is_no_robust_stage():
+    assert not OptimizeSettings().robust.enabled  # the default: no robust stage
+    assert "robust" not in asdict(OptimizeSettings())  # the settings a plan records
     with pytest.raises(SettingError) as info:
-        RobustSettings().validate()
-    assert info.value.name == "bus_mass"
-    for bad in (dict(bus_mass=1.0), dict(link_com=-0.001), dict(bus_inertia=0.1, slack=-0.1)):
+        OptimizeSettings().with_robust(RobustSettings()).validate()
+    assert info.value.name == "robust.bus_mass"
+    with pytest.raises(SettingError):
+        ErrorSensitivity(SymbolicRobot(SpaceRobot.from_urdf("planar_dual_arm")), RobustSettings())
+    for bad in (dict(bus_mass=1.0), dict(link_com=-0.001), dict(slack=-0.1), dict(slack=1.5)):
         with pytest.raises(SettingError):
             RobustSettings(**{"link_mass": 0.05, **bad}).validate()
-    RobustSettings(link_com=0.001).validate()
+    settings = OptimizeSettings(rounds=3).with_robust(RobustSettings(link_com=0.001))
+    settings.validate()
+    assert settings.rounds == 3 and asdict(settings)["robust"]["link_com"] == 0.001
 
 
 @pytest.fixture(scope="module")
@@ -169,7 +177,8 @@ def table1_robust(planar_robot, planar_limits):
     initial = direct_guess(planar_robot, planar_limits, ends, solvers=solvers)
     options = dict(initial=initial, solvers=solvers, settings=OptimizeSettings(rounds=4))
     shortest = optimize_motion(planar_robot, planar_limits, ends, **options)
-    robust = optimize_motion(planar_robot, planar_limits, ends, robust=ROBUST, **options)
+    options["settings"] = options["settings"].with_robust(ROBUST)
+    robust = optimize_motion(planar_robot, planar_limits, ends, **options)
     return capture, shortest, robust
 
 
