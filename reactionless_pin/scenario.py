@@ -45,7 +45,7 @@ from .limits import Limits
 from .obstacles import SHAPES, UNIT_TOLERANCE, ObstacleSpec, shape_names
 from .robot import SpaceRobot, resolve_urdf
 from .robot_data import package_dirs
-from .settings import OptimizeSettings, PlannerSettings
+from .settings import OptimizeSettings, PlannerSettings, RobustSettings
 
 #: Keys of the per-joint vectors: a list in the robot's joint order or a table by joint name.
 PER_JOINT_KEYS = (
@@ -117,8 +117,10 @@ class Scenario:
     ``planner`` holds the ``[planner]`` table: every field of
     :class:`~reactionless_pin.settings.PlannerSettings` is a key of it (its
     ``optimizer`` the ``[planner.optimizer]`` table, every field of
-    :class:`~reactionless_pin.settings.OptimizeSettings` a key), and the keys a file
-    leaves out keep their defaults.
+    :class:`~reactionless_pin.settings.OptimizeSettings` a key, and its ``robust`` the
+    ``[planner.optimizer.robust]`` table of a
+    :class:`~reactionless_pin.settings.RobustSettings`), and the keys a file leaves out
+    keep their defaults.
     Per-joint vectors are arrays in the robot's joint order, whichever form the
     file used; ``by_name`` lists the keys (of :data:`PER_JOINT_KEYS`) the file
     gave as tables by joint name.
@@ -149,7 +151,8 @@ _KEYS: dict[str, tuple[str, ...]] = {
         "obstacles": "shape size position orientation name",
         "collision": "margin ignore_pairs",
         "planner": " ".join(f.name for f in fields(PlannerSettings)),
-        "planner.optimizer": " ".join(f.name for f in fields(OptimizeSettings)),
+        "planner.optimizer": " ".join([*(f.name for f in fields(OptimizeSettings)), "robust"]),
+        "planner.optimizer.robust": " ".join(f.name for f in fields(RobustSettings)),
         "timing": "duration",
     }.items()
 }
@@ -389,14 +392,19 @@ def _collision(r: _Reader, data: Any) -> CollisionSpec:
 
 
 def _planner(r: _Reader, data: Any) -> PlannerSettings:
-    """``[planner]`` and ``[planner.optimizer]``: any field of :class:`PlannerSettings`
-    and of its :class:`OptimizeSettings`, ranges checked by ``validate``."""
+    """``[planner]``, ``[planner.optimizer]`` and ``[planner.optimizer.robust]``: any field
+    of :class:`PlannerSettings`, of its :class:`OptimizeSettings` and of a
+    :class:`RobustSettings` (the optimizer's robust stage), ranges checked by ``validate``."""
     t = r.table(data, "planner", "planner")
     given = _given(r, t, "planner", PlannerSettings())
     if "optimizer" in t:
         table = r.table(t["optimizer"], "planner.optimizer", "planner.optimizer")
         optimizer = _given(r, table, "planner.optimizer", OptimizeSettings())
         given["optimizer"] = replace(OptimizeSettings(), **optimizer)
+        if "robust" in table:
+            key = "planner.optimizer.robust"
+            robust = _given(r, r.table(table["robust"], key, key), key, RobustSettings())
+            given["optimizer"] = given["optimizer"].with_robust(RobustSettings(**robust))
     settings = replace(PlannerSettings(), **given)
     try:
         settings.validate()

@@ -11,12 +11,13 @@ import pytest
 
 from reactionless_pin.capture import solve_capture
 from reactionless_pin.collocation import CLEARANCE_EXTRA, MotionNLP, torque_width
-from reactionless_pin.errors import SettingError
+from reactionless_pin.errors import ScenarioError, SettingError
 from reactionless_pin.knots import Boundary
 from reactionless_pin.optimize import MotionSolvers, RobustStatus, direct_guess, optimize_motion
 from reactionless_pin.robot import SpaceRobot
 from reactionless_pin.robust import ErrorSensitivity
 from reactionless_pin.robustness import ModelErrors, Replay, study
+from reactionless_pin.scenario import load_scenario, scenario_from_dict, scenario_to_dict
 from reactionless_pin.settings import OptimizeSettings, RobustSettings
 from reactionless_pin.symbolic import SymbolicRobot
 from reactionless_pin.trajectory import Trajectory
@@ -229,3 +230,17 @@ def test_the_study_measures_less_drift_on_the_robust_motion(planar_robot, table1
         for r in (shortest, robust)
     ]
     assert p95[1] < 0.95 * p95[0]
+
+
+def test_the_scenario_reads_and_records_the_robust_table():
+    data = scenario_to_dict(load_scenario("planar_table1"))
+    assert "robust" not in data["planner"]["optimizer"]  # off: recorded as before
+    data["planner"]["optimizer"]["robust"] = {"bus_inertia": 0.1, "link_mass": 0.05}
+    scenario = scenario_from_dict(data)
+    optimizer = scenario.planner.optimizer
+    assert optimizer.robust == RobustSettings(bus_inertia=0.1, link_mass=0.05)
+    assert scenario_from_dict(scenario_to_dict(scenario)).planner == scenario.planner
+    for bad, key in (({"slack": 0.1}, "bus_mass"), ({"link_com": -1.0}, "link_com")):
+        data["planner"]["optimizer"]["robust"] = bad
+        with pytest.raises(ScenarioError, match=rf"\[planner\.optimizer\.robust\.{key}\]"):
+            scenario_from_dict(data)
