@@ -23,6 +23,7 @@ from reactionless_pin.symbolic import SymbolicRobot
 from reactionless_pin.trajectory import Trajectory
 
 from .conftest import TABLE1_CAPTURE, TABLE1_EE_VELOCITY, TABLE1_START
+from .urdf_factory import dual_arm_urdf
 
 #: The study's errors of the acceptance (5-10 % of masses and inertias, mm of COM).
 BOUNDS = dict(bus_mass=0.05, bus_inertia=0.1, bus_com=0.01, link_mass=0.05,
@@ -244,3 +245,15 @@ def test_the_scenario_reads_and_records_the_robust_table():
         data["planner"]["optimizer"]["robust"] = bad
         with pytest.raises(ScenarioError, match=rf"\[planner\.optimizer\.robust\.{key}\]"):
             scenario_from_dict(data)
+
+
+def test_one_reactionless_direction_leaves_no_room(tmp_path):
+    # a planar arm of two joints: n - m = 1, the path from rest is the null curve itself,
+    # so the robust stage says "no room" instead of searching (optimize._robust_stage)
+    path = tmp_path / "two_joints.urdf"
+    arm = dict(prefix="a", mount=(0.6, 0.0, 0.0), lengths=[1.0, 0.8], masses=[10.0, 8.0])
+    path.write_text(dual_arm_urdf(arms=[arm]))
+    two = SpaceRobot.from_urdf(str(path), planar=True)
+    assert two.n == 2 and not ErrorSensitivity(SymbolicRobot(two), ROBUST).room
+    six = SpaceRobot.from_urdf("planar_dual_arm")
+    assert ErrorSensitivity(SymbolicRobot(six), ROBUST).room
