@@ -233,12 +233,15 @@ class _Tightening:
         jerk_keep: Share of the jerk limit kept.
         torque_keep: Share of the effort limits the torque rows keep.
         loaded: Joints with torque rows (their torque came above :data:`EFFORT_BAND`).
+        position: Held back from the position limits [rad]: in the robust stage, whose
+            objective drives the motion onto them, twice every refined overshoot.
     """
 
     margin: float
     jerk_keep: float
     torque_keep: float
     loaded: set[int] = field(default_factory=set)
+    position: float = 0.0
 
 
 @dataclass
@@ -679,7 +682,7 @@ def _variable_bounds(problem: _Problem, reference: _CoarseMotion, nlp: MotionNLP
     keep = 1.0 - problem.caps.margin
     velocity = np.maximum(lim.velocity * keep - lim.jerk * H**2 / 8, 0.05 * lim.velocity)
     acceleration = lim.acceleration * keep
-    dq = lim.acceleration * H**2 / 8 + 1e-9
+    dq = lim.acceleration * H**2 / 8 + 1e-9 + problem.caps.position
     lo = np.tile(np.concatenate([lim.lower + dq, -velocity, -acceleration]), (N - 1, 1))
     hi = np.tile(np.concatenate([lim.upper - dq, velocity, acceleration]), (N - 1, 1))
     if problem.progress.rounds > 1 or problem.robust is not None:
@@ -802,6 +805,9 @@ def _refine_and_check(problem: _Problem, candidate: _CoarseMotion) -> MotionResu
     excess = _rate_excess(problem.limits, theta, w, a, spacing) if residual <= 1e-9 else None
     if excess is None or max(excess.values()) > 1.0:
         _tighten(problem, excess)
+        if excess is not None and excess["position"] > 1.0 and problem.robust is not None:
+            lim = problem.limits
+            problem.caps.position += 2.0 * max((lim.lower - theta).max(), (theta - lim.upper).max())
         worst = "refinement" if excess is None else max(excess, key=excess.get)
         # a motion over its rate limits but inside its position limits and clear is a
         # better reference than the last one: the next round starts from its duration
