@@ -45,6 +45,7 @@ from reactionless_pin.connect import PlanningProblem, motion_trajectory  # noqa:
 from reactionless_pin.errors import ReactionlessError  # noqa: E402
 from reactionless_pin.optimize import MotionSolvers, optimize_motion  # noqa: E402
 from reactionless_pin.pipeline import plan_scenario, prepare  # noqa: E402
+from reactionless_pin.robust import ErrorSensitivity  # noqa: E402
 from reactionless_pin.scenario import load_scenario  # noqa: E402
 from reactionless_pin.settings import RobustSettings  # noqa: E402
 
@@ -67,6 +68,14 @@ def _check(path: Path) -> dict:
     return {"exit": out.returncode, **json.loads(out.stdout)}
 
 
+def _bus_com_share(sensitivity: ErrorSensitivity, motion) -> float:
+    """Share of E|φ|² of a motion from the bus's COM errors: to first order they turn the
+    base by I_C⁻¹ m_bus δc × (the base's displacement), fixed by the two ends but for
+    the change of I_C along the path, so no path removes this part."""
+    S = sensitivity.sensitivity(motion.t, motion.theta, motion.w) * sensitivity.bounds
+    return float((S[:, 1:4] ** 2).sum() / (S**2).sum())
+
+
 def run_one(name: str, scenario_path, args, folder: Path) -> dict:
     """Nominal and robust plan of one problem, measured (module docstring)."""
     row: dict = {"problem": name}
@@ -85,7 +94,8 @@ def run_one(name: str, scenario_path, args, folder: Path) -> dict:
                    collision=prepared.collision, settings=sc.planner.optimizer,
                    solvers=solvers, feasible=True)  # fmt: skip
     ends = problem.boundary()
-    robust = sc.planner.optimizer.with_robust(RobustSettings(**ERRORS, slack=args.slack))
+    robust_settings = RobustSettings(**ERRORS, slack=args.slack)
+    robust = sc.planner.optimizer.with_robust(robust_settings)
     try:
         shortest = optimize_motion(robot, prepared.limits, ends, **options)
         tic = time.perf_counter()
@@ -102,6 +112,8 @@ def run_one(name: str, scenario_path, args, folder: Path) -> dict:
     trajectory.save(paths[0])
     robust.save(paths[1])
     row["nominal_T"], row["robust_T"] = float(trajectory.t[-1]), float(robust.t[-1])
+    shares = [_bus_com_share(solvers.sensitivity(robust_settings), m) for m in (shortest, motion)]
+    row["nominal_bus_com_share"], row["robust_bus_com_share"] = shares
     row["nominal_p95"] = _study(paths[0], args.samples, args.seed)["attitude_change"]["p95"]
     row["robust_p95"] = _study(paths[1], args.samples, args.seed)["attitude_change"]["p95"]
     check = _check(paths[1])
@@ -113,12 +125,13 @@ def run_one(name: str, scenario_path, args, folder: Path) -> dict:
 def _table(rows: list[dict]) -> list[str]:
     out = [
         "| problem | status | T nominal [s] | T robust [s] | longer | p95 nominal [rad] "
-        "| p95 robust [rad] | p95 lower | rms (1st order) | check | robust call [s] |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| p95 robust [rad] | p95 lower | rms (1st order) | bus COM share | check "
+        "| robust call [s] |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         if "error" in r:
-            out.append(f"| {r['problem']} | {r['error']} |" + " – |" * 9)
+            out.append(f"| {r['problem']} | {r['error']} |" + " – |" * 10)
             continue
         longer = r["robust_T"] / r["nominal_T"] - 1.0
         gain = r["nominal_p95"] / r["robust_p95"]
@@ -127,7 +140,8 @@ def _table(rows: list[dict]) -> list[str]:
         out.append(
             f"| {r['problem']} | {r['status']} | {r['nominal_T']:.3f} | {r['robust_T']:.3f} "
             f"| {100 * longer:+.1f} % | {r['nominal_p95']:.3e} | {r['robust_p95']:.3e} "
-            f"| {gain:.2f}x | {rms} | {check} | {r['stage_time']:.1f} |"
+            f"| {gain:.2f}x | {rms} | {100 * r['nominal_bus_com_share']:.0f} % → "
+            f"{100 * r['robust_bus_com_share']:.0f} % | {check} | {r['stage_time']:.1f} |"
         )
     return out
 
@@ -170,6 +184,7 @@ def main() -> None:
     parser.add_argument("--time-limit", type=float, default=60.0, help="robust stage [s]")
     parser.add_argument("--only", nargs="*", help="these problems only")
     parser.add_argument("--json", type=Path, help="also write the rows here")
+    parser.add_argument("--keep", type=Path, help="keep the plans (.npz) in this folder")
     args = parser.parse_args()
     problems = [(name, name) for name in BUILTINS]
     if args.suite:
@@ -178,9 +193,11 @@ def main() -> None:
     if args.only:
         problems = [p for p in problems if p[0] in args.only]
     rows = []
-    with tempfile.TemporaryDirectory() as folder:
+    with tempfile.TemporaryDirectory() as temporary:
+        folder = args.keep or Path(temporary)
+        folder.mkdir(parents=True, exist_ok=True)
         for name, scenario in problems:
-            rows.append(run_one(name, scenario, args, Path(folder)))
+            rows.append(run_one(name, scenario, args, folder))
             print(json.dumps(rows[-1]), flush=True)
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1))
