@@ -45,17 +45,25 @@ def scenarios(paths: list[str], only: list[str]) -> list[Path]:
 
 
 def parse_settings(pairs: list[str]) -> dict:
-    """``key=value`` pairs as PlannerSettings keyword arguments, typed like the defaults."""
+    """``key=value`` pairs as PlannerSettings keyword arguments, typed like the defaults;
+    ``optimizer.key=value`` sets a field of the optimizer's settings."""
     from reactionless_pin.settings import PlannerSettings
 
-    fields = {f.name: f for f in dataclasses.fields(PlannerSettings)}
-    out = {}
+    defaults = PlannerSettings()
+    out, optimizer = {}, {}
     for pair in pairs:
         key, _, text = pair.partition("=")
-        if key not in fields:
-            sys.exit(f"--set {pair}: PlannerSettings has no field {key!r}; known: {sorted(fields)}")
-        kind = type(getattr(PlannerSettings(), key))
-        out[key] = text.lower() in ("1", "true", "yes") if kind is bool else kind(text)
+        table, _, name = key.rpartition(".")
+        target = defaults.optimizer if table == "optimizer" else defaults
+        known = {f.name for f in dataclasses.fields(target)}
+        if table not in ("", "optimizer") or name not in known:
+            sys.exit(f"--set {pair}: {type(target).__name__} has no field {name!r}; known: "
+                     f"{sorted(known)}")  # fmt: skip
+        kind = type(getattr(target, name))
+        value = text.lower() in ("1", "true", "yes") if kind is bool else kind(text)
+        (optimizer if table else out)[name] = value
+    if optimizer:
+        out["optimizer"] = dataclasses.replace(defaults.optimizer, **optimizer)
     return out
 
 

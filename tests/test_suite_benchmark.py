@@ -4,11 +4,15 @@ suites of benchmarks/RESULTS.md are not part of the test suite)."""
 from __future__ import annotations
 
 import csv
+import importlib.util
 import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from reactionless_pin.problems import GeneratorSettings, write_suite
+from reactionless_pin.settings import OptimizeSettings
 
 BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
 
@@ -63,3 +67,16 @@ def test_the_quality_benchmark_compares_four_ways_to_plan_table1(tmp_path):
         assert r[-1].startswith("no: start error") if paper else r[-1] == "yes", r
     # the optimization shortens the search's plan
     assert float(rows[0][2]) < float(rows[1][2])
+
+
+def test_set_reaches_the_optimizer_settings():
+    """``--set optimizer.trust_radius=2`` sets that field of the optimizer's settings, typed
+    like its default; an unknown field exits with the known ones."""
+    spec = importlib.util.spec_from_file_location("suite_benchmark", BENCHMARKS / "suite.py")
+    suite = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(suite)
+    settings = suite.parse_settings(["optimizer.trust_radius=2", "time_limit=30"])
+    assert settings["time_limit"] == 30.0 and settings["optimizer"].trust_radius == 2.0
+    assert settings["optimizer"].rounds == OptimizeSettings().rounds  # the rest: defaults
+    with pytest.raises(SystemExit, match="OptimizeSettings has no field 'radius'"):
+        suite.parse_settings(["optimizer.radius=2"])
