@@ -157,10 +157,12 @@ def write(rows: list[dict], args) -> Path:
         f"Machine: {machine_line()}; {revision()}.\n",
         f"`benchmarks/robust_plans.py --slack {args.slack} --samples {args.samples} "
         f"--seed {args.seed}`{' --suite ' + args.suite.name if args.suite else ''}: the "
-        "nominal plan (`plan_scenario`) against the robust stage's (the whole-motion "
-        "optimization from it with `robust`: among reactionless motions within every "
-        "limit, least expected first-order attitude change, duration at most "
-        f"{1 + args.slack:g}x the shortest), both measured by `reactionless robustness` "
+        "nominal plan (the whole-motion optimization from `plan_scenario`'s plan) against "
+        "the same call with a robust stage (`[planner.optimizer.robust]`: among "
+        "reactionless motions within every limit, least expected first-order attitude "
+        f"change, duration at most {1 + args.slack:g}x the shortest; 'bus COM share': "
+        "the part of the variance no path removes to first order), both measured by "
+        "`reactionless robustness` "
         f"(errors {', '.join(f'{k} {v:g}' for k, v in ERRORS.items())}; {args.samples} "
         f"models, seed {args.seed}); `check` of the robust plan.\n",
         *_table(rows),
