@@ -156,7 +156,8 @@ def write(rows: list[dict], args) -> Path:
         "## Robust plans (issue 26.4)\n",
         f"Machine: {machine_line()}; {revision()}.\n",
         f"`benchmarks/robust_plans.py --slack {args.slack} --samples {args.samples} "
-        f"--seed {args.seed}`{' --suite ' + args.suite.name if args.suite else ''}: the "
+        f"--seed {args.seed}{' --suite ' + args.suite.name if args.suite else ''}` (the suite "
+        "from `reactionless generate --count 12 --seed 0`): the "
         "nominal plan (the whole-motion optimization from `plan_scenario`'s plan) against "
         "the same call with a robust stage (`[planner.optimizer.robust]`: among "
         "reactionless motions within every limit, least expected first-order attitude "
