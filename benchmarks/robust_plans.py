@@ -122,6 +122,16 @@ def run_one(name: str, scenario_path, args, folder: Path) -> dict:
     return row
 
 
+def _suite_origin(suite: Path | None) -> str:
+    """' (the suite of `reactionless generate --count C --seed S`)' from its index, or ''."""
+    if suite is None or not (suite / "suite.json").exists():
+        return ""
+    index = json.loads((suite / "suite.json").read_text())
+    return (
+        f" (the suite of `reactionless generate --count {index['count']} --seed {index['seed']}`)"
+    )
+
+
 def _table(rows: list[dict]) -> list[str]:
     out = [
         "| problem | status | T nominal [s] | T robust [s] | longer | p95 nominal [rad] "
@@ -156,8 +166,8 @@ def write(rows: list[dict], args) -> Path:
         "## Robust plans (issue 26.4)\n",
         f"Machine: {machine_line()}; {revision()}.\n",
         f"`benchmarks/robust_plans.py --slack {args.slack} --samples {args.samples} "
-        f"--seed {args.seed}{' --suite ' + args.suite.name if args.suite else ''}` (the suite "
-        "from `reactionless generate --count 12 --seed 0`): the "
+        f"--seed {args.seed}{' --suite ' + args.suite.name if args.suite else ''}`"
+        f"{_suite_origin(args.suite)}: the "
         "nominal plan (the whole-motion optimization from `plan_scenario`'s plan) against "
         "the same call with a robust stage (`[planner.optimizer.robust]`: among "
         "reactionless motions within every limit, least expected first-order attitude "
