@@ -339,6 +339,18 @@ def test_every_verb_takes_debug_and_the_flags_its_help_lists(tmp_path):
             assert takes == (flag == "debug" or verb in listed), (flag, verb)
 
 
+def test_every_verb_prints_its_help(capsys):
+    """``reactionless VERB --help`` formats (argparse %-formats each flag's help: a bare
+    ``%`` in one made ``robustness --help`` crash) and exits 0."""
+    from reactionless_pin.cli import VERBS
+
+    for verb in VERBS:
+        with pytest.raises(SystemExit) as info:
+            main([verb, "--help"])
+        assert info.value.code == 0, verb
+        assert f"usage: reactionless {verb}" in capsys.readouterr().out, verb
+
+
 def test_a_flag_the_verb_does_not_take_is_a_usage_error(capsys):
     with pytest.raises(SystemExit) as info:
         main(["--json", "compose", "z1", "--out", "x.urdf"])

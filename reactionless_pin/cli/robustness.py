@@ -15,10 +15,10 @@ from .common import add_flags, add_trajectory, load_trajectory, print_json
 
 #: The error flags: name → (ModelErrors field, relative?, help).
 ERRORS = {
-    "bus-mass": ("bus_mass", True, "bus mass error, e.g. 5%"),
-    "bus-inertia": ("bus_inertia", True, "error of each principal moment of the bus, e.g. 10%"),
+    "bus-mass": ("bus_mass", True, "bus mass error, e.g. 5%%"),
+    "bus-inertia": ("bus_inertia", True, "error of each principal moment of the bus, e.g. 10%%"),
     "bus-com": ("bus_com", False, "error of each coordinate of the bus's COM [m], e.g. 0.01"),
-    "link-mass": ("link_mass", True, "mass error of every other link, e.g. 5%"),
+    "link-mass": ("link_mass", True, "mass error of every other link, e.g. 5%%"),
     "link-inertia": ("link_inertia", True, "principal-moment error of every other link"),
     "link-com": ("link_com", False, "COM coordinate error of every other link [m]"),
 }
