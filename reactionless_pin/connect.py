@@ -186,6 +186,7 @@ class OptimizationReport:
         reason: Why it failed or was skipped (None otherwise).
         repaired: Whether it connected the search (the repair of a colliding steering
             motion) rather than shortened a plan.
+        robust: The robust stage's report (``RobustReport.to_dict()``), None without one.
     """
 
     status: OptimizationStatus
@@ -197,6 +198,7 @@ class OptimizationReport:
     iterations: int | None = None
     reason: str | None = None
     repaired: bool = False
+    robust: dict | None = None
 
     @property
     def unflyable(self) -> bool:
@@ -347,6 +349,7 @@ class Connector:
             rounds=result.rounds,
             iterations=result.iterations,
             repaired=True,
+            robust=None if result.robust is None else result.robust.to_dict(),
         )
         return Connection(node, ConnectionKind.REPAIRED, result, report)
 

@@ -2,7 +2,8 @@
 
 :func:`shorten` runs :func:`~reactionless_pin.optimize.optimize_motion` from the
 search's plan: the shortest motion within every limit, effort and clearance
-included. Its motion replaces the plan when it is shorter, or when the plan breaks
+included. Its motion replaces the plan when it is shorter (with a robust stage: when
+the shortest motion the robust one was chosen against is), or when the plan breaks
 an effort limit (which the search does not model); otherwise, or when it fails,
 the plan stays and the :class:`~reactionless_pin.connect.OptimizationReport` says
 why.
@@ -68,8 +69,12 @@ def shorten(
         "rounds": motion.rounds,
         "iterations": motion.iterations,
         "time": time.perf_counter() - t0,
+        "robust": None if motion.robust is None else motion.robust.to_dict(),
     }
-    if motion.t[-1] >= plan.t[-1] and effort <= 1.0:
+    # a robust motion is kept when the shortest motion it was chosen against is shorter
+    # than the plan (it may itself be up to its slack longer)
+    shortest = motion.t[-1] if motion.robust is None else motion.robust.nominal_duration
+    if shortest >= plan.t[-1] and effort <= 1.0:
         return plan, OptimizationReport(OptimizationStatus.KEPT, **start, **found)
     trajectory = motion_trajectory(problem, motion, plan.record)
     return trajectory, OptimizationReport(OptimizationStatus.OPTIMIZED, **start, **found)

@@ -544,3 +544,24 @@ def test_without_the_optimization_steering_tries_longer_horizons_after_a_collisi
     settings = PlannerSettings(seed=0, optimize=False)
     plan(planar_robot, TABLE1_START, capture, planar_limits, settings=settings, collision=model)
     assert asked and not any(asked)
+
+
+def test_a_robust_optimizer_setting_gives_the_robust_plan_and_its_report(
+    planar_robot, planar_limits, capture, table1_plan
+):
+    """``[planner.optimizer.robust]`` runs the robust stage on the shortened plan: the plan
+    is the robust motion (longer than the shortest, within its slack) and the summary
+    carries the stage's report; without the table the report has no ``robust`` key."""
+    from reactionless_pin.settings import RobustSettings
+
+    robust = RobustSettings(bus_inertia=0.1, bus_com=0.01, link_mass=0.05)
+    settings = PlannerSettings(seed=0)
+    settings = replace(settings, optimizer=settings.optimizer.with_robust(robust))
+    result = plan(planar_robot, TABLE1_START, capture, planar_limits, settings=settings)
+    report = result.optimization.robust
+    assert report["status"] == "improved" and report["rms"] < report["nominal_rms"]
+    # the same shortest motion as the default plan's, then the robust one within its slack
+    assert report["nominal_duration"] == table1_plan.trajectory.t[-1]
+    assert report["duration"] == result.trajectory.t[-1] <= report["max_duration"]
+    assert result.summary()["optimization"]["robust"] == report
+    assert "robust" not in table1_plan.summary()["optimization"]
