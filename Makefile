@@ -55,6 +55,8 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/compare_ompl.py
 	$(BIN)/python benchmarks/compare_drake.py
 	$(BIN)/python benchmarks/batch_dask.py
+	rm -rf out/robust-suite && $(BIN)/reactionless generate --count 12 --seed 0 --out out/robust-suite
+	$(BIN)/python benchmarks/robust_plans.py --slack 0.15 --samples 500 --seed 0 --suite out/robust-suite
 	mkdir -p out && rm -rf out/suite-0 && $(BIN)/reactionless generate --count 50 --seed 0 --out out/suite-0
 	$(BIN)/python benchmarks/suite.py out/suite-0 --workers 2 --markdown benchmarks/results/suite.md
 	rm -rf out/suite-1 && $(BIN)/reactionless generate --count 50 --seed 1 --out out/suite-1

@@ -20,6 +20,7 @@ ORDER = [
     "ompl.md",
     "drake.md",
     "batch.md",
+    "robust.md",
 ]
 
 
