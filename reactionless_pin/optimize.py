@@ -516,7 +516,11 @@ def _rounds(problem: _Problem, reference: _CoarseMotion) -> MotionResult:
     """Linearise, solve, refine, check until a round's motion passes and T has settled.
 
     The trust region shrinks when a round's NLP fails or its motion breaks a linearised
-    limit (torque, clearance), and grows back after a motion that passes.
+    limit (torque, clearance), and grows back after a motion that passes. A round whose
+    motion is much longer than the best verified one (:data:`LONGER_THAN_BEST`) fails
+    like a failed NLP, unrefined: it cannot become the result, and refining it costs
+    time in proportion to its duration, past the deadline (the refinement is not
+    interruptible).
     """
     best, best_score, failure = None, math.inf, OptimizationFailed("no round finished")
     while problem.progress.rounds < problem.settings.rounds:
@@ -524,6 +528,7 @@ def _rounds(problem: _Problem, reference: _CoarseMotion) -> MotionResult:
         radius = problem.progress.trust  # this round's trust region
         try:
             candidate = _solve_round(problem, reference)
+            _check_not_longer(problem, candidate, best)
             result = _refine_and_check(problem, candidate)
         except _RoundFailed as exc:
             failure, problem.progress.trust = exc, problem.progress.trust * 0.5
@@ -547,6 +552,27 @@ def _rounds(problem: _Problem, reference: _CoarseMotion) -> MotionResult:
     if best is None:
         raise failure
     return best
+
+
+#: A round of the shortest-motion rounds whose coarse duration exceeds the best verified
+#: duration by more than this factor is not refined (:func:`_rounds`). Rounds that
+#: converge change the duration by ~``settle``; one measured case (a generated 6-joint
+#: arm whose search plan broke its torque limits) went 56 -> 252 s, and refining and
+#: checking its 25 000 samples took 38 and 83 s past a 60 s limit.
+LONGER_THAN_BEST = 1.1
+
+
+def _check_not_longer(problem: _Problem, candidate: _CoarseMotion, best) -> None:
+    """Raise _RoundFailed if a shortest-motion round ends :data:`LONGER_THAN_BEST` times
+    longer than the best verified motion ``best`` (None: no motion verified yet)."""
+    limit = math.inf if problem.robust or best is None else LONGER_THAN_BEST * best.duration
+    duration = candidate.T
+    if duration > limit:
+        raise _RoundFailed(
+            f"round {problem.progress.rounds} ended at {duration:.4g} s, longer than "
+            f"the best verified {best.duration:.4g} s",
+            duration,
+        )
 
 
 #: A verified round whose positions moved less than this share of its trust radius was

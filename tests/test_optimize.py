@@ -274,3 +274,44 @@ def test_torque_rows_are_the_first_order_expansion_of_the_torques(
         errors.append(np.abs(rows(moved, 0.8) + caps - exact(moved)).max())
     # second order: halving the change quarters the error (0.3: room for third order)
     assert errors[1] < 0.3 * errors[0]
+
+
+def test_a_round_much_longer_than_the_best_is_not_refined(monkeypatch):
+    """A shortest-motion round that ends over LONGER_THAN_BEST times the best verified
+    duration fails unrefined (its refinement, T/0.01 samples, once ran 83 s past the
+    deadline) and halves the trust region; the rounds go on and the best is returned."""
+    from types import SimpleNamespace
+
+    from reactionless_pin import optimize
+
+    durations = iter([10.0, 10.0 * optimize.LONGER_THAN_BEST + 1e-9, 9.0])
+    refined = []
+
+    def solve_round(problem, reference):
+        return SimpleNamespace(T=next(durations))
+
+    def refine_and_check(problem, candidate):
+        refined.append(candidate.T)
+        return SimpleNamespace(duration=candidate.T)
+
+    monkeypatch.setattr(optimize, "_solve_round", solve_round)
+    monkeypatch.setattr(optimize, "_refine_and_check", refine_and_check)
+    monkeypatch.setattr(optimize, "_settled", lambda *args: len(refined) == 2)
+    trusts = []
+    real_check = optimize._check_not_longer
+
+    def check(problem, candidate, best):
+        trusts.append(problem.progress.trust)
+        real_check(problem, candidate, best)
+
+    monkeypatch.setattr(optimize, "_check_not_longer", check)
+    problem = SimpleNamespace(
+        progress=SimpleNamespace(trust=0.5, rounds=0),
+        settings=OptimizeSettings(),
+        robust=None,
+        deadline=time.perf_counter() + 60.0,
+    )
+    best = optimize._rounds(problem, reference=SimpleNamespace(T=12.0))
+    assert refined == [10.0, 9.0] and best.duration == 9.0
+    # the skipped round halved the trust region (0.5 grew to its 0.5 cap, then 0.25)
+    assert trusts == [0.5, 0.5, 0.25]
