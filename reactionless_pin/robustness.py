@@ -3,11 +3,12 @@
 A plan is reactionless for the model it was planned on. This module replays its joint
 motion on models whose inertial parameters are off and measures how far the base turns.
 
-*Errors* (:class:`ModelErrors`) are bounds: every sampled model draws each error
-uniformly within ±its bound, independently: the bus's and each link's mass
-(relative), centre of mass (absolute, per axis [m]) and rotational inertia (relative,
-on each principal second moment Σ_i of the body about its centre of mass, Σ = ½ tr(I)𝟙
-- I: any Σ ≻ 0 is a physically valid inertia, so every sampled inertia is one).
+*Errors* (:class:`~reactionless_pin.settings.ModelErrors`) are bounds: every sampled
+model draws each error uniformly within ±its bound, independently: the bus's and each
+link's mass (relative), centre of mass (absolute, per axis [m]) and rotational inertia
+(relative, on each principal second moment Σ_i of the body about its centre of mass,
+Σ = ½ tr(I)𝟙 - I: any Σ ≻ 0 is a physically valid inertia, so every sampled inertia is
+one).
 
 *Replay* (kinematic): the joints follow the plan's samples; the base moves as the
 sampled model's zero momentum dictates, v_b = -M_bb⁻¹ M_bθ θ̇ (the CRBA blocks in the
@@ -28,7 +29,6 @@ the errors by their share of the variance of φ (uniform u: variance b²/3 for a
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,54 +36,13 @@ import pinocchio as pin
 
 from .errors import InputError
 from .robot import SpaceRobot
-from .settings import require
+from .settings import ModelErrors
 from .verdict import base_rates, integrated_attitudes, rotation_angles
 
 #: Per body: mass (relative), centre of mass x, y, z [m], principal moments 1-3 (relative).
 PARAMETERS = ("mass", "com x", "com y", "com z", "inertia 1", "inertia 2", "inertia 3")
 #: Sampled models per einsum batch (memory: batch × samples × 36 floats).
 _BATCH = 64
-
-
-@dataclass(frozen=True)
-class ModelErrors:
-    """Bounds of the mass-property errors (each drawn uniformly within ±bound).
-
-    Attributes:
-        bus_mass: Relative error of the bus's (root link's) mass, in [0, 1).
-        bus_inertia: Relative error of each principal second moment of the bus, in [0, 1).
-        bus_com: Error of each coordinate of the bus's centre of mass [m], ≥ 0.
-        link_mass: Relative error of every other link's mass, in [0, 1).
-        link_inertia: Relative error of every other link's principal moments, in [0, 1).
-        link_com: Error of each coordinate of every other link's centre of mass [m], ≥ 0.
-    """
-
-    bus_mass: float = 0.0
-    bus_inertia: float = 0.0
-    bus_com: float = 0.0
-    link_mass: float = 0.0
-    link_inertia: float = 0.0
-    link_com: float = 0.0
-
-    def validate(self) -> None:
-        """Check every bound's range.
-
-        Raises:
-            SettingError: A bound out of its range (names it and the range).
-        """
-        for name in ("bus_mass", "bus_inertia", "link_mass", "link_inertia"):
-            value = getattr(self, name)
-            allowed = "a relative error in [0, 100%) (at 100% no physical model is left)"
-            require(self, name, math.isfinite(value) and 0.0 <= value < 1.0, allowed)
-        for name in ("bus_com", "link_com"):
-            value = getattr(self, name)
-            require(self, name, math.isfinite(value) and value >= 0.0, "a distance ≥ 0 [m]")
-
-    def bounds(self, bodies: int) -> np.ndarray:
-        """The bound of every error u (bodies × 7,), body 0 the bus (:data:`PARAMETERS`)."""
-        bus = [self.bus_mass, *[self.bus_com] * 3, *[self.bus_inertia] * 3]
-        link = [self.link_mass, *[self.link_com] * 3, *[self.link_inertia] * 3]
-        return np.array(bus + link * (bodies - 1), dtype=float)
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,9 @@ Each stage takes its settings as a frozen dataclass: :class:`PlannerSettings` fo
 field is a key of it), :class:`ExtendSettings` for the extend step,
 :class:`SteerSettings` for steering, :class:`OptimizeSettings` for the
 whole-motion optimization (``[planner.optimizer]``, held by the planner's
-``optimizer`` field) and :class:`TimeScaleSettings` for the time scaling. A
+``optimizer`` field; its robust stage :class:`RobustSettings`, whose error bounds are
+the robustness study's :class:`ModelErrors`) and :class:`TimeScaleSettings` for the
+time scaling. A
 stage's settings are derived from the planner's by a method of
 :class:`PlannerSettings` (``for_extend``, ``for_steer``), never copied field by
 field at the call site. Ranges are checked once, by each class's ``validate``
@@ -107,15 +109,10 @@ class SteerSettings:
 
 
 @dataclass(frozen=True)
-class RobustSettings:
-    """Settings of the robust stage of the whole-motion optimization (issue 26.4, the
-    scenario's ``[planner.optimizer.robust]`` table): among the motions that stay
-    reactionless on the nominal model and within every limit, the one that turns the
-    base least, to first order, under these mass-property errors
-    (:mod:`reactionless_pin.robust`), at most ``1 + slack`` times as long as the
-    shortest. The error bounds are those of the robustness study
-    (:class:`~reactionless_pin.robustness.ModelErrors`), each drawn uniformly within
-    ±bound; all zero (the default) is no robust stage.
+class ModelErrors:
+    """Bounds of the mass-property errors, each drawn uniformly within ±bound: the
+    robustness study's (:mod:`reactionless_pin.robustness`) and the robust stage's
+    (:class:`RobustSettings`).
 
     Attributes:
         bus_mass: Relative error of the bus's (root link's) mass, in [0, 1).
@@ -124,7 +121,6 @@ class RobustSettings:
         link_mass: Relative error of every other link's mass, in [0, 1).
         link_inertia: Relative error of every other link's principal moments, in [0, 1).
         link_com: Error of each coordinate of every other link's centre of mass [m], ≥ 0.
-        slack: Longest robust motion as a share over the shortest's duration, in [0, 1].
     """
 
     bus_mass: float = 0.0
@@ -133,13 +129,12 @@ class RobustSettings:
     link_mass: float = 0.0
     link_inertia: float = 0.0
     link_com: float = 0.0
-    slack: float = 0.15
 
     def validate(self) -> None:
-        """Check every setting's range.
+        """Check every bound's range.
 
         Raises:
-            SettingError: A setting is out of its range.
+            SettingError: A bound out of its range (names it and the range).
         """
         for name in ("bus_mass", "bus_inertia", "link_mass", "link_inertia"):
             value = getattr(self, name)
@@ -149,19 +144,46 @@ class RobustSettings:
             value = getattr(self, name)
             ok = _number(value) and math.isfinite(value) and value >= 0.0
             require(self, name, ok, "a distance ≥ 0 [m]")
+
+    def bounds(self, bodies: int):
+        """The bound of every error u (7·bodies,) as a numpy array, body 0 the bus: mass,
+        COM x, y, z, principal moments 1-3 (the robustness study's ``PARAMETERS``)."""
+        import numpy as np  # not at import: the command's parser loads this module
+
+        bus = [self.bus_mass, *[self.bus_com] * 3, *[self.bus_inertia] * 3]
+        link = [self.link_mass, *[self.link_com] * 3, *[self.link_inertia] * 3]
+        return np.array(bus + link * (bodies - 1), dtype=float)
+
+
+@dataclass(frozen=True)
+class RobustSettings(ModelErrors):
+    """Settings of the robust stage of the whole-motion optimization (issue 26.4, the
+    scenario's ``[planner.optimizer.robust]`` table): among the motions that stay
+    reactionless on the nominal model and within every limit, the one that turns the
+    base least, to first order, under these mass-property errors
+    (:mod:`reactionless_pin.robust`), at most ``1 + slack`` times as long as the
+    shortest. The error bounds are those of :class:`ModelErrors` (the robustness
+    study's); all zero (the default) is no robust stage.
+
+    Attributes:
+        slack: Longest robust motion as a share over the shortest's duration, in [0, 1].
+    """
+
+    slack: float = 0.15
+
+    def validate(self) -> None:
+        """Check every setting's range.
+
+        Raises:
+            SettingError: A setting is out of its range.
+        """
+        super().validate()
         require(self, "slack", _number(self.slack) and 0.0 <= self.slack <= 1.0, "in [0, 1]")
 
     @property
     def enabled(self) -> bool:
         """Whether an error bound is positive (else there is no robust stage)."""
         return any(bound > 0.0 for bound in self.bounds(2))
-
-    def bounds(self, bodies: int) -> list[float]:
-        """The bound of every error u (7·bodies), body 0 the bus: mass, COM x, y, z,
-        principal moments 1-3 (the order of the robustness study)."""
-        bus = [self.bus_mass, *[self.bus_com] * 3, *[self.bus_inertia] * 3]
-        link = [self.link_mass, *[self.link_com] * 3, *[self.link_inertia] * 3]
-        return bus + link * (bodies - 1)
 
 
 @dataclass(frozen=True)
