@@ -54,7 +54,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from .ipopt import Deadline, block_diagonal, nlpsol
+from .ipopt import Deadline, block_diagonal, derivative_functions, nlpsol
 from .robust import ErrorSensitivity
 from .symbolic import SymbolicRobot
 
@@ -350,17 +350,7 @@ def _derivatives(sym: SymbolicRobot, X, P, rest: _RestFunctions, knots, first: i
     hess = rest.hessian(X, P, lam_f, lam_g) + block_diagonal(
         blocks, hess_block.sparsity(), (nx, nx), 1, 1, 3 * n, 3 * n
     )
-    return (
-        ca.Function("nlp_jac_g", [X, P], [g, jac], ["x", "p"], ["g", "jac_g_x"]),
-        ca.Function(
-            "nlp_hess_l",
-            [X, P, lam_f, lam_g],
-            [hess],
-            ["x", "p", "lam_f", "lam_g"],
-            ["triu_hess_gamma_x_x"],
-        ),
-        g,
-    )
+    return (*derivative_functions(X, P, lam_f, lam_g, g, jac, hess), g)
 
 
 def _robust_rows(robust: ErrorSensitivity, X, P, layout: ParameterLayout, knots, jac_g, hess_l, g):
@@ -411,14 +401,7 @@ def _robust_rows(robust: ErrorSensitivity, X, P, layout: ParameterLayout, knots,
         + block_diagonal(cross, dense(1, 2 * n), (nx, nx), 0, 1, 0, 3 * n)
     )
     return (
-        ca.Function("nlp_jac_g", [X, P], [g, jac], ["x", "p"], ["g", "jac_g_x"]),
-        ca.Function(
-            "nlp_hess_l",
-            [X, P, lam_f, lam_g],
-            [hess],
-            ["x", "p", "lam_f", "lam_g"],
-            ["triu_hess_gamma_x_x"],
-        ),
+        *derivative_functions(X, P, lam_f, lam_g, g, jac, hess),
         g,
         attitude,
     )

@@ -12,8 +12,9 @@ The rest of the plumbing every IPOPT solve of the toolkit shares lives here too:
 the statuses a solve ends with (:data:`SUCCESS`, :data:`STOPPED`), when a last
 iterate is still worth refining (:data:`REFINABLE`, :func:`worth_refining`), the
 iteration callback that stops a solve at a wall-clock deadline (:class:`Deadline`),
-and the scatter of per-knot derivative blocks into IPOPT's sparse Jacobian and
-Hessian (:func:`block_diagonal`).
+the scatter of per-knot derivative blocks into IPOPT's sparse Jacobian and Hessian
+(:func:`block_diagonal`), and the two functions that hand them to IPOPT
+(:func:`derivative_functions`).
 """
 
 from __future__ import annotations
@@ -162,3 +163,28 @@ def block_diagonal(
         (np.tile(cols, count) + col0 + k * col_step).tolist(),
     )
     return ca.MX(pattern, ca.vec(blocks.nz[:]))
+
+
+def derivative_functions(X, P, lam_f, lam_g, g, jac, hess) -> tuple[ca.Function, ca.Function]:
+    """The assembled derivatives as the functions IPOPT's CasADi interface takes.
+
+    Args:
+        X, P: The NLP's variables and parameters (MX symbols).
+        lam_f, lam_g: Multiplier symbols of the objective (scalar) and the constraints.
+        g: The constraints.
+        jac: ∂g/∂x (sparse).
+        hess: Upper triangle of ∇²ₓ(λ_f f + λ_gᵀ g).
+
+    Returns:
+        ``nlp_jac_g`` (x, p) → (g, ∂g/∂x) and ``nlp_hess_l`` (x, p, λ_f, λ_g) → triu
+        Hessian, for the ``jac_g`` and ``hess_lag`` options of ``nlpsol``.
+    """
+    jac_g = ca.Function("nlp_jac_g", [X, P], [g, jac], ["x", "p"], ["g", "jac_g_x"])
+    hess_lag = ca.Function(
+        "nlp_hess_l",
+        [X, P, lam_f, lam_g],
+        [hess],
+        ["x", "p", "lam_f", "lam_g"],
+        ["triu_hess_gamma_x_x"],
+    )
+    return jac_g, hess_lag

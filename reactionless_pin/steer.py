@@ -41,7 +41,14 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from .errors import InputError, SteeringFailed
-from .ipopt import STOPPED, Deadline, block_diagonal, nlpsol, worth_refining
+from .ipopt import (
+    STOPPED,
+    Deadline,
+    block_diagonal,
+    derivative_functions,
+    nlpsol,
+    worth_refining,
+)
 from .knots import KnotState, Motion, advance, defects, split, subdivide
 from .limits import Limits
 from .robot import SpaceRobot
@@ -319,16 +326,7 @@ def _derivatives(sym: SymbolicRobot, X, P, f, g, Th, W, N: int):
     hess = lam_f * ca.triu(ca.hessian(f, X)[0]) + block_diagonal(
         hess_values, hess_block.sparsity(), (nx, nx), n, n, 3 * n, 3 * n
     )
-    return (
-        ca.Function("nlp_jac_g", [X, P], [g, jac], ["x", "p"], ["g", "jac_g_x"]),
-        ca.Function(
-            "nlp_hess_l",
-            [X, P, lam_f, lam_g],
-            [hess],
-            ["x", "p", "lam_f", "lam_g"],
-            ["triu_hess_gamma_x_x"],
-        ),
-    )
+    return derivative_functions(X, P, lam_f, lam_g, g, jac, hess)
 
 
 class _Refiner:
