@@ -6,8 +6,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from reactionless_pin.collocation import CLEARANCE_EXTRA, MotionNLP, torque_width
+from reactionless_pin.collocation import MotionNLP
 from reactionless_pin.symbolic import SymbolicRobot
+
+from .samples import random_motion_parameters
 
 
 @pytest.fixture(scope="module", params=["planar_dual_arm", "spatial_dual_arm"])
@@ -19,20 +21,7 @@ def problem(request):
     nlp = MotionNLP(SymbolicRobot(robot), N, E, K)
     rng = np.random.default_rng(4)
     n, m = robot.n, (1 if robot.planar else 3)
-    values = {
-        "start": rng.uniform(-1, 1, n),
-        "theta_end": rng.uniform(-1, 1, n),
-        "w_end": rng.uniform(-0.2, 0.2, n),
-        "t_ref": [2.5],
-        "spacing": rng.dirichlet(np.ones(N)),
-        "jerk": rng.uniform(5, 10, n),
-        "jerk_weight": rng.uniform(0.1, 1.0, (n, N)),
-        "smoothness": [1e-3],
-        "torque": rng.normal(size=(N * E, torque_width(n))),
-        "clearance": rng.normal(size=(N * K, n + CLEARANCE_EXTRA)),
-        "end_reaction": rng.normal(size=(m, n)),
-        "end_drift": rng.normal(size=m),
-    }
+    values = random_motion_parameters(rng, n, m, N, E, K)
     x = np.concatenate([[0.8], rng.normal(scale=0.5, size=nlp.nx - 1)])
     return nlp, x, nlp.layout.pack(values), values
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from reactionless_pin.capture import solve_capture
-from reactionless_pin.collocation import CLEARANCE_EXTRA, MotionNLP, torque_width
+from reactionless_pin.collocation import MotionNLP
 from reactionless_pin.errors import ScenarioError, SettingError
 from reactionless_pin.knots import Boundary
 from reactionless_pin.optimize import MotionSolvers, RobustStatus, direct_guess, optimize_motion
@@ -23,28 +23,13 @@ from reactionless_pin.symbolic import SymbolicRobot
 from reactionless_pin.trajectory import Trajectory
 
 from .conftest import TABLE1_CAPTURE, TABLE1_EE_VELOCITY, TABLE1_START
+from .samples import null_space_motion, random_motion_parameters
 from .urdf_factory import dual_arm_urdf
 
 #: The study's errors of the acceptance (5-10 % of masses and inertias, mm of COM).
 BOUNDS = dict(bus_mass=0.05, bus_inertia=0.1, bus_com=0.01, link_mass=0.05,
               link_inertia=0.1, link_com=0.005)  # fmt: skip
 ROBUST = RobustSettings(**BOUNDS)
-
-
-def _reactionless_motion(robot: SpaceRobot, seconds: float = 2.0, h: float = 0.01):
-    """(t, q, qd): a null-space flow (θ̇ = P(θ) w at every sample, so the nominal base
-    does not turn at the samples), not a planned motion."""
-    rng = np.random.default_rng(7)
-    w = rng.uniform(-0.3, 0.3, robot.n)
-    t = np.arange(0.0, seconds + h / 2, h)
-    q = np.empty((t.size, robot.n))
-    qd = np.empty_like(q)
-    q[0] = rng.uniform(-0.5, 0.5, robot.n)
-    for k in range(t.size):
-        qd[k] = robot.project(q[k], w * np.sin(np.pi * t[k] / seconds) ** 2)
-        if k + 1 < t.size:
-            q[k + 1] = q[k] + h * qd[k]
-    return t, q, qd
 
 
 @pytest.fixture(scope="module", params=["planar_dual_arm", "spatial_dual_arm"])
@@ -57,7 +42,7 @@ def test_the_sensitivity_is_the_studys(robot):
     # against finite differences of the replay; this one from the symbolic momentum of
     # the errors. Same samples, same trapezoid rule: they differ by round-off only
     # (1e-10 of the largest entry; measured 2e-13).
-    t, q, qd = _reactionless_motion(robot)
+    t, q, qd = null_space_motion(robot, seed=7)
     expected = Replay(robot, t, q, qd, robot.joint_names).error_sensitivity()
     actual = ErrorSensitivity(SymbolicRobot(robot), ROBUST).sensitivity(t, q, qd)
     assert np.abs(expected).max() > 1e-3  # a motion that the errors do turn
@@ -65,7 +50,7 @@ def test_the_sensitivity_is_the_studys(robot):
 
 
 def test_the_variance_weighs_each_error_by_its_bound(robot):
-    t, q, qd = _reactionless_motion(robot)
+    t, q, qd = null_space_motion(robot, seed=7)
     sens = ErrorSensitivity(SymbolicRobot(robot), ROBUST)
     S = sens.sensitivity(t, q, qd)
     bounds = ModelErrors(**BOUNDS).bounds(S.shape[1] // 7)
@@ -81,7 +66,7 @@ def test_the_variance_weighs_each_error_by_its_bound(robot):
 def test_the_sensitivity_does_not_depend_on_the_timing(robot):
     # φ = ∫ G(θ, θ̇) dt with G linear in θ̇ is a line integral along the path: the same
     # samples twice as slow give the same trapezoid sums, to round-off (1e-12).
-    t, q, qd = _reactionless_motion(robot)
+    t, q, qd = null_space_motion(robot, seed=7)
     sens = ErrorSensitivity(SymbolicRobot(robot), ROBUST)
     S, slow = sens.sensitivity(t, q, qd), sens.sensitivity(2 * t, q, qd / 2)
     np.testing.assert_allclose(slow, S, rtol=0, atol=1e-12 * np.abs(S).max())
@@ -113,21 +98,7 @@ def robust_nlp():
     nlp = MotionNLP(sym, N, E, K, ErrorSensitivity(sym, ROBUST))
     rng = np.random.default_rng(4)
     n, m = robot.n, 3
-    values = {
-        "start": rng.uniform(-1, 1, n),
-        "theta_end": rng.uniform(-1, 1, n),
-        "w_end": rng.uniform(-0.2, 0.2, n),
-        "t_ref": [2.5],
-        "spacing": rng.dirichlet(np.ones(N)),
-        "jerk": rng.uniform(5, 10, n),
-        "jerk_weight": rng.uniform(0.1, 1.0, (n, N)),
-        "smoothness": [1e-3],
-        "torque": rng.normal(size=(N * E, torque_width(n))),
-        "clearance": rng.normal(size=(N * K, n + CLEARANCE_EXTRA)),
-        "end_reaction": rng.normal(size=(m, n)),
-        "end_drift": rng.normal(size=m),
-        "robust_scale": [30.0],
-    }
+    values = {**random_motion_parameters(rng, n, m, N, E, K), "robust_scale": [30.0]}
     x = np.concatenate([[0.8], rng.normal(scale=0.5, size=nlp.nx - 1)])
     return nlp, x, nlp.layout.pack(values), values, sym
 

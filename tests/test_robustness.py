@@ -15,31 +15,17 @@ from reactionless_pin.robot import SpaceRobot
 from reactionless_pin.robustness import ModelErrors, Replay, replay_on, study
 from reactionless_pin.trajectory import Trajectory
 
+from .samples import null_space_motion
+
 #: Errors of the study's acceptance: 5-10 % of masses and inertias, millimetres of COM.
 ERRORS = ModelErrors(bus_mass=0.05, bus_inertia=0.1, bus_com=0.01, link_mass=0.05,
                      link_inertia=0.1, link_com=0.005)  # fmt: skip
 
 
-def _reactionless_motion(robot: SpaceRobot, seconds: float = 2.0, h: float = 0.01):
-    """(t, q, qd): the null-space flow of a fixed joint velocity (θ̇ = P(θ) w at every
-    sample, so the base does not turn on this model at the samples)."""
-    rng = np.random.default_rng(4)
-    w = rng.uniform(-0.3, 0.3, robot.n)
-    t = np.arange(0.0, seconds + h / 2, h)
-    q = np.empty((t.size, robot.n))
-    qd = np.empty_like(q)
-    q[0] = rng.uniform(-0.5, 0.5, robot.n)
-    for k in range(t.size):
-        qd[k] = robot.project(q[k], w * np.sin(np.pi * t[k] / seconds) ** 2)
-        if k + 1 < t.size:
-            q[k + 1] = q[k] + h * qd[k]
-    return t, q, qd
-
-
 @pytest.fixture(scope="module", params=["planar_dual_arm", "spatial_dual_arm"])
 def motion(request):
     robot = SpaceRobot.from_urdf(request.param)
-    t, q, qd = _reactionless_motion(robot)
+    t, q, qd = null_space_motion(robot, seed=4)
     return robot, t, q, qd, Replay(robot, t, q, qd, robot.joint_names)
 
 
