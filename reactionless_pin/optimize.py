@@ -565,7 +565,8 @@ LONGER_THAN_BEST = 1.1
 def _check_not_longer(problem: _Problem, candidate: _CoarseMotion, best) -> None:
     """Raise _RoundFailed if a shortest-motion round ends :data:`LONGER_THAN_BEST` times
     longer than the best verified motion ``best`` (None: no motion verified yet)."""
-    limit = math.inf if problem.robust or best is None else LONGER_THAN_BEST * best.duration
+    shortest_rounds = problem.robust is None and best is not None
+    limit = LONGER_THAN_BEST * best.duration if shortest_rounds else math.inf
     duration = candidate.T
     if duration > limit:
         raise _RoundFailed(
