@@ -57,8 +57,8 @@ def parse_settings(pairs: list[str]) -> dict:
         target = defaults.optimizer if table == "optimizer" else defaults
         known = {f.name for f in dataclasses.fields(target)}
         if table not in ("", "optimizer") or name not in known:
-            sys.exit(f"--set {pair}: {type(target).__name__} has no field {name!r}; known: "
-                     f"{sorted(known)}")  # fmt: skip
+            owner = type(target).__name__
+            sys.exit(f"--set {pair}: {owner} has no field {name!r}; known: {sorted(known)}")
         kind = type(getattr(target, name))
         value = text.lower() in ("1", "true", "yes") if kind is bool else kind(text)
         (optimizer if table else out)[name] = value
