@@ -30,7 +30,6 @@ from __future__ import annotations
 import copy
 import itertools
 import multiprocessing
-import os
 import re
 import time
 from collections import Counter
@@ -42,6 +41,7 @@ from typing import Any
 
 from .errors import InputError, ScenarioError
 from .files import atomic_write, load_toml
+from .workers import connect, default_workers
 
 #: Columns of every record, in table order; the sweep's keys follow ``seed``.
 COLUMNS = (
@@ -113,24 +113,6 @@ class SweepError(InputError):
         self.why = " ".join(why.split())
         where = f"{self.path}: [sweep] {key!r}" if key else self.path
         super().__init__(f"{where} {self.why}")
-
-
-class SchedulerUnreachable(InputError):
-    """No Dask scheduler answers at the given address.
-
-    Attributes:
-        address: The address given.
-        why: The connection error.
-    """
-
-    def __init__(self, address: str, why: str):
-        self.address = address
-        self.why = " ".join(why.split())
-        super().__init__(
-            f"cannot connect to a Dask scheduler at {address!r}: {self.why}; start one "
-            f"(`dask scheduler`, then `dask worker ADDRESS --nthreads 1` per core) or check "
-            f"the address, e.g. tcp://10.0.0.5:8786"
-        )
 
 
 # ------------------------------------------------------------------ seeds
@@ -468,14 +450,6 @@ def _float_or_none(value) -> float | None:
 
 
 # ------------------------------------------------------------------ executors
-def default_workers() -> int:
-    """Cores this process may run on."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
-
-
 def iter_results(
     jobs: Sequence[Job],
     workers: int | None = None,
@@ -509,7 +483,7 @@ def iter_results(
         connect_timeout: How long to try to reach the scheduler [s].
 
     Raises:
-        SchedulerUnreachable: No scheduler answers at the address.
+        workers.SchedulerUnreachable: No scheduler answers at the address.
         InputError: ``workers`` < 1.
     """
     if not jobs:
@@ -559,29 +533,19 @@ def _result(future, job: Job) -> dict[str, Any]:
 def _dask_results(
     jobs: Sequence[Job], scheduler: Any, job_fn: Callable[[Job], dict], connect_timeout: float
 ) -> Iterator[dict[str, Any]]:
-    from distributed import Client
     from distributed import as_completed as dask_completed
 
-    own = isinstance(scheduler, str)
-    if own:
+    with connect(scheduler, connect_timeout) as client:
+        futures = []
         try:
-            client = Client(scheduler, timeout=connect_timeout, set_as_default=False)
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise SchedulerUnreachable(scheduler, str(exc) or type(exc).__name__) from exc
-    else:
-        client = scheduler
-    futures = []
-    try:
-        futures = client.map(job_fn, list(jobs), pure=False)
-        job_of = {future.key: job for future, job in zip(futures, jobs, strict=True)}
-        for future in dask_completed(futures, loop=client.loop):
-            record = _result(future, job_of[future.key])
-            future.release()
-            yield record
-    finally:
-        client.cancel([f for f in futures if not f.done()])
-        if own:
-            client.close()
+            futures = client.map(job_fn, list(jobs), pure=False)
+            job_of = {future.key: job for future, job in zip(futures, jobs, strict=True)}
+            for future in dask_completed(futures, loop=client.loop):
+                record = _result(future, job_of[future.key])
+                future.release()
+                yield record
+        finally:
+            client.cancel([f for f in futures if not f.done()])
 
 
 # ------------------------------------------------------------------ the table

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
@@ -38,3 +40,26 @@ def spatial_urdf(tmp_path_factory):
     path = tmp_path_factory.mktemp("robots") / "small_spatial.urdf"
     path.write_text(dual_arm_urdf(**SMALL_SPATIAL))
     return path
+
+
+@pytest.fixture(scope="module")
+def dask_address():
+    """A local Dask cluster of two worker processes; its scheduler's address."""
+    distributed = pytest.importorskip("distributed")
+    environment = dict(os.environ)
+    try:
+        cluster = distributed.LocalCluster(
+            n_workers=2,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+        )
+    finally:
+        # LocalCluster exports OMP_NUM_THREADS=1 (and OpenBLAS', MKL's) for its workers into
+        # this process too: a BLAS loaded later in the test run would then sum in another
+        # order and plan other bits (tests/test_digests.py). Put the environment back.
+        os.environ.clear()
+        os.environ.update(environment)
+    yield cluster.scheduler_address
+    cluster.close()

@@ -18,7 +18,6 @@ import pytest
 from reactionless_pin.batch import (
     COLUMNS,
     Job,
-    SchedulerUnreachable,
     SeedsError,
     SweepError,
     apply_params,
@@ -36,6 +35,7 @@ from reactionless_pin.errors import InputError, PlanningFailed, ScenarioError
 from reactionless_pin.record import PlanRecord
 from reactionless_pin.scenario import BUILTIN_SCENARIOS
 from reactionless_pin.trajectory import Trajectory
+from reactionless_pin.workers import SchedulerUnreachable
 
 #: A planar dual-arm scenario whose capture positions are 10 m away: solve_capture fails fast.
 UNREACHABLE = """
@@ -103,28 +103,6 @@ def _running(pid: int) -> bool:
     except FileNotFoundError:
         return False
     return state != "Z"
-
-
-@pytest.fixture(scope="module")
-def dask_address():
-    distributed = pytest.importorskip("distributed")
-    environment = dict(os.environ)
-    try:
-        cluster = distributed.LocalCluster(
-            n_workers=2,
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address=None,
-        )
-    finally:
-        # LocalCluster exports OMP_NUM_THREADS=1 (and OpenBLAS', MKL's) for its workers into
-        # this process too: a BLAS loaded later in the test run would then sum in another
-        # order and plan other bits (tests/test_digests.py). Put the environment back.
-        os.environ.clear()
-        os.environ.update(environment)
-    yield cluster.scheduler_address
-    cluster.close()
 
 
 def _write(path: Path, text: str) -> Path:
@@ -456,8 +434,8 @@ def test_real_planner_same_results_on_dask_and_local_pool(tmp_path, dask_address
     _same_jobs(local, dask)
     planned = local[local["scenario"] == "planar_table1"]
     assert planned["success"].all(), planned["reason"].tolist()
-    # DESIGN.md bounds of the independent check: base rate and attitude change.
-    assert (planned["base_rate"] <= 1e-6).all()
+    # The verdict's own-plan bounds: base rate at the samples (1e-12 rad/s) and attitude change.
+    assert (planned["base_rate"] <= 1e-12).all()
     assert (planned["attitude_change"] <= 1e-5).all()
     # The swept value is the one the planner ran with (recorded in the trajectory's metadata).
     for bias, path in zip(planned["planner.goal_bias"], planned["trajectory"], strict=True):
