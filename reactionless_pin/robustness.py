@@ -18,7 +18,8 @@ The mass matrix is linear in the inertial parameters π (Pinocchio's dynamic par
 10 per body: m, m c and the inertia about the body's origin): M(q) a = Y(q, 0, a) π
 with the joint torque regressor Y (zero gravity). The regressors of the samples are
 computed once; each sampled model then costs matrix products, so hundreds of models
-take seconds in one process (a process pool would only add its start-up).
+take seconds in one process; :func:`study` can spread the models' batches over a local
+process pool or a Dask cluster, with the same result to the bit.
 
 *Sensitivity*: on the nominal model ω ≡ 0, so to first order the attitude change at
 capture is the rotation vector φ = ∫ω dt, and dω/dπ = -[M_bb⁻¹ Y_b(q, 0, v)]_ang with v
@@ -29,7 +30,9 @@ the errors by their share of the variance of φ (uniform u: variance b²/3 for a
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -38,6 +41,7 @@ from .errors import InputError
 from .robot import SpaceRobot
 from .settings import ModelErrors
 from .verdict import base_rates, integrated_attitudes, rotation_angles
+from .workers import map_ordered
 
 #: Per body: mass (relative), centre of mass x, y, z [m], principal moments 1-3 (relative).
 PARAMETERS = ("mass", "com x", "com y", "com z", "inertia 1", "inertia 2", "inertia 3")
@@ -239,30 +243,80 @@ def _stats(values: np.ndarray) -> dict:
     }
 
 
-def study(replay: Replay, errors: ModelErrors, samples: int = 500, seed: int = 0) -> Study:
+def study(
+    replay: Replay,
+    errors: ModelErrors,
+    samples: int = 500,
+    seed: int = 0,
+    *,
+    workers: int = 1,
+    scheduler: Any = None,
+    progress: Callable[[int], None] | None = None,
+) -> Study:
     """Replay the plan on ``samples`` models drawn within ``errors`` (module docstring).
 
+    The models are drawn up front from ``seed`` and replayed in batches of
+    :data:`_BATCH`, here, on a local pool of ``workers`` processes, or on a Dask
+    cluster (``scheduler``: an address or a ``distributed.Client``); the batches are the
+    same and their results assembled in order, so the study is bit-identical wherever it
+    ran.
+
+    Args:
+        replay: The plan's regressors.
+        errors: The error bounds.
+        samples: Models to draw.
+        seed: Seed of the draw.
+        workers: Local processes (1: this one).
+        scheduler: A Dask scheduler, instead of local processes.
+        progress: Called with the number of models replayed after every batch.
+
     Raises:
-        InputError: An error bound out of its range, or samples < 1.
+        InputError: An error bound out of its range, samples < 1 or workers < 1.
+        SchedulerUnreachable: No scheduler answers at the address.
     """
     errors.validate()
     if samples < 1:
         raise InputError(f"samples must be ≥ 1, got {samples}")
     bounds = errors.bounds(len(replay.bodies))
     u = np.random.default_rng(seed).uniform(-1.0, 1.0, (samples, bounds.size)) * bounds
+    batches = [u[start : start + _BATCH] for start in range(0, samples, _BATCH)]
     attitude, peak, worst = np.empty(samples), np.empty(samples), None
-    for start in range(0, samples, _BATCH):
-        omega = replay.rates(replay.parameters(u[start : start + _BATCH]))
-        for j, w in enumerate(omega):
-            angles = rotation_angles(integrated_attitudes(replay.t, w))
-            attitude[start + j], peak[start + j] = angles[-1], np.linalg.norm(w, axis=1).max()
-            if worst is None or angles[-1] >= worst[-1]:
-                worst = angles
+    done = 0
+    for batch in map_ordered(_replay_batch, replay, batches, workers=workers,
+                             scheduler=scheduler):  # fmt: skip
+        size = batch.attitude.size
+        attitude[done : done + size], peak[done : done + size] = batch.attitude, batch.peak_rate
+        if worst is None or batch.worst[-1] >= worst[-1]:
+            worst = batch.worst
+        done += size
+        if progress is not None:
+            progress(done)
     S = replay.error_sensitivity()
     variance = (S**2).sum(axis=0) * bounds**2 / 3.0
     shares = variance / variance.sum() if variance.sum() > 0 else variance
     return Study(errors, seed, attitude, peak, worst, replay.t, S, _names(replay.bodies), shares,
                  np.linalg.norm(u @ S.T, axis=1))  # fmt: skip
+
+
+@dataclass(frozen=True)
+class _Batch:
+    """One batch's replays: attitude change at capture and peak rate per model (B,), and
+    the attitude against time (K,) of its last model with the largest change."""
+
+    attitude: np.ndarray
+    peak_rate: np.ndarray
+    worst: np.ndarray
+
+
+def _replay_batch(replay: Replay, u: np.ndarray) -> _Batch:
+    """The models with errors u (B, 7·bodies) replayed."""
+    attitude, peak, worst = np.empty(len(u)), np.empty(len(u)), None
+    for j, w in enumerate(replay.rates(replay.parameters(u))):
+        angles = rotation_angles(integrated_attitudes(replay.t, w))
+        attitude[j], peak[j] = angles[-1], np.linalg.norm(w, axis=1).max()
+        if worst is None or angles[-1] >= worst[-1]:
+            worst = angles
+    return _Batch(attitude, peak, worst)
 
 
 def _names(bodies: list[Body]) -> list[str]:

@@ -109,6 +109,27 @@ def test_a_study_is_reproducible_by_seed_and_its_inertias_are_physical(motion):
             assert 2 * moments.max() <= moments.sum() * (1 + 1e-12)  # triangle inequality
 
 
+def test_a_study_is_the_same_to_the_bit_on_a_pool_and_on_dask(motion, dask_address):
+    """The batches are the same wherever they run and are assembled in order: 150 models
+    (three batches, the last partial) here, on two local processes and on a Dask cluster."""
+    *_, replay = motion
+    done = []
+    here = study(replay, ERRORS, samples=150, seed=7, progress=done.append)
+    pool = study(replay, ERRORS, samples=150, seed=7, workers=2)
+    dask = study(replay, ERRORS, samples=150, seed=7, scheduler=dask_address)
+    assert done == [64, 128, 150]
+    for other in (pool, dask):
+        for name in ("attitude", "peak_rate", "worst", "linear_attitude"):
+            assert getattr(other, name).tobytes() == getattr(here, name).tobytes(), name
+    assert here.worst[-1] == here.attitude.max()
+
+
+def test_a_study_refuses_no_workers(motion):
+    *_, replay = motion
+    with pytest.raises(InputError, match="--workers must be >= 1"):
+        study(replay, ERRORS, samples=10, workers=0)
+
+
 @pytest.mark.parametrize(
     "errors",
     [
@@ -158,6 +179,7 @@ def test_the_true_robot_is_replayed_alone(planned, capsys):
         (["--bus-mass", "100%"], "bus_mass must be"),
         (["--link-com", "-0.01"], "link_com must"),
         (["--true-robot", "dual_z1"], "no joint"),
+        (["--bus-mass", "5%", "--workers", "0"], "--workers must be >= 1"),
     ],  # fmt: skip
 )
 def test_bad_input_exits_2_with_one_line(planned, capsys, tmp_path, flags, message):

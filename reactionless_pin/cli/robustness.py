@@ -11,7 +11,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .common import add_flags, add_trajectory, load_trajectory, print_json
+from .common import (
+    add_flags,
+    add_trajectory,
+    load_trajectory,
+    print_json,
+    progress_bar,
+    show_progress,
+)
 
 #: The error flags: name → (ModelErrors field, relative?, help).
 ERRORS = {
@@ -43,11 +50,23 @@ def register(subparsers) -> None:
     p.add_argument("--samples", type=int, default=500, help="models to sample (default 500)")
     p.add_argument("--seed", type=int, default=0, help="seed of the samples")
     p.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        metavar="N",
+        help="replay the models on N local processes (default 1: this one); same result",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="replay the models on the Dask cluster of this scheduler (tcp://host:8786)",
+    )
+    p.add_argument(
         "--true-robot", metavar="URDF", help="replay on this model only (a URDF or built-in)"
     )
     p.add_argument("--out", type=Path, help="the samples and sensitivities (.npz)")
     p.add_argument("--plot", type=Path, help="histogram and worst case (.png)")
-    add_flags(p, "json")
+    add_flags(p, "json", "quiet")
     p.set_defaults(func=run)
 
 
@@ -87,7 +106,21 @@ def run(args: argparse.Namespace) -> int:
                             for flag, (field, _, _) in ERRORS.items()})  # fmt: skip
     errors.validate()
     replay = Replay(robot, traj.t, traj.q, traj.qd, traj.joint_names)
-    result = study(replay, errors, samples=args.samples, seed=args.seed)
+    bar = progress_bar(args.samples, "model") if show_progress(args) else None
+    progress = None if bar is None else lambda done: bar.update(done - bar.n)
+    try:
+        result = study(
+            replay,
+            errors,
+            samples=args.samples,
+            seed=args.seed,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            progress=progress,
+        )
+    finally:
+        if bar is not None:
+            bar.close()
     if args.out is not None:
         _save(args.out, result)
     if args.plot is not None:
