@@ -45,8 +45,12 @@ the duration's bound is the caller's (the stage bounds τ).
 
 Only R w is nonlinear in a knot's own variables; its Jacobian and Hessian come from
 one small SX block per knot scattered into place
-(:func:`~reactionless_pin.ipopt.block_diagonal`, as in :mod:`reactionless_pin.steer`),
-the rest (polynomial in τ) from SX functions of the whole vector.
+(:func:`~reactionless_pin.ipopt.block_diagonal`, as in :mod:`reactionless_pin.steer`).
+So do the torque and clearance rows' (linear in the knots, polynomial in τ), from one
+block per knot or segment: as expressions of the whole vector their derivatives took
+most of the NLP's construction (14 joints, 40 segments: 2.2 s with 28 torque rows per
+knot, 0.9 s with 4 clearance rows per segment; 0.6 and 0.35 s by blocks). The model
+and jerk rows come from SX functions of the whole vector.
 """
 
 from __future__ import annotations
@@ -233,10 +237,14 @@ class _RestFunctions:
 
     def __init__(self, layout: ParameterLayout, nx: int, first: int, rw_rows: int):
         n, N = layout.n, layout.N
+        self.layout = layout
         X, P = ca.SX.sym("x", nx), ca.SX.sym("p", layout.size)
         par = layout.split(P)
         Th, W, A, tau = knot_matrices(X, par, n, N, ca.SX)
         rest, lbg, ubg = _constraints(Th, W, A, tau, par, N)
+        # rows of g: model, R w, jerk, torque, clearance, end, z
+        self.torque_row0 = first + rw_rows + 2 * n * N
+        self.clearance_row0 = self.torque_row0 + N * layout.E
         z, zero = X[nx - layout.J :], np.zeros(layout.J)
         g = ca.vertcat(rest[:first], ca.SX.zeros(rw_rows), rest[first:], z)
         self.lbg = np.concatenate([lbg[:first], np.zeros(rw_rows), lbg[first:], zero])
@@ -258,8 +266,8 @@ class _RestFunctions:
 
 
 def _constraints(Th, W, A, tau, par, N: int):
-    """Every row but R w = 0, with its bounds: model, jerk, torque, clearance, and the
-    reaction rate's derivative at the capture."""
+    """Every row but R w = 0, with its bounds: model, jerk, torque (zeros), clearance
+    (zeros), and the reaction rate's derivative at the capture."""
     n = Th.shape[0]
     H_ref = par["t_ref"] * ca.repmat(par["spacing"], n, 1)  # (n, N) reference segment durations
     H = tau * H_ref
@@ -271,14 +279,14 @@ def _constraints(Th, W, A, tau, par, N: int):
     jump, cap = A[:, 1:] - A[:, :-1], ca.repmat(par["jerk"], 1, N) * H
     rows.extend([ca.vec(jump - cap), ca.vec(jump + cap)])
     bounds.extend([(-np.inf, 0.0, n * N), (0.0, np.inf, n * N)])
+    # the torque and clearance rows: zeros here, their values and derivatives come knot
+    # by knot (_TorqueBlocks, _ClearanceBlocks)
     E = par["torque"].shape[1] // N
-    if E:
-        rows.append(_torque_rows(Th, W, A, tau, par["torque"], N, E))
-        bounds.append((-np.inf, 0.0, N * E))
+    rows.append(ca.SX.zeros(N * E))
+    bounds.append((-np.inf, 0.0, N * E))
     K = par["clearance"].shape[1] // N
-    if K:
-        rows.append(_clearance_rows(Th, W, A, tau, par["clearance"], N, K))
-        bounds.append((0.0, np.inf, N * K))
+    rows.append(ca.SX.zeros(N * K))
+    bounds.append((0.0, np.inf, N * K))
     m = par["end_reaction"].shape[0]
     rows.append(par["end_reaction"] @ A[:, N] + par["end_drift"])  # d/dt (R θ̇) = 0 at capture
     bounds.append((0.0, 0.0, m))
@@ -336,21 +344,172 @@ def _derivatives(sym: SymbolicRobot, X, P, rest: _RestFunctions, knots, first: i
     knot_hess = ca.Function("knot_hessian", [th, w, lam], [hess_block]).map(N - 1)
     rw_rows = m * (N - 1)
     g_rest = rest.values(X, P)
+    torque, clearance = _TorqueBlocks(X, P, rest, knots), _ClearanceBlocks(X, P, rest, knots)
+    r0, r1 = rest.torque_row0, rest.clearance_row0 + clearance.rows
     g = ca.vertcat(
-        g_rest[:first], ca.vec(value(Th[:, 1:-1], W[:, 1:-1])), g_rest[first + rw_rows :]
+        g_rest[:first],
+        ca.vec(value(Th[:, 1:-1], W[:, 1:-1])),
+        g_rest[first + rw_rows : r0],
+        torque.values,
+        clearance.values,
+        g_rest[r1:],
     )
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", rest.size)
     lam_rw = ca.reshape(lam_g[first : first + rw_rows], m, N - 1)
     nx = X.shape[0]
     blocks = knot_jac(Th[:, 1:-1], W[:, 1:-1])
-    jac = rest.jacobian(X, P) + block_diagonal(
-        blocks, jac_block.sparsity(), (rest.size, nx), first, 1, m, 3 * n
+    jac = (
+        rest.jacobian(X, P)
+        + torque.jacobian
+        + clearance.jacobian
+        + block_diagonal(blocks, jac_block.sparsity(), (rest.size, nx), first, 1, m, 3 * n)
     )
     blocks = knot_hess(Th[:, 1:-1], W[:, 1:-1], lam_rw)
-    hess = rest.hessian(X, P, lam_f, lam_g) + block_diagonal(
-        blocks, hess_block.sparsity(), (nx, nx), 1, 1, 3 * n, 3 * n
+    hess = (
+        rest.hessian(X, P, lam_f, lam_g)
+        + torque.hessian(lam_g[r0 : rest.clearance_row0])
+        + clearance.hessian(lam_g[rest.clearance_row0 : r1])
+        + block_diagonal(blocks, hess_block.sparsity(), (nx, nx), 1, 1, 3 * n, 3 * n)
     )
     return (*derivative_functions(X, P, lam_f, lam_g, g, jac, hess), g)
+
+
+class _TorqueBlocks:
+    """The torque rows knot by knot: their values, Jacobian and Hessian from one small SX
+    function of a knot's (θ, w, a), τ and its E rows' coefficients, mapped over the
+    knots 1..N and scattered into place (building them as expressions of the whole
+    vector took most of the NLP's construction time: 1.2 of 1.3 s at 14 joints, 22
+    rows per knot). Knot N's θ and w are the capture's (parameters): its rows depend on
+    a_N and τ only. A row depends on τ through w/τ and θ/τ², so the Hessian has the
+    (τ, θ_k), (τ, w_k) and (τ, τ) entries only.
+
+    Attributes:
+        rows: Number of torque rows (N E).
+        values: The rows (N E,), knot-major (MX).
+        jacobian: Their Jacobian, in the constraints' rows (MX, sparse).
+    """
+
+    def __init__(self, X, P, rest: _RestFunctions, knots):
+        Th, W, A, tau = knots
+        n, N = Th.shape[0], Th.shape[1] - 1
+        E = rest.layout.E
+        self.rows, self._E, self._nx = N * E, E, X.shape[0]
+        if not E:
+            self.values, self.jacobian = ca.MX(0, 1), ca.MX(rest.size, self._nx)
+            return
+        coefficients = rest.layout.split(P)["torque"]  # (width, N E), knot-major
+        th, w, a, t = (ca.SX.sym(name, size) for name, size in
+                       (("theta", n), ("w", n), ("a", n), ("tau", 1)))  # fmt: skip
+        c, lam = ca.SX.sym("c", torque_width(n), E), ca.SX.sym("lam", E)
+        before = ca.SX.zeros(n, 1)  # _torque_rows reads knot k + 1 of k = 0..N-1
+        row = _torque_rows(*(ca.horzcat(before, x) for x in (th, w, a)), t, c, 1, E)
+        z = ca.vertcat(th, w, a)
+        lagrangian = ca.dot(lam, row)
+        first = ca.Function("torque_rows", [th, w, a, t, c],
+                            [row, ca.densify(ca.jacobian(row, z)),
+                             ca.densify(ca.jacobian(row, t))]).map(N)  # fmt: skip
+        cross = ca.densify(ca.jacobian(ca.gradient(lagrangian, t), ca.vertcat(th, w)))
+        at_tau = ca.hessian(lagrangian, t)[0]
+        self._second = ca.Function("torque_hessian", [th, w, t, c, lam], [cross, at_tau]).map(N)
+        self._args = (Th[:, 1:], W[:, 1:], tau, coefficients)
+        values, jac_z, jac_tau = first(Th[:, 1:], W[:, 1:], A[:, 1:], tau, coefficients)
+        self.values = ca.vec(values)
+        shape, r0, col_N = (rest.size, self._nx), rest.torque_row0, 1 + 3 * n * (N - 1)
+        dense = ca.Sparsity.dense
+        self.jacobian = (
+            block_diagonal(jac_z[:, : 3 * n * (N - 1)], dense(E, 3 * n), shape, r0, 1, E, 3 * n)
+            + block_diagonal(
+                jac_z[:, 3 * n * (N - 1) + 2 * n :],
+                dense(E, n),
+                shape,
+                r0 + (N - 1) * E,
+                col_N,
+                E,
+                n,
+            )  # fmt: skip
+            + block_diagonal(jac_tau, dense(E, 1), shape, r0, 0, E, 0)
+        )
+
+    def hessian(self, lam):
+        """The upper triangle of ∇²ₓ(λᵀ rows) for the rows' multipliers ``lam`` (N E,)."""
+        if not self.rows:
+            return ca.MX(self._nx, self._nx)
+        Th, W, tau, coefficients = self._args
+        n, N, E, nx = Th.shape[0], Th.shape[1], self._E, self._nx
+        cross, second = self._second(Th, W, tau, coefficients, ca.reshape(lam, E, N))
+        dense = ca.Sparsity.dense
+        at_tau = ca.MX(ca.Sparsity.triplet(nx, nx, [0], [0]), ca.sum2(second))
+        return at_tau + block_diagonal(cross[:, : 2 * n * (N - 1)], dense(1, 2 * n),
+                                       (nx, nx), 0, 1, 0, 3 * n)  # fmt: skip
+
+
+class _ClearanceBlocks:
+    """The clearance rows segment by segment, like :class:`_TorqueBlocks`: a row of
+    segment k depends on knot k's (θ, w, a), on a_{k+1} and on τ (through τ w_k and
+    τ² a); knot 0 is the start (parameters), and a_N sits where knot N's θ would.
+
+    Attributes:
+        rows: Number of clearance rows (N K).
+        values: The rows (N K,), segment-major (MX).
+        jacobian: Their Jacobian, in the constraints' rows (MX, sparse).
+    """
+
+    def __init__(self, X, P, rest: _RestFunctions, knots):
+        Th, W, A, tau = knots
+        n, N = Th.shape[0], Th.shape[1] - 1
+        K = rest.layout.K
+        self.rows, self._K, self._nx = N * K, K, X.shape[0]
+        if not K:
+            self.values, self.jacobian = ca.MX(0, 1), ca.MX(rest.size, self._nx)
+            return
+        coefficients = rest.layout.split(P)["clearance"]  # (n + 5, N K), segment-major
+        th, w, a, after = (ca.SX.sym(name, n) for name in ("theta", "w", "a", "after"))
+        t = ca.SX.sym("tau")
+        c, lam = ca.SX.sym("c", n + CLEARANCE_EXTRA, K), ca.SX.sym("lam", K)
+        pad = ca.SX.zeros(n, 1)  # _clearance_rows reads knot k + 1's acceleration only
+        row = _clearance_rows(ca.horzcat(th, pad), ca.horzcat(w, pad), ca.horzcat(a, after),
+                              t, c, 1, K)  # fmt: skip
+        own, lagrangian = ca.vertcat(th, w, a), ca.dot(lam, row)
+        first = ca.Function(
+            "clearance_rows",
+            [th, w, a, after, t, c],
+            [row, *(ca.densify(ca.jacobian(row, v)) for v in (own, after, t))],
+        ).map(N)
+        slope = ca.gradient(lagrangian, t)
+        self._second = ca.Function(
+            "clearance_hessian",
+            [th, w, a, after, t, c, lam],
+            [ca.densify(ca.jacobian(slope, own)), ca.densify(ca.jacobian(slope, after)),
+             ca.hessian(lagrangian, t)[0]],
+        ).map(N)  # fmt: skip
+        self._args = (Th[:, :-1], W[:, :-1], A[:, :-1], A[:, 1:], tau, coefficients)
+        values, jac_own, jac_after, jac_tau = first(*self._args)
+        self.values = ca.vec(values)
+        shape, r0, dense = (rest.size, self._nx), rest.clearance_row0, ca.Sparsity.dense
+        self.jacobian = (
+            block_diagonal(jac_own[:, 3 * n :], dense(K, 3 * n), shape, r0 + K, 1, K, 3 * n)
+            + block_diagonal(jac_after[:, : n * (N - 1)], dense(K, n), shape, r0, 1 + 2 * n, K,
+                             3 * n)
+            + block_diagonal(jac_after[:, n * (N - 1) :], dense(K, n), shape, r0 + (N - 1) * K,
+                             1 + 3 * n * (N - 1), K, n)
+            + block_diagonal(jac_tau, dense(K, 1), shape, r0, 0, K, 0)
+        )  # fmt: skip
+
+    def hessian(self, lam):
+        """The upper triangle of ∇²ₓ(λᵀ rows) for the rows' multipliers ``lam`` (N K,)."""
+        if not self.rows:
+            return ca.MX(self._nx, self._nx)
+        n, N, K, nx = self._args[0].shape[0], self._args[0].shape[1], self._K, self._nx
+        own, after, second = self._second(*self._args, ca.reshape(lam, K, N))
+        shape, dense = (nx, nx), ca.Sparsity.dense
+        at_tau = ca.MX(ca.Sparsity.triplet(nx, nx, [0], [0]), ca.sum2(second))
+        return (
+            at_tau
+            + block_diagonal(own[:, 3 * n :], dense(1, 3 * n), shape, 0, 1, 0, 3 * n)
+            + block_diagonal(after[:, : n * (N - 1)], dense(1, n), shape, 0, 1 + 2 * n, 0, 3 * n)
+            + block_diagonal(after[:, n * (N - 1) :], dense(1, n), shape, 0,
+                             1 + 3 * n * (N - 1), 0, n)
+        )  # fmt: skip
 
 
 def _robust_rows(robust: ErrorSensitivity, X, P, layout: ParameterLayout, knots, jac_g, hess_l, g):
