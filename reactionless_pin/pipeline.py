@@ -78,9 +78,29 @@ class Outcome:
             )
         elif opt is not None:
             lines.append(f"optimization {opt.status.value}: {opt.reason} (the search's plan)")
+        if opt is not None and opt.robust is not None:
+            lines.append(robust_line(opt.robust))
         if out:
             lines.append(f"wrote {out}")
         return "\n".join(lines + [self.report.format()])
+
+
+def robust_line(robust: dict) -> str:
+    """One line on the robust stage's report (``RobustReport.to_dict()``): how much less
+    the returned motion turns the base under the stated errors (first order, root mean
+    square at capture) and at what duration, or why the shortest motion was kept."""
+    nominal, rms = robust["nominal_rms"], robust["rms"]
+    if robust["status"] == "improved":
+        return (
+            f"robust: rms attitude change at capture under the errors {nominal:.3e} -> "
+            f"{rms:.3e} rad ({nominal / rms:.2f}x lower), duration "
+            f"{robust['nominal_duration']:.3f} -> {robust['duration']:.3f} s "
+            f"(at most {robust['max_duration']:.3f} s)"
+        )
+    return (
+        f"robust stage {robust['status']}: {robust.get('reason', '')}; the shortest motion "
+        f"is kept (rms attitude change at capture under the errors {nominal:.3e} rad)"
+    )
 
 
 def plan_scenario(

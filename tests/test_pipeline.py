@@ -93,3 +93,19 @@ def test_a_sample_below_the_margin_raises_with_the_pair(planar_robot, descent):
         verify_trajectory(descent, planar_robot, collision=collision)
     assert info.value.margin == 0.01 and info.value.min_clearance < 0.01
     assert "ball" in info.value.pair
+
+
+def test_the_robust_stage_is_told_in_one_line():
+    """What the robust stage did, as `plan` prints it: the gain and the duration's cost,
+    or why the shortest motion stays (the report of no room says so)."""
+    from reactionless_pin.pipeline import robust_line
+
+    improved = {"status": "improved", "nominal_rms": 7.09e-3, "rms": 5.78e-3,
+                "nominal_duration": 3.245, "duration": 3.6, "max_duration": 3.73}  # fmt: skip
+    line = robust_line(improved)
+    assert "7.090e-03 -> 5.780e-03 rad (1.23x lower)" in line and "3.245 -> 3.600 s" in line
+    assert "\n" not in line
+    no_room = {"status": "no room", "nominal_rms": 1e-3, "rms": 1e-3,
+               "reason": "2 joints and 1 reaction rows leave one reactionless path"}  # fmt: skip
+    line = robust_line(no_room)
+    assert line.startswith("robust stage no room: 2 joints") and "shortest motion is kept" in line

@@ -47,7 +47,7 @@ VERBS = (
 #: name → help of the form before the verb.
 GLOBAL_FLAGS = {
     "debug": "show tracebacks on errors",
-    "quiet": "no progress bar (plan, batch, generate)",
+    "quiet": "no progress bar (plan, batch, generate, robustness)",
     "json": "print the result as JSON (plan, check, retime, simulate, robustness, generate, info)",
 }
 
