@@ -34,10 +34,21 @@ def versions(
     return ", ".join(out)
 
 
+def native_state() -> str:
+    """Whether the solvers' knot functions run as native builds (reactionless_pin.native),
+    and how many builds the cache holds."""
+    from reactionless_pin.native import cache_dir, compiler
+
+    if compiler() is None:
+        return "native builds off"
+    held = len(list(cache_dir().glob("*.so"))) if cache_dir().exists() else 0
+    return f"native builds on ({held} in the cache)"
+
+
 def machine_line() -> str:
     return (
         f"{cpu_model()}, {os.cpu_count()} cores, {platform.machine()}, "
-        f"Python {platform.python_version()}; {versions()}"
+        f"Python {platform.python_version()}; {versions()}; {native_state()}"
     )
 
 

@@ -334,14 +334,9 @@ def _derivatives(sym: SymbolicRobot, X, P, rest: _RestFunctions, knots, first: i
     n, m = sym.n, (1 if sym.robot.planar else 3)
     Th, W, _, _ = knots
     N = Th.shape[1] - 1
-    th, w, lam = ca.SX.sym("theta", n), ca.SX.sym("w", n), ca.SX.sym("lam", m)
-    z = ca.vertcat(th, w)
-    rw = sym.reaction(th) @ w / sym.reaction_scale
-    jac_block = ca.jacobian(rw, z)
-    hess_block = ca.triu(ca.hessian(ca.dot(lam, rw), z)[0])
-    value = ca.Function("rw", [th, w], [rw]).map(N - 1)
-    knot_jac = ca.Function("knot_jacobian", [th, w], [jac_block]).map(N - 1)
-    knot_hess = ca.Function("knot_hessian", [th, w, lam], [hess_block]).map(N - 1)
+    blocks = sym.reaction_blocks
+    value, knot_jac, knot_hess = (f.map(N - 1) for f in (blocks.value, blocks.jacobian,
+                                                          blocks.hessian))  # fmt: skip
     rw_rows = m * (N - 1)
     g_rest = rest.values(X, P)
     torque, clearance = _TorqueBlocks(X, P, rest, knots), _ClearanceBlocks(X, P, rest, knots)
@@ -357,20 +352,20 @@ def _derivatives(sym: SymbolicRobot, X, P, rest: _RestFunctions, knots, first: i
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", rest.size)
     lam_rw = ca.reshape(lam_g[first : first + rw_rows], m, N - 1)
     nx = X.shape[0]
-    blocks = knot_jac(Th[:, 1:-1], W[:, 1:-1])
     jac = (
         rest.jacobian(X, P)
         + torque.jacobian
         + clearance.jacobian
-        + block_diagonal(blocks, jac_block.sparsity(), (rest.size, nx), first, 1, m, 3 * n)
-    )
-    blocks = knot_hess(Th[:, 1:-1], W[:, 1:-1], lam_rw)
+        + block_diagonal(knot_jac(Th[:, 1:-1], W[:, 1:-1]), blocks.jacobian_sparsity,
+                         (rest.size, nx), first, 1, m, 3 * n)
+    )  # fmt: skip
     hess = (
         rest.hessian(X, P, lam_f, lam_g)
         + torque.hessian(lam_g[r0 : rest.clearance_row0])
         + clearance.hessian(lam_g[rest.clearance_row0 : r1])
-        + block_diagonal(blocks, hess_block.sparsity(), (nx, nx), 1, 1, 3 * n, 3 * n)
-    )
+        + block_diagonal(knot_hess(Th[:, 1:-1], W[:, 1:-1], lam_rw), blocks.hessian_sparsity,
+                         (nx, nx), 1, 1, 3 * n, 3 * n)
+    )  # fmt: skip
     return (*derivative_functions(X, P, lam_f, lam_g, g, jac, hess), g)
 
 

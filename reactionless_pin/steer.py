@@ -206,11 +206,8 @@ def _knot_matrices(X: ca.MX, P: ca.MX, n: int):
 def _equations(sym: SymbolicRobot, Th, W, A, H: float):
     """Model defects (:func:`~reactionless_pin.knots.defects`, both [rad/s]) and the scaled
     R w at the interior knots."""
-    n = sym.n
     e_theta, e_w = defects(Th, W, A, H, axis=1)
-    th, w = ca.SX.sym("theta", n), ca.SX.sym("w", n)
-    rw = ca.Function("rw", [th, w], [sym.reaction(th) @ w / sym.reaction_scale])
-    RW = rw.map(Th.shape[1] - 2)(Th[:, 1:-1], W[:, 1:-1])
+    RW = sym.reaction_blocks.value.map(Th.shape[1] - 2)(Th[:, 1:-1], W[:, 1:-1])
     return ca.vertcat(ca.vec(e_theta), ca.vec(e_w), ca.vec(RW))
 
 
@@ -305,26 +302,20 @@ def _derivatives(sym: SymbolicRobot, X, P, f, g, Th, W, N: int):
     n = sym.n
     m = 1 if sym.robot.planar else 3
     first = 2 * n * N  # R w rows follow the model updates
-    th, w, lam = ca.SX.sym("theta", n), ca.SX.sym("w", n), ca.SX.sym("lam", m)
-    z = ca.vertcat(th, w)
-    rw = sym.reaction(th) @ w / sym.reaction_scale
-    jac_block = ca.jacobian(rw, z)
-    hess_block = ca.triu(ca.hessian(ca.dot(lam, rw), z)[0])
-    knot_jac = ca.Function("knot_jacobian", [th, w], [jac_block])
-    knot_hess = ca.Function("knot_hessian", [th, w, lam], [hess_block])
+    blocks = sym.reaction_blocks
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.shape[0])
     lam_rw = ca.reshape(lam_g[first : first + m * (N - 1)], m, N - 1)
-    jac_values = knot_jac.map(N - 1)(Th[:, 1:-1], W[:, 1:-1])
-    hess_values = knot_hess.map(N - 1)(Th[:, 1:-1], W[:, 1:-1], lam_rw)
+    jac_values = blocks.jacobian.map(N - 1)(Th[:, 1:-1], W[:, 1:-1])
+    hess_values = blocks.hessian.map(N - 1)(Th[:, 1:-1], W[:, 1:-1], lam_rw)
     nx = X.shape[0]
     # linear rows: the Jacobian of g with R w frozen (its rows zero), a constant
     linear_g = ca.vertcat(g[:first], ca.MX.zeros(m * (N - 1)), g[first + m * (N - 1) :])
     linear = ca.Function("linear", [X, P], [ca.jacobian(linear_g, X)])(np.zeros(nx), 0)
     jac = ca.DM(linear) + block_diagonal(
-        jac_values, jac_block.sparsity(), (g.shape[0], nx), first, n, m, 3 * n
+        jac_values, blocks.jacobian_sparsity, (g.shape[0], nx), first, n, m, 3 * n
     )
     hess = lam_f * ca.triu(ca.hessian(f, X)[0]) + block_diagonal(
-        hess_values, hess_block.sparsity(), (nx, nx), n, n, 3 * n, 3 * n
+        hess_values, blocks.hessian_sparsity, (nx, nx), n, n, 3 * n, 3 * n
     )
     return derivative_functions(X, P, lam_f, lam_g, g, jac, hess)
 

@@ -27,12 +27,15 @@ for a revolute joint with world axis z_j through p_j, and
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import cached_property
 
 import casadi as ca
 import numpy as np
 import pinocchio as pin
 
 from .errors import RobotError
+from .native import native
 from .robot import SpaceRobot
 
 #: Pinocchio joint types whose motion is a rotation about a fixed local axis.
@@ -56,6 +59,27 @@ def _rotation(axis: np.ndarray, angle: ca.SX) -> ca.SX:
     return ca.DM.eye(3) + ca.sin(angle) * K + (1 - ca.cos(angle)) * (K @ K)
 
 
+@dataclass(frozen=True)
+class ReactionBlocks:
+    """One knot's scaled reaction rows r = R(θ) w / ‖R‖ and their derivatives, the
+    nonlinear part of the collocation and steering NLPs, as functions to map over knots;
+    the derivatives compiled to native code where a build is cached
+    (:func:`~reactionless_pin.native.native`: they cost 3-11x the value).
+
+    Attributes:
+        value: (θ, w) → r (m,), an SX function (CasADi differentiates it).
+        jacobian: (θ, w) → ∂r/∂(θ, w) (m, 2n), of sparsity ``jacobian_sparsity``.
+        hessian: (θ, w, λ) → upper triangle of ∇²_(θ, w)(λᵀ r) (2n, 2n), of sparsity
+            ``hessian_sparsity``.
+    """
+
+    value: ca.Function
+    jacobian: ca.Function
+    hessian: ca.Function
+    jacobian_sparsity: ca.Sparsity
+    hessian_sparsity: ca.Sparsity
+
+
 class SymbolicRobot:
     """CasADi (SX) functions of the joint coordinates of a :class:`SpaceRobot`.
 
@@ -74,6 +98,8 @@ class SymbolicRobot:
         positions: World position (3,) [m] of every joint frame, base at the origin.
         axes: Unit axis of each joint (n) in its own frame.
         revolute: Whether each joint (n) is revolute (else prismatic).
+        reaction_blocks: The per-knot R w functions of the NLPs (:class:`ReactionBlocks`,
+            built on first use).
 
     Raises:
         RobotError: A joint type other than revolute, continuous or prismatic.
@@ -120,6 +146,23 @@ class SymbolicRobot:
             np.mean(
                 [np.linalg.norm(robot.reaction_matrix(rng.uniform(lo, hi)), 2) for _ in range(5)]
             )
+        )
+
+    @cached_property
+    def reaction_blocks(self) -> ReactionBlocks:
+        """The per-knot R w functions (:class:`ReactionBlocks`), built once."""
+        n, m = self.n, (1 if self.robot.planar else 3)
+        th, w, lam = ca.SX.sym("theta", n), ca.SX.sym("w", n), ca.SX.sym("lam", m)
+        z = ca.vertcat(th, w)
+        rw = self.reaction(th) @ w / self.reaction_scale
+        jac = ca.jacobian(rw, z)
+        hess = ca.triu(ca.hessian(ca.dot(lam, rw), z)[0])
+        return ReactionBlocks(
+            ca.Function("rw", [th, w], [rw]),  # differentiated by the refiners: SX
+            native(ca.Function("knot_jacobian", [th, w], [jac])),
+            native(ca.Function("knot_hessian", [th, w, lam], [hess])),
+            jac.sparsity(),
+            hess.sparsity(),
         )
 
     @staticmethod

@@ -12,6 +12,12 @@ from reactionless_pin.robot import SpaceRobot
 
 from .urdf_factory import OTHER_PLANAR, SMALL_SPATIAL, dual_arm_urdf
 
+# Native builds of the solvers' knot functions (reactionless_pin.native) give the same
+# values to the bit, but start compilers in the background: off for the tests (the
+# CLI's subprocesses inherit it) unless the environment asks; tests/test_native.py
+# turns them on in a cache of its own.
+os.environ.setdefault("REACTIONLESS_NATIVE", "0")
+
 #: Paper Table 1.
 TABLE1_START = np.array([2.3562, -1.5708, -1.5708, -2.3562, 1.5708, 1.5708])
 TABLE1_CAPTURE = np.array([0.7854, -0.7854, 0.5236, -0.7854, 1.0472, 0.5236])
