@@ -5,7 +5,8 @@ block of one knot and its derivatives, mapped over the knots): in CasADi's virtu
 machine the Hessian block of a 6-joint spatial robot costs ~50 µs a knot, compiled
 ~3 µs. :func:`native` returns such a function compiled by the C compiler when a build
 is in the cache, and the function itself otherwise, starting the build in the
-background (a detached compiler process; the next process finds it).
+background (a detached compiler process at the lowest priority; the next process
+finds it).
 
 The cache is safe by construction:
 
@@ -132,7 +133,9 @@ def _build(function: ca.Function, cc: str, key: str, wait: bool) -> None:
         lock.unlink(missing_ok=True)
         return
     partial, library = folder / f"{key}.{os.getpid()}.so.part", folder / f"{key}.so"
-    compile_ = [cc, *FLAGS, str(source), "-o", str(partial)]
+    # at the lowest priority: on a busy machine the build waits, the planners do not
+    nice = ["nice", "-n", "19"] if shutil.which("nice") else []
+    compile_ = [*nice, cc, *FLAGS, str(source), "-o", str(partial)]
     script = (
         f"{shlex.join(compile_)} && mv -f {shlex.quote(str(partial))} "
         f"{shlex.quote(str(library))}; rm -f {shlex.quote(str(source))} "
