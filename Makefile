@@ -52,7 +52,10 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/compare_toppra.py
 	$(BIN)/python benchmarks/compare_toppra.py --scenario planar_table1 --out benchmarks/results/toppra_planar_table1.md
 	$(BIN)/python benchmarks/quality.py
+	$(BIN)/python benchmarks/clearance.py
 	$(BIN)/python benchmarks/compare_ompl.py
+	$(BIN)/python benchmarks/compare_ompl.py --control acceleration --out benchmarks/results/ompl_acceleration.md
+	$(BIN)/python benchmarks/compare_ompl.py --seeds 5 --budget 120 --out benchmarks/results/ompl_long.md
 	$(BIN)/python benchmarks/compare_drake.py
 	$(BIN)/python benchmarks/batch_dask.py
 	rm -rf out/robust-suite && $(BIN)/reactionless generate --count 12 --seed 0 --out out/robust-suite
