@@ -19,7 +19,8 @@ The cache is safe by construction:
   to fuse or reorder them (``-ffp-contract=off``, no fast-math), so the results agree
   to the bit and a plan is the same with and without the cache (tests/test_native.py).
 - *Writes*: the library is compiled to a temporary name and renamed into place, so a
-  reader never sees half a file; a lock file keeps two processes from building one key.
+  reader never sees half a file; one lock file lets one build run at a time, at the
+  lowest priority.
 
 Where: ``$REACTIONLESS_CACHE`` or ``$XDG_CACHE_HOME/reactionless_pin`` or
 ``~/.cache/reactionless_pin``, under ``native/``. ``REACTIONLESS_NATIVE=0`` turns it off
@@ -40,9 +41,13 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-#: The compiler's options: position-independent, optimised, no contraction of a
-#: multiply and an add into one rounding (the virtual machine rounds twice).
-FLAGS = ("-O1", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math")
+#: The compiler's options: position-independent, no contraction of a multiply and an
+#: add into one rounding (the virtual machine rounds twice).
+FLAGS = ("-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math")
+#: Functions of more SX instructions than this are compiled without optimisation: at
+#: -O1 a 14-joint robot's Hessian block (40 000 instructions) takes gcc 30 s and 1 GB,
+#: at -O0 3 s, and runs 4x faster than in the virtual machine instead of 13x.
+OPTIMISED_UP_TO = 20_000
 #: A lock older than this [s] belongs to a build that died: it is taken over.
 STALE_LOCK = 600.0
 
@@ -80,12 +85,13 @@ def native(function: ca.Function, *, wait: bool = False) -> ca.Function:
     cc = compiler()
     if cc is None:
         return function
-    key = _key(function, cc)
+    flags = _flags(function)
+    key = _key(function, cc, flags)
     library = cache_dir() / f"{key}.so"
     if not library.exists():
-        _build(function, cc, key, wait)
-        if wait:  # another process may hold the build: wait for it to end
-            _wait_for(cache_dir() / f"{key}.lock")
+        if wait:  # another process may hold the cache's build: let it end first
+            _wait_for(cache_dir() / "build.lock")
+        _build(function, [cc, *flags], key, wait)
     if library.exists():
         loaded = _load(function, library)
         if loaded is not None:
@@ -100,9 +106,14 @@ def _wait_for(lock: Path, most: float = 300.0) -> None:
         time.sleep(0.05)
 
 
-def _key(function: ca.Function, cc: str) -> str:
+def _flags(function: ca.Function) -> tuple[str, ...]:
+    level = "-O1" if function.n_instructions() <= OPTIMISED_UP_TO else "-O0"
+    return (level, *FLAGS)
+
+
+def _key(function: ca.Function, cc: str, flags: tuple[str, ...]) -> str:
     digest = hashlib.sha256(function.serialize().encode())
-    digest.update(" ".join((cc, *FLAGS, ca.__version__)).encode())
+    digest.update(" ".join((cc, *flags, ca.__version__)).encode())
     return digest.hexdigest()[:32]
 
 
@@ -110,17 +121,20 @@ def _symbol(key: str) -> str:
     return f"rl_{key}"
 
 
-def _build(function: ca.Function, cc: str, key: str, wait: bool) -> None:
-    """Generate the C code and compile it to ``<key>.so`` (in the background unless
-    ``wait``); nothing if another process holds the key's lock."""
+def _build(function: ca.Function, command: list[str], key: str, wait: bool) -> None:
+    """Generate the C code and compile it to ``<key>.so`` with ``command`` (the compiler
+    and its flags), in the background unless ``wait``. One build at a time per cache
+    (``build.lock``): while another runs, nothing is started (a later process will), so
+    processes that each meet a new robot, as a generated suite's do, do not pile up
+    compilers."""
     folder = cache_dir()
+    lock = folder / "build.lock"
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        lock = folder / f"{key}.lock"
         if lock.exists() and time.time() - lock.stat().st_mtime > STALE_LOCK:
             lock.unlink(missing_ok=True)
         fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-    except OSError:  # not writable, or another process builds this key
+    except OSError:  # not writable, or another build runs
         return
     os.close(fd)
     source = folder / f"{key}.{os.getpid()}.c"
@@ -135,7 +149,7 @@ def _build(function: ca.Function, cc: str, key: str, wait: bool) -> None:
     partial, library = folder / f"{key}.{os.getpid()}.so.part", folder / f"{key}.so"
     # at the lowest priority: on a busy machine the build waits, the planners do not
     nice = ["nice", "-n", "19"] if shutil.which("nice") else []
-    compile_ = [*nice, cc, *FLAGS, str(source), "-o", str(partial)]
+    compile_ = [*nice, *command, str(source), "-o", str(partial)]
     script = (
         f"{shlex.join(compile_)} && mv -f {shlex.quote(str(partial))} "
         f"{shlex.quote(str(library))}; rm -f {shlex.quote(str(source))} "

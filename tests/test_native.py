@@ -67,14 +67,19 @@ def test_a_plan_is_the_same_with_and_without_the_builds(cache, monkeypatch):
 
 
 def test_a_miss_builds_in_the_background_and_returns_the_function(cache):
+    """A miss returns the function itself at once and starts one build (one at a time:
+    the robot's Jacobian block may be building already); a later call gets the build."""
+    import time
+
     _, blocks = _blocks("planar_dual_arm")
     plain = blocks["hessian"]
-    assert native(plain) is plain  # nothing cached yet: the build starts, the VM serves
-    for _ in range(600):  # a planar block compiles in well under a second
-        if list(cache.glob("*.so")) and not list(cache.glob("*.lock")):
-            break
-        __import__("time").sleep(0.05)
-    assert native(plain).class_name() == "External"
+    assert native(plain) is plain  # nothing cached yet: the virtual machine serves
+    found, end = plain, time.monotonic() + 60.0  # a planar block compiles in ~0.2 s
+    while found is plain and time.monotonic() < end:
+        time.sleep(0.05)
+        found = native(plain)
+    assert found.class_name() == "External"
+    assert len(list(cache.glob("*.so"))) >= 1
 
 
 def test_a_corrupt_or_wrong_build_is_deleted_and_not_used(cache):
@@ -82,7 +87,8 @@ def test_a_corrupt_or_wrong_build_is_deleted_and_not_used(cache):
     plain, other = blocks["hessian"], blocks["jacobian"]
     native(plain, wait=True)
     native(other, wait=True)
-    (library,) = [p for p in cache.glob("*.so") if p.stem == native_module._key(plain, compiler())]
+    key = native_module._key(plain, compiler(), native_module._flags(plain))
+    (library,) = [p for p in cache.glob("*.so") if p.stem == key]
     library.write_bytes(b"not a shared library")
     assert native(plain) is plain and not library.exists()
     # a library that loads but is another function's: refused by its values
