@@ -3,7 +3,7 @@ with and without them, and a cache that never trusts a file it did not verify.""
 
 from __future__ import annotations
 
-import os
+import subprocess
 
 import casadi as ca
 import numpy as np
@@ -98,7 +98,7 @@ def test_a_corrupt_or_wrong_build_is_deleted_and_not_used(cache):
     generator.add(wrong)
     source = cache / "wrong.c"
     source.write_text(generator.dump())
-    os.system(f"cc -shared -fPIC {source} -o {library}")
+    subprocess.run([compiler(), "-shared", "-fPIC", str(source), "-o", str(library)], check=True)
     assert library.exists() and native(plain) is plain and not library.exists()
     assert jacobian.exists()
 
