@@ -369,28 +369,52 @@ def _derivatives(sym: SymbolicRobot, X, P, rest: _RestFunctions, knots, first: i
     return (*derivative_functions(X, P, lam_f, lam_g, g, jac, hess), g)
 
 
-class _TorqueBlocks:
+class _RowBlocks:
+    """What the torque and clearance rows share: ``per`` rows at each of N knots or
+    segments, their values and Jacobian (set by the subclass; without rows, none and
+    zero), and the Hessian of λᵀ rows, whose only row is τ's: the (τ, τ) entry, summed
+    over the knots, and the subclass's (τ, knot) blocks (:meth:`_tau_row`).
+
+    Attributes:
+        rows: Number of rows (N per).
+        values: The rows (N per,), knot- or segment-major (MX).
+        jacobian: Their Jacobian, in the constraints' rows (MX, sparse).
+    """
+
+    def __init__(self, per: int, N: int, constraints: int, nx: int):
+        self.rows, self._per, self._N, self._nx = N * per, per, N, nx
+        self.values, self.jacobian = ca.MX(0, 1), ca.MX(constraints, nx)
+
+    def hessian(self, lam):
+        """The upper triangle of ∇²ₓ(λᵀ rows) for the rows' multipliers ``lam`` (N per,)."""
+        nx = self._nx
+        if not self.rows:
+            return ca.MX(nx, nx)
+        at_tau, cross = self._tau_row(ca.reshape(lam, self._per, self._N))
+        return ca.MX(ca.Sparsity.triplet(nx, nx, [0], [0]), ca.sum2(at_tau)) + cross
+
+    def _tau_row(self, lam):
+        """Every knot's (τ, τ) entry (1, N) and the scattered (τ, knot) blocks, for the
+        multipliers ``lam`` (per, N)."""
+        raise NotImplementedError
+
+
+class _TorqueBlocks(_RowBlocks):
     """The torque rows knot by knot: their values, Jacobian and Hessian from one small SX
     function of a knot's (θ, w, a), τ and its E rows' coefficients, mapped over the
     knots 1..N and scattered into place (building them as expressions of the whole
     vector took most of the NLP's construction time: 1.2 of 1.3 s at 14 joints, 22
     rows per knot). Knot N's θ and w are the capture's (parameters): its rows depend on
     a_N and τ only. A row depends on τ through w/τ and θ/τ², so the Hessian has the
-    (τ, θ_k), (τ, w_k) and (τ, τ) entries only.
-
-    Attributes:
-        rows: Number of torque rows (N E).
-        values: The rows (N E,), knot-major (MX).
-        jacobian: Their Jacobian, in the constraints' rows (MX, sparse).
+    (τ, θ_k), (τ, w_k) and (τ, τ) entries only. Values knot-major.
     """
 
     def __init__(self, X, P, rest: _RestFunctions, knots):
         Th, W, A, tau = knots
         n, N = Th.shape[0], Th.shape[1] - 1
         E = rest.layout.E
-        self.rows, self._E, self._nx = N * E, E, X.shape[0]
+        super().__init__(E, N, rest.size, X.shape[0])
         if not E:
-            self.values, self.jacobian = ca.MX(0, 1), ca.MX(rest.size, self._nx)
             return
         coefficients = rest.layout.split(P)["torque"]  # (width, N E), knot-major
         th, w, a, t = (ca.SX.sym(name, size) for name, size in
@@ -425,37 +449,27 @@ class _TorqueBlocks:
             + block_diagonal(jac_tau, dense(E, 1), shape, r0, 0, E, 0)
         )
 
-    def hessian(self, lam):
-        """The upper triangle of ∇²ₓ(λᵀ rows) for the rows' multipliers ``lam`` (N E,)."""
-        if not self.rows:
-            return ca.MX(self._nx, self._nx)
+    def _tau_row(self, lam):
         Th, W, tau, coefficients = self._args
-        n, N, E, nx = Th.shape[0], Th.shape[1], self._E, self._nx
-        cross, second = self._second(Th, W, tau, coefficients, ca.reshape(lam, E, N))
-        dense = ca.Sparsity.dense
-        at_tau = ca.MX(ca.Sparsity.triplet(nx, nx, [0], [0]), ca.sum2(second))
-        return at_tau + block_diagonal(cross[:, : 2 * n * (N - 1)], dense(1, 2 * n),
-                                       (nx, nx), 0, 1, 0, 3 * n)  # fmt: skip
+        n, N, nx = Th.shape[0], Th.shape[1], self._nx
+        cross, at_tau = self._second(Th, W, tau, coefficients, lam)
+        return at_tau, block_diagonal(cross[:, : 2 * n * (N - 1)], ca.Sparsity.dense(1, 2 * n),
+                                      (nx, nx), 0, 1, 0, 3 * n)  # fmt: skip
 
 
-class _ClearanceBlocks:
+class _ClearanceBlocks(_RowBlocks):
     """The clearance rows segment by segment, like :class:`_TorqueBlocks`: a row of
     segment k depends on knot k's (θ, w, a), on a_{k+1} and on τ (through τ w_k and
     τ² a); knot 0 is the start (parameters), and a_N sits where knot N's θ would.
-
-    Attributes:
-        rows: Number of clearance rows (N K).
-        values: The rows (N K,), segment-major (MX).
-        jacobian: Their Jacobian, in the constraints' rows (MX, sparse).
+    Values segment-major.
     """
 
     def __init__(self, X, P, rest: _RestFunctions, knots):
         Th, W, A, tau = knots
         n, N = Th.shape[0], Th.shape[1] - 1
         K = rest.layout.K
-        self.rows, self._K, self._nx = N * K, K, X.shape[0]
+        super().__init__(K, N, rest.size, X.shape[0])
         if not K:
-            self.values, self.jacobian = ca.MX(0, 1), ca.MX(rest.size, self._nx)
             return
         coefficients = rest.layout.split(P)["clearance"]  # (n + 5, N K), segment-major
         th, w, a, after = (ca.SX.sym(name, n) for name in ("theta", "w", "a", "after"))
@@ -490,21 +504,17 @@ class _ClearanceBlocks:
             + block_diagonal(jac_tau, dense(K, 1), shape, r0, 0, K, 0)
         )  # fmt: skip
 
-    def hessian(self, lam):
-        """The upper triangle of ∇²ₓ(λᵀ rows) for the rows' multipliers ``lam`` (N K,)."""
-        if not self.rows:
-            return ca.MX(self._nx, self._nx)
-        n, N, K, nx = self._args[0].shape[0], self._args[0].shape[1], self._K, self._nx
-        own, after, second = self._second(*self._args, ca.reshape(lam, K, N))
+    def _tau_row(self, lam):
+        n, N, nx = self._args[0].shape[0], self._args[0].shape[1], self._nx
+        own, after, at_tau = self._second(*self._args, lam)
         shape, dense = (nx, nx), ca.Sparsity.dense
-        at_tau = ca.MX(ca.Sparsity.triplet(nx, nx, [0], [0]), ca.sum2(second))
-        return (
-            at_tau
-            + block_diagonal(own[:, 3 * n :], dense(1, 3 * n), shape, 0, 1, 0, 3 * n)
+        cross = (
+            block_diagonal(own[:, 3 * n :], dense(1, 3 * n), shape, 0, 1, 0, 3 * n)
             + block_diagonal(after[:, : n * (N - 1)], dense(1, n), shape, 0, 1 + 2 * n, 0, 3 * n)
             + block_diagonal(after[:, n * (N - 1) :], dense(1, n), shape, 0,
                              1 + 3 * n * (N - 1), 0, n)
         )  # fmt: skip
+        return at_tau, cross
 
 
 def _robust_rows(robust: ErrorSensitivity, X, P, layout: ParameterLayout, knots, jac_g, hess_l, g):
