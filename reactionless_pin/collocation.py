@@ -77,6 +77,13 @@ IPOPT_OPTIONS = {
     "ipopt.max_iter": 150,
 }
 
+#: Options of :attr:`MotionNLP.warm_solver`, started from the multipliers of a solve of the
+#: same NLP (the last round's, relinearised). From its last optimum with the default cold
+#: start, IPOPT's barrier pushed a measured round out to 8x the duration and crawled back
+#: at μ = 1e-11 (150 iterations, 6 s); warm, the round took 33 (notes/optimization.md,
+#: session 14).
+WARM_OPTIONS = {"ipopt.warm_start_init_point": "yes"}
+
 #: Weight of τ in the robust variant's objective (against |z|², ~1 at the nominal motion):
 #: among motions that turn the base alike, the shorter.
 ROBUST_DURATION_WEIGHT = 1e-2
@@ -161,6 +168,7 @@ class MotionNLP:
             ``nlp_hess_l``).
         deadline: The IPOPT iteration callback; set its ``deadline`` before a solve.
         solver: The IPOPT solver (CasADi ``nlpsol``) of x given p.
+        warm_solver: The same with :data:`WARM_OPTIONS`: pass ``lam_x0`` and ``lam_g0``.
     """
 
     def __init__(
@@ -192,6 +200,7 @@ class MotionNLP:
         }
         nlp = {"x": X, "p": P, "f": rest.objective(X, P), "g": g}
         self.solver = nlpsol("motion", nlp, options)
+        self.warm_solver = nlpsol("motion_warm", nlp, {**options, **WARM_OPTIONS})
 
     def pack(self, tau: float, knots: np.ndarray, params: np.ndarray | None = None) -> np.ndarray:
         """Variables from τ and knots (N+1, 3n); the robust variant's z follows from them

@@ -269,12 +269,24 @@ class _Progress:
         rounds: Rounds begun.
         iterations: IPOPT iterations over the rounds.
         status: IPOPT's status of the last solve.
+        last_solve: The last solve's NLP and multipliers, the warm start of the next
+            solve of the same NLP after round 1.
     """
 
     trust: float
     rounds: int = 0
     iterations: int = 0
     status: str = ""
+    last_solve: _Multipliers | None = None
+
+
+@dataclass(frozen=True)
+class _Multipliers:
+    """An IPOPT solve's NLP and its multipliers (of the bounds on x, and of g)."""
+
+    nlp: MotionNLP
+    lam_x: np.ndarray
+    lam_g: np.ndarray
 
 
 @dataclass
@@ -681,8 +693,15 @@ def _ipopt(problem: _Problem, nlp: MotionNLP, x0, params, lbx, ubx) -> np.ndarra
         OptimizationFailed: The deadline passed, or IPOPT failed far from feasibility.
     """
     nlp.deadline.deadline = problem.deadline
-    sol = nlp.solver(x0=x0, p=params, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg)
-    stats = nlp.solver.stats()
+    solver, warm, last = nlp.solver, {}, problem.progress.last_solve
+    if problem.progress.rounds > 1 and last is not None and last.nlp is nlp:
+        # x0 is the last round's optimum, relinearised: start from its multipliers too
+        solver, warm = nlp.warm_solver, {"lam_x0": last.lam_x, "lam_g0": last.lam_g}
+    sol = solver(x0=x0, p=params, lbx=lbx, ubx=ubx, lbg=nlp.lbg, ubg=nlp.ubg, **warm)
+    stats = solver.stats()
+    problem.progress.last_solve = _Multipliers(
+        nlp, np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel()
+    )
     problem.progress.iterations += int(stats["iter_count"])
     problem.progress.status = stats["return_status"]
     if problem.progress.status == STOPPED:

@@ -315,3 +315,27 @@ def test_a_round_much_longer_than_the_best_is_not_refined(monkeypatch):
     assert refined == [10.0, 9.0] and best.duration == 9.0
     # the skipped round halved the trust region (0.5 grew to its 0.5 cap, then 0.25)
     assert trusts == [0.5, 0.5, 0.25]
+
+
+def test_a_later_round_starts_from_the_last_solves_multipliers(
+    planar_robot, planar_limits, table1
+):
+    """After round 1, a round of the same NLP is solved by its warm solver from the last
+    solve's multipliers, and ends where a cold solve of the same round ends (IPOPT's
+    optimality tolerance is 1e-4; the durations agree to 1e-3 relative)."""
+    from reactionless_pin import optimize
+
+    capture, solvers, initial = table1
+    problem = _problem_for(planar_robot, planar_limits, capture, solvers)
+    reference = optimize._initial_motion(initial, problem.settings)
+    problem.progress.rounds = 1
+    first = optimize._solve_round(problem, reference)
+    last = problem.progress.last_solve
+    assert last is not None and last.lam_g.size == last.nlp.lbg.size
+    problem.progress.rounds, before = 2, problem.progress.iterations
+    warm = optimize._solve_round(problem, first)
+    assert last.nlp.warm_solver.stats()["iter_count"] == problem.progress.iterations - before
+    problem.progress.last_solve = None  # the cold start of the same round
+    cold = optimize._solve_round(problem, first)
+    assert last.nlp.solver.stats()["iter_count"] > 0
+    assert warm.T == pytest.approx(cold.T, rel=1e-3)
