@@ -24,13 +24,21 @@ from .knots import cubic, defects
 from .limits import Limits
 from .symbolic import SymbolicRobot
 
-#: Most Gauss-Newton steps of the refinement (chord steps included).
+#: Most Gauss-Newton steps of the refinement (chord steps included); the iterate after
+#: the last is evaluated too.
 NEWTON_STEPS = 16
 #: The factorised KKT matrix of a step is used again (a chord step: the correction is
 #: small, so the Jacobian hardly changes) while each step shrinks the residual at least
 #: this many times; otherwise it is factorised anew at the current knots. Below the
 #: round-off floor, chord steps go on while they still contract.
 CHORD_CONTRACTION = 0.01
+#: The steps stop after this many fresh factorisations in a row whose solve left more
+#: than half of the residual in its own linear equations (|J δ + c| > |c|/2): the
+#: linear algebra's floor. The KKT matrix is nearly singular on long fine grids (a
+#: random right-hand side gives |δ| ~ 1e12), so near 1e-10 the solves are as inexact as
+#: the residual and it wanders between 1e-11 and 1e-7 (notes/optimization.md, session
+#: 14). The best iterate is kept.
+STALLED_STEPS = 2
 
 
 def fine_grid(knots: np.ndarray, durations: np.ndarray, max_spacing: float):
@@ -90,32 +98,47 @@ class FineRefiner:
             limits: Limits that scale the step metric (:func:`step_metric`).
 
         Returns:
-            The largest equation residual left (model defects [rad/s], scaled R w).
+            The largest equation residual left (model defects [rad/s], scaled R w): of
+            the best iterate, which the knots are left at.
         """
         n, K = self.n, knots.shape[0] - 1
         model = model_jacobian(spacing, n)
         metric = step_metric(spacing, n, limits)
         value, block = self.value.map(K - 1), self.block.map(K - 1)
         h = spacing[:, None]
-        floor = 50 * np.finfo(float).eps * (1.0 + np.abs(knots[:, :n]).max()) / spacing.min()
-        residual, solve, fresh = math.inf, None, False
-        for _ in range(NEWTON_STEPS):
+
+        def equations() -> np.ndarray:
             theta, w, a = knots[:, :n], knots[:, n : 2 * n], knots[:, 2 * n :]
             e_theta, e_w = defects(theta, w, a, h)
             rw = np.asarray(value(theta[1:-1].T, w[1:-1].T)).T.ravel()
-            c = np.concatenate([e_theta.ravel(), e_w.ravel(), rw])
+            return np.concatenate([e_theta.ravel(), e_w.ravel(), rw])
+
+        floor = 50 * np.finfo(float).eps * (1.0 + np.abs(knots[:, :n]).max()) / spacing.min()
+        residual, solve, fresh = math.inf, None, False
+        best, best_knots, stalled = math.inf, knots[1:-1].copy(), 0
+        for step in range(NEWTON_STEPS + 1):
+            c = equations()
             previous, residual = residual, float(np.abs(c).max())
+            if residual < best:
+                best, best_knots = residual, knots[1:-1].copy()
             contracting = residual <= CHORD_CONTRACTION * previous
+            if step == NEWTON_STEPS or stalled >= STALLED_STEPS:
+                break
             if residual <= floor and (fresh or not contracting):
                 break  # at round-off: a Newton step reached it, or chord steps stall
             fresh = solve is None or not contracting
             if fresh:
-                blocks = np.asarray(block(theta[1:-1].T, w[1:-1].T))
+                theta, w = knots[1:-1, :n], knots[1:-1, n : 2 * n]
+                blocks = np.asarray(block(theta.T, w.T))
                 J = sp.vstack([model, _knot_blocks(blocks, K - 1, n, self.m)]).tocsr()
                 solve = spla.splu(sp.bmat([[metric, J.T], [J, None]]).tocsc()).solve
-            rhs = np.concatenate([np.zeros(metric.shape[0]), -c])
-            knots[1:-1] += solve(rhs)[: metric.shape[0]].reshape(K - 1, 3 * n)
-        return residual
+            delta = solve(np.concatenate([np.zeros(metric.shape[0]), -c]))[: metric.shape[0]]
+            if fresh:  # the solve met less than half of its own linear equations
+                unsolved = np.abs(J @ delta + c).max() > 0.5 * residual
+                stalled = stalled + 1 if unsolved else 0
+            knots[1:-1] += delta.reshape(K - 1, 3 * n)
+        knots[1:-1] = best_knots
+        return best
 
 
 def model_jacobian(spacing: np.ndarray, n: int) -> sp.csr_matrix:

@@ -317,9 +317,7 @@ def test_a_round_much_longer_than_the_best_is_not_refined(monkeypatch):
     assert trusts == [0.5, 0.5, 0.25]
 
 
-def test_a_later_round_starts_from_the_last_solves_multipliers(
-    planar_robot, planar_limits, table1
-):
+def test_a_later_round_starts_from_the_last_solves_multipliers(planar_robot, planar_limits, table1):
     """After round 1, a round of the same NLP is solved by its warm solver from the last
     solve's multipliers, and ends where a cold solve of the same round ends (IPOPT's
     optimality tolerance is 1e-4; the durations agree to 1e-3 relative)."""
@@ -338,4 +336,4 @@ def test_a_later_round_starts_from_the_last_solves_multipliers(
     problem.progress.last_solve = None  # the cold start of the same round
     cold = optimize._solve_round(problem, first)
     assert last.nlp.solver.stats()["iter_count"] > 0
-    assert warm.T == pytest.approx(cold.T, rel=1e-3)
+    assert pytest.approx(cold.T, rel=1e-3) == warm.T

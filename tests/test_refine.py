@@ -61,6 +61,46 @@ def test_refine_puts_every_knot_on_the_constraint_and_keeps_the_ends(planar_robo
     assert max(np.abs(e_theta).max(), np.abs(e_w).max()) <= 1e-11
 
 
+def test_a_refinement_whose_solves_make_no_headway_stops_at_its_best_iterate(
+    monkeypatch, planar_robot, coarse
+):
+    """Solves that leave the linear equations unmet (here: a solver whose every step is
+    the worst of two, the true one and one that overshoots 3x) stop the steps after
+    STALLED_STEPS fresh factorisations in a row, and the knots are left at the best
+    iterate, whose residual is the one returned."""
+    from reactionless_pin import refine
+
+    robot, n = planar_robot, planar_robot.n
+    knots, durations = coarse
+    _, fine, spacing, _ = fine_grid(knots, durations, 0.01)
+    real, factorised = refine.spla.splu, []
+
+    class Overshooting:
+        def __init__(self, matrix):
+            factorised.append(1)
+            self.solve_exactly = real(matrix).solve
+
+        def solve(self, rhs):
+            return 3.0 * self.solve_exactly(rhs)  # |J δ + c| = 2 |c|
+
+    monkeypatch.setattr(refine.spla, "splu", Overshooting)
+    limits = type("L", (), {})()
+    limits.velocity, limits.acceleration, limits.jerk = np.ones(n), np.ones(n), 10 * np.ones(n)
+    start = fine.copy()
+    residual = FineRefiner(SymbolicRobot(robot)).refine(fine, spacing, limits)
+    assert len(factorised) == refine.STALLED_STEPS < refine.NEWTON_STEPS
+    e_theta, e_w = defects(fine[:, :n], fine[:, n : 2 * n], fine[:, 2 * n :], spacing[:, None])
+    scale = SymbolicRobot(robot).reaction_scale
+    rw = max(
+        abs(robot.reaction_matrix(fine[k, :n]) @ fine[k, n : 2 * n]).max() / scale
+        for k in range(1, len(fine) - 1)
+    )
+    # the returned residual is the knots' own (R w recomputed by Pinocchio: round-off)
+    assert residual == pytest.approx(max(np.abs(e_theta).max(), np.abs(e_w).max(), rw), rel=1e-9)
+    # 3x overshoots from the start make every iterate worse: the start is the best
+    np.testing.assert_array_equal(fine, start)
+
+
 def test_model_jacobian_matches_finite_differences():
     rng = np.random.default_rng(2)
     n, K = 3, 5
