@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import math
 
-import casadi as ca
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
@@ -74,20 +73,16 @@ class FineRefiner:
     """Gauss-Newton onto the fine model and R w = 0 at every interior knot (any grid).
 
     The model's Jacobian is assembled with scipy for the grid's spacings; the rows of
-    R w come from one SX block per knot, evaluated for all knots at once.
+    R w come from the per-knot blocks of :attr:`SymbolicRobot.reaction_blocks`, evaluated
+    for all knots at once.
 
     Args:
         sym: The robot's symbolic model.
     """
 
     def __init__(self, sym: SymbolicRobot):
-        n = sym.n
-        self.n, self.m = n, (1 if sym.robot.planar else 3)
-        th, w = ca.SX.sym("theta", n), ca.SX.sym("w", n)
-        rw = sym.reaction(th) @ w / sym.reaction_scale
-        self.value = ca.Function("rw", [th, w], [rw])
-        block = ca.densify(ca.jacobian(rw, ca.vertcat(th, w)))
-        self.block = ca.Function("rw_jacobian", [th, w], [block])
+        self.n, self.m = sym.n, (1 if sym.robot.planar else 3)
+        self.value, self.block = sym.reaction_blocks.value, sym.reaction_blocks.jacobian
 
     def refine(self, knots: np.ndarray, spacing: np.ndarray, limits: Limits) -> float:
         """Move the interior knots (K+1, 3n), in place, onto the equations.
@@ -130,7 +125,7 @@ class FineRefiner:
             if fresh:
                 theta, w = knots[1:-1, :n], knots[1:-1, n : 2 * n]
                 blocks = np.asarray(block(theta.T, w.T))
-                J = sp.vstack([model, _knot_blocks(blocks, K - 1, n, self.m)]).tocsr()
+                J = sp.vstack([model, knot_blocks(blocks, K - 1, n, self.m)]).tocsr()
                 solve = spla.splu(sp.bmat([[metric, J.T], [J, None]]).tocsc()).solve
             delta = solve(np.concatenate([np.zeros(metric.shape[0]), -c]))[: metric.shape[0]]
             if fresh:  # the solve met less than half of its own linear equations
@@ -177,7 +172,7 @@ def step_metric(spacing: np.ndarray, n: int, limits: Limits) -> sp.csr_matrix:
     return (sp.kron(sp.identity(K - 1), sp.diags(scale)) + jerk.T @ weight @ jerk).tocsr()
 
 
-def _knot_blocks(blocks: np.ndarray, count: int, n: int, m: int) -> sp.csr_matrix:
+def knot_blocks(blocks: np.ndarray, count: int, n: int, m: int) -> sp.csr_matrix:
     """The rows of R w (m per interior knot) from their (m, 2n) blocks, side by side."""
     values = blocks.reshape(m, count, 2 * n).transpose(1, 0, 2)  # knot, row, column
     rows = np.arange(count * m).reshape(count, m, 1).repeat(2 * n, axis=2)

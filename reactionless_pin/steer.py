@@ -51,6 +51,7 @@ from .ipopt import (
 )
 from .knots import KnotState, Motion, advance, defects, split, subdivide
 from .limits import Limits
+from .refine import knot_blocks, model_jacobian
 from .robot import SpaceRobot
 from .settings import SteerSettings
 from .symbolic import SymbolicRobot
@@ -321,44 +322,66 @@ def _derivatives(sym: SymbolicRobot, X, P, f, g, Th, W, N: int):
 
 
 class _Refiner:
-    """Gauss-Newton onto every equation of the h-model for one (robot, N, h), built once."""
+    """Gauss-Newton onto every equation of the h-model for one (robot, N, h), built once.
+
+    The model rows' Jacobian is a constant assembled with scipy
+    (:func:`~reactionless_pin.refine.model_jacobian`); the rows of R w come from the
+    per-knot blocks of :attr:`SymbolicRobot.reaction_blocks`, evaluated for all interior
+    knots at once.
+    """
 
     def __init__(self, sym: SymbolicRobot, N: int, h: float):
         n = sym.n
-        self.n, self.h = n, h
-        X = ca.MX.sym("x", n + 3 * n * (N - 1))
-        E = ca.MX.sym("end", 3 * n)
-        eq = _equations(sym, *_knot_matrices(X, E, n), h)
-        self.equations = ca.Function("equations", [X, E], [eq, ca.jacobian(eq, X)])
+        self.n, self.m, self.h = n, (1 if sym.robot.planar else 3), h
+        blocks = sym.reaction_blocks
+        self.value, self.block = blocks.value.map(N - 1), blocks.jacobian.map(N - 1)
+        # columns [θ_0; knots 1..N-1]: θ_0 enters the first interval's e_θ as -θ_0/h
+        start = sp.csr_matrix(
+            (np.full(n, -1.0 / h), (np.arange(n), np.arange(n))), shape=(2 * n * N, n)
+        )
+        self.model = sp.hstack([start, model_jacobian(np.full(N, h), n)]).tocsr()
+
+    def residual(self, knots: np.ndarray) -> np.ndarray:
+        """The equations at knots (N+1, 3n): model defects e_θ, e_w (interval-major,
+        [rad/s]), then the scaled R w at the interior knots."""
+        n = self.n
+        theta, w, a = knots[:, :n], knots[:, n : 2 * n], knots[:, 2 * n :]
+        e_theta, e_w = defects(theta, w, a, self.h)
+        rw = np.asarray(self.value(theta[1:-1].T, w[1:-1].T)).T.ravel()
+        return np.concatenate([e_theta.ravel(), e_w.ravel(), rw])
+
+    def jacobian(self, knots: np.ndarray) -> sp.csc_matrix:
+        """∂ :meth:`residual` / ∂[θ_0; knots 1..N-1] at knots (N+1, 3n)."""
+        n, m = self.n, self.m
+        theta, w = knots[1:-1, :n], knots[1:-1, n : 2 * n]
+        rows = np.asarray(self.block(theta.T, w.T))
+        reaction = sp.hstack([sp.csr_matrix((m * len(w), n)), knot_blocks(rows, len(w), n, m)])
+        return sp.vstack([self.model, reaction]).tocsc()
 
     def refine(self, knots: np.ndarray, end: np.ndarray, free_start: bool) -> None:
         """Move knots (N+1, 3n), in place, onto the equations (to round-off).
 
         Least-norm steps ``Δx = -Jᵀ (J Jᵀ)⁻¹ c`` with the exact sparse Jacobian;
-        θ_0 moves only if ``free_start``, the end knot never.
+        θ_0 moves only if ``free_start`` (its rate and acceleration stay zero), the end
+        knot (``end``, (3n,)) never.
         """
         n = self.n
-        x = np.concatenate([knots[0, :n], knots[1:-1].ravel()])
+        knots[0, n:], knots[-1] = 0.0, end
         floor = 50 * np.finfo(float).eps * (1.0 + np.abs(knots[:, :n]).max()) / self.h
-        cols = slice(0 if free_start else n, None)
+        first = 0 if free_start else n
         for _ in range(NEWTON_STEPS):
-            c, J = self.equations(x, end)
-            c = np.asarray(c).ravel()
+            c = self.residual(knots)
             if np.abs(c).max() <= floor:
                 break
-            J = _to_scipy(J)[:, cols]
-            x[cols] -= J.T @ spla.splu((J @ J.T).tocsc()).solve(c)
-        knots[:] = _unpack(x, end, n)
+            J = self.jacobian(knots)[:, first:]
+            step = J.T @ spla.splu((J @ J.T).tocsc()).solve(c)
+            knots[0, first:n] -= step[: n - first]
+            knots[1:-1] -= step[n - first :].reshape(-1, 3 * n)
 
 
 def _unpack(x: np.ndarray, end: np.ndarray, n: int) -> np.ndarray:
     start = np.concatenate([x[:n], np.zeros(2 * n)])
     return np.vstack([start, x[n:].reshape(-1, 3 * n), end])
-
-
-def _to_scipy(M: ca.DM) -> sp.csc_matrix:
-    rows, cols = M.sparsity().get_triplet()
-    return sp.csc_matrix((np.asarray(M.nonzeros()), (rows, cols)), shape=M.shape)
 
 
 class SteeringSolvers:

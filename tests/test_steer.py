@@ -423,3 +423,51 @@ def test_block_derivatives_equal_casadi_automatic(spatial):
         # same derivatives, evaluated in a different order: round-off apart
         assert np.abs(ours - ref).max() <= 1e-12 * np.abs(ref).max()
         assert np.abs(ref).max() > 0
+
+
+def test_refiner_jacobian_matches_central_differences_of_its_residual(spatial):
+    """The refiner's assembled Jacobian (scipy model rows, θ_0's column, the per-knot R w
+    blocks) is the derivative of its residual: central differences agree to within their
+    truncation and round-off, and the residual is the NLP's own equation rows."""
+    robot, _, solvers = spatial
+    N, h, n = 6, 0.05, robot.n
+    refiner = solvers.refiner(N, h)
+    rng = np.random.default_rng(3)
+    knots = rng.uniform(-1.0, 1.0, (N + 1, 3 * n))
+    knots[0, n:] = 0.0  # the rest end
+    J = refiner.jacobian(knots).toarray()
+    free = [(0, j) for j in range(n)] + [(k, j) for k in range(1, N) for j in range(3 * n)]
+    step = 1e-6
+    numeric = np.empty_like(J)
+    for col, (k, j) in enumerate(free):
+        up, down = knots.copy(), knots.copy()
+        up[k, j] += step
+        down[k, j] -= step
+        numeric[:, col] = (refiner.residual(up) - refiner.residual(down)) / (2 * step)
+    # O(step²) truncation of the quadratic-in-θ R w rows, and 1e-16/step round-off
+    assert np.abs(J - numeric).max() <= 1e-8 * max(1.0, np.abs(J).max())
+    assert np.abs(J).max() > 0
+    nlp = solvers.nlp(N, h)
+    x = np.concatenate([knots[0, :n], knots[1:-1].ravel()])
+    p = np.concatenate([knots[-1], np.ones(n)])
+    g = np.asarray(nlp.solver.oracle()(x, p)[1]).ravel()[: nlp.n_eq]
+    assert np.abs(g - refiner.residual(knots)).max() <= 1e-12 * np.abs(g).max()
+
+
+def test_refinement_reaches_round_off_and_keeps_the_ends(spatial):
+    """From knots near the model (the NLP's own solution, disturbed), the Gauss-Newton
+    steps reach the round-off floor; the end knot and the rest at θ_0 are kept."""
+    robot, _, solvers = spatial
+    N, h, n = 8, 0.05, robot.n
+    refiner = solvers.refiner(N, h)
+    rng = np.random.default_rng(5)
+    theta = np.linspace(0.0, 0.05, N + 1)[:, None] * rng.uniform(0.5, 1.0, n)
+    knots = np.hstack([theta, np.gradient(theta, h, axis=0), np.zeros((N + 1, n))])
+    knots[0, n:] = 0.0
+    knots += 1e-6 * rng.normal(size=knots.shape) * (np.arange(N + 1) > 0)[:, None]
+    end = knots[-1].copy()
+    start = knots[0, :n].copy()
+    refiner.refine(knots, end, free_start=False)
+    assert np.abs(refiner.residual(knots)).max() <= 1e-12
+    assert np.array_equal(knots[-1], end)
+    assert np.array_equal(knots[0, :n], start) and not knots[0, n:].any()
