@@ -864,8 +864,7 @@ def _refine_and_check(problem: _Problem, candidate: _CoarseMotion) -> MotionResu
         raise _Retry(f"the refined motion leaves the {worst} limit", candidate if closer else None)
     _check_clearance(problem, theta, w, a, spacing)
     effort_ratio = _check_effort(problem, theta, w, a, candidate)
-    for j in range(1, len(theta) - 1):
-        w[j] = robot.project(theta[j], w[j])
+    w[1:-1] = robot.project_motion(theta[1:-1], w[1:-1])
     _check_rate_between(problem, t, theta, w)
     e_theta, e_w = defects(theta, w, a, spacing[:, None])
     return MotionResult(

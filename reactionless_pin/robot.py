@@ -430,6 +430,30 @@ class SpaceRobot:
         N = self.null_space_basis(theta)
         return N @ (N.T @ theta_dot)
 
+    def reaction_matrices(self, theta: np.ndarray) -> np.ndarray:
+        """:meth:`reaction_matrix` at every knot θ (K, n): R (K, m, n) [kg m²]."""
+        theta = np.asarray(theta, dtype=float)
+        m = 1 if self.planar else 3
+        R = np.empty((len(theta), m, self.n))
+        for k, th in enumerate(theta):
+            R[k] = self.reaction_matrix(th)
+        return R
+
+    def project_motion(self, theta: np.ndarray, theta_dot: np.ndarray) -> np.ndarray:
+        """:meth:`project` at every knot: the nearest reactionless velocities (K, n) [rad/s]
+        at knots θ (K, n) [rad], θ̇ (K, n) [rad/s], with the same arithmetic as
+        :meth:`project` knot by knot, batched."""
+        theta_dot = np.asarray(theta_dot, dtype=float)
+        R = self.reaction_matrices(theta)
+        Rt = R.transpose(0, 2, 1)
+        gram = R @ Rt
+        singular = np.linalg.cond(gram) >= 1e12
+        gram[singular] = np.eye(gram.shape[1])  # solved knot by knot below
+        out = theta_dot - (Rt @ np.linalg.solve(gram, R @ theta_dot[..., None]))[..., 0]
+        for k in np.flatnonzero(singular):
+            out[k] = self.project(theta[k], theta_dot[k])
+        return out
+
     def reactionless_residual(self, theta: np.ndarray, w: np.ndarray) -> float:
         """How far a motion's knot velocities are from reactionless, relative to their size.
 
@@ -443,12 +467,11 @@ class SpaceRobot:
         Returns:
             The residual (dimensionless).
         """
+        w = np.asarray(w, dtype=float)
         wmax = max(float(np.max(np.linalg.norm(w, axis=1))), 1e-300)
-        rel = 0.0
-        for th, wk in zip(theta, w, strict=True):
-            R = self.reaction_matrix(th)
-            rel = max(rel, float(np.max(np.abs(R @ wk)) / (np.linalg.norm(R, 2) * wmax)))
-        return rel
+        R = self.reaction_matrices(theta)
+        reaction = np.abs(R @ w[..., None])[..., 0].max(axis=1)
+        return float(np.max(reaction / (np.linalg.norm(R, 2, axis=(1, 2)) * wmax), initial=0.0))
 
     def null_space_dimension(self, theta: np.ndarray | None = None) -> int:
         """Dimension of the reactionless null space at θ (neutral if None)."""

@@ -826,8 +826,7 @@ class _Steering:
         except RuntimeError as exc:  # SuperLU: singular J Jᵀ (constraints not independent)
             raise SteeringFailed(np.inf, f"{status}, refinement failed: {exc}") from exc
         theta, w, a = split(packed, n)
-        for k in range(1, len(theta) - 1):
-            w[k] = self.robot.project(theta[k], w[k])
+        w[1:-1] = self.robot.project_motion(theta[1:-1], w[1:-1])
         elapsed = time.perf_counter() - self.t0 - (self.solvers.build_time - self.built0)
         result = _verify(self.robot, theta, w, a, h, target, radius, status, iterations, elapsed)
         _accept(result, self.limits, self.settings.tol, target, radius, self.collision)

@@ -134,6 +134,29 @@ def test_reactionless_residual_is_the_worst_knot_relative_to_the_fastest(spatial
     assert robot.reactionless_residual(theta, 7 * w) == pytest.approx(expected, rel=1e-12)
 
 
+def test_projecting_a_motion_is_projecting_each_knot(spatial_robot, planar_robot, monkeypatch):
+    """The batched projection is :meth:`project` knot by knot, to the bit, also at a knot
+    whose R Rᵀ is singular (one of R's rows zeroed there: the pseudo-inverse fallback)."""
+    for robot in (planar_robot, spatial_robot):
+        states = list(random_states(robot, 6, seed=11))
+        theta = np.array([th for th, _ in states])
+        raw = np.array([r for _, r in states])
+        exact, odd = robot.reaction_matrix, theta[3].copy()
+
+        def reaction(th, exact=exact, odd=odd):
+            R = exact(th).copy()
+            if np.array_equal(th, odd) and len(R) > 1:
+                R[1] = 0.0  # rank-deficient: R Rᵀ singular
+            return R
+
+        monkeypatch.setattr(robot, "reaction_matrix", reaction)
+        batched = robot.project_motion(theta, raw)
+        one_by_one = np.array([robot.project(th, r) for th, r in zip(theta, raw, strict=True)])
+        assert np.array_equal(batched, one_by_one)
+        assert np.abs(batched - raw).max() > 1e-3  # the raw velocities were not reactionless
+        monkeypatch.undo()
+
+
 def test_projector_is_continuous(spatial_robot):
     """No basis flips: the projector changes by O(step) along a path."""
     theta = np.array([0.3, 0.4, -0.5, -0.2, 0.6, 0.3])
