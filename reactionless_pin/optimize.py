@@ -136,6 +136,8 @@ class MotionResult:
         reactionless_residual: max_k |R(θ_k) w_k| / (‖R(θ_k)‖₂ max_k ‖w_k‖), Pinocchio's R.
         effort_ratio: Largest |τ|/τ_max over the samples (0 without effort limits).
         robust: What the robust stage did (None without one).
+        stopped: The deadline ended the rounds before they settled: the motion is the
+            best verified one so far, and more rounds may shorten it.
     """
 
     t: np.ndarray
@@ -151,6 +153,7 @@ class MotionResult:
     reactionless_residual: float
     effort_ratio: float
     robust: RobustReport | None = None
+    stopped: bool = False
 
     @property
     def duration(self) -> float:
@@ -547,7 +550,7 @@ def _rounds(problem: _Problem, reference: _CoarseMotion) -> MotionResult:
             continue
         except OptimizationFailed:
             if best is not None and time.perf_counter() > problem.deadline:
-                return best  # stopped by the deadline: the best verified motion so far
+                return replace(best, stopped=True)  # the best verified motion so far
             raise
         except _Retry as retry:
             failure = OptimizationFailed(retry.reason, candidate.T)

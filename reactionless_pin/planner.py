@@ -95,7 +95,7 @@ from .record import PlanRecord
 from .robot import SpaceRobot
 from .search import Budget, Search
 from .settings import PlannerSettings
-from .shorten import shorten
+from .shorten import shorten, shorten_repair
 from .trajectory import Trajectory
 
 
@@ -215,6 +215,10 @@ def plan(
         if connection.kind is ConnectionKind.REPAIRED:  # the repair is the whole plan
             steering, optimization = None, connection.report
             trajectory = motion_trajectory(problem, connection.motion, problem.record(settings.h))
+            if connection.motion.stopped:  # its attempt's cap ended its rounds: go on
+                trajectory, optimization = shorten_repair(
+                    problem, settings, solvers, trajectory, optimization
+                )
             break
         steering, optimization = SteerReport.of(connection.motion), None
         trajectory = search.trajectory(connection)

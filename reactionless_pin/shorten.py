@@ -6,12 +6,14 @@ included. Its motion replaces the plan when it is shorter (with a robust stage: 
 the shortest motion the robust one was chosen against is), or when the plan breaks
 an effort limit (which the search does not model); otherwise, or when it fails,
 the plan stays and the :class:`~reactionless_pin.connect.OptimizationReport` says
-why.
+why. :func:`shorten_repair` does the same for a repaired connection whose rounds its
+attempt's cap ended: the repair is the plan, but not yet a settled one.
 """
 
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 from .connect import (
     OptimizationReport,
@@ -78,3 +80,38 @@ def shorten(
         return plan, OptimizationReport(OptimizationStatus.KEPT, **start, **found)
     trajectory = motion_trajectory(problem, motion, plan.record)
     return trajectory, OptimizationReport(OptimizationStatus.OPTIMIZED, **start, **found)
+
+
+def shorten_repair(
+    problem: PlanningProblem,
+    settings: PlannerSettings,
+    solvers: SolverCache,
+    repaired: Trajectory,
+    repair: OptimizationReport,
+) -> tuple[Trajectory, OptimizationReport]:
+    """:func:`shorten` of a repaired connection whose rounds its attempt's cap ended
+    (``steer_time_limit``): the rounds go on from it within ``optimize_time_limit``.
+
+    Args:
+        problem: The planning problem.
+        settings: The planner's settings.
+        solvers: The robot's solvers.
+        repaired: The repair's verified motion, forward in time.
+        repair: The repair's report.
+
+    Returns:
+        The plan to keep and one report of both: the repair's start, the rounds and
+        time of both, ``repaired`` set.
+    """
+    plan, report = shorten(problem, settings, solvers, repaired)
+    if report.status is not OptimizationStatus.OPTIMIZED:  # the repair's motion stays
+        return repaired, replace(repair, time=repair.time + report.time)
+    return plan, replace(
+        report,
+        search_duration=repair.search_duration,
+        search_effort_ratio=repair.search_effort_ratio,
+        time=repair.time + report.time,
+        rounds=(repair.rounds or 0) + (report.rounds or 0),
+        iterations=(repair.iterations or 0) + (report.iterations or 0),
+        repaired=True,
+    )

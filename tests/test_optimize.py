@@ -179,6 +179,7 @@ def test_a_deadline_after_a_verified_round_keeps_its_motion(
     monkeypatch.setattr(optimize, "_refine_and_check", check)
     result = _optimize(planar_robot, planar_limits, capture, solvers, initial)
     assert len(verified) == 1 and np.array_equal(result.theta, verified[0].theta)
+    assert result.stopped and not verified[0].stopped  # the deadline ended the rounds
     report = _trajectory(planar_robot, result, capture).check(planar_robot, limits=planar_limits)
     assert report.limits_ok
 

@@ -525,6 +525,57 @@ def test_a_colliding_steering_motion_is_repaired_into_the_plan(
     assert report.limits_ok and report.collision_free and report.start_error <= 1e-9
 
 
+def test_a_repair_whose_cap_ended_its_rounds_is_shortened_further(
+    monkeypatch, planar_robot, planar_limits, capture
+):
+    """A repair that returns its best verified motion because its attempt's cap ended the
+    rounds (``stopped``) is not the plan yet: the rounds go on from it (the shortening,
+    within ``optimize_time_limit``), and the report adds both stages' rounds and time."""
+    from reactionless_pin import optimize, planner
+    from reactionless_pin import steer as steering
+    from reactionless_pin.collision import CollisionModel
+
+    real_steer, real_optimize = steering.steer, optimize.optimize_motion
+    calls = []
+
+    def colliding(*args, **kwargs):
+        motion = real_steer(*args, **kwargs)
+        raise steering.SteeringCollided(0.0, "collision at knot 1 (test)", motion)
+
+    def optimize_motion(*args, **kwargs):
+        result = real_optimize(*args, **kwargs)
+        calls.append(result)
+        # the repair (first call) as if its cap had cut its rounds after this motion
+        return replace(result, stopped=True) if len(calls) == 1 else result
+
+    monkeypatch.setattr(steering, "steer", colliding)
+    monkeypatch.setattr(optimize, "optimize_motion", optimize_motion)
+    shortened = []
+    real_shorten = planner.shorten_repair
+
+    def shorten_repair(*args):
+        out = real_shorten(*args)
+        shortened.append(out)
+        return out
+
+    monkeypatch.setattr(planner, "shorten_repair", shorten_repair)
+    model = CollisionModel.from_robot(planar_robot, margin=0.01)
+    result = plan(
+        planar_robot, TABLE1_START, capture, planar_limits, collision=model,
+        settings=PlannerSettings(seed=0),
+    )  # fmt: skip
+    assert len(calls) == 2 and len(shortened) == 1
+    repair, more = calls
+    report = result.optimization
+    assert report.repaired and report.rounds == repair.rounds + more.rounds
+    assert report.search_duration > repair.duration  # the repair's start, not its motion
+    assert result.trajectory.duration == pytest.approx(min(repair.duration, more.duration))
+    check = result.trajectory.check(
+        planar_robot, limits=planar_limits, start=TABLE1_START, collision=model
+    )
+    assert check.limits_ok and check.collision_free and check.start_error <= 1e-9
+
+
 def test_without_the_optimization_steering_tries_longer_horizons_after_a_collision(
     monkeypatch, planar_robot, planar_limits, capture
 ):
