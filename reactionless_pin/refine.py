@@ -101,18 +101,11 @@ class FineRefiner:
         metric = step_metric(spacing, n, limits)
         value, block = self.value.map(K - 1), self.block.map(K - 1)
         h = spacing[:, None]
-
-        def equations() -> np.ndarray:
-            theta, w, a = knots[:, :n], knots[:, n : 2 * n], knots[:, 2 * n :]
-            e_theta, e_w = defects(theta, w, a, h)
-            rw = np.asarray(value(theta[1:-1].T, w[1:-1].T)).T.ravel()
-            return np.concatenate([e_theta.ravel(), e_w.ravel(), rw])
-
         floor = 50 * np.finfo(float).eps * (1.0 + np.abs(knots[:, :n]).max()) / spacing.min()
         residual, solve, fresh = math.inf, None, False
         best, best_knots, stalled = math.inf, knots[1:-1].copy(), 0
         for step in range(NEWTON_STEPS + 1):
-            c = equations()
+            c = equation_residual(knots, h, value)
             previous, residual = residual, float(np.abs(c).max())
             if residual < best:
                 best, best_knots = residual, knots[1:-1].copy()
@@ -134,6 +127,18 @@ class FineRefiner:
             knots[1:-1] += delta.reshape(K - 1, 3 * n)
         knots[1:-1] = best_knots
         return best
+
+
+def equation_residual(knots: np.ndarray, h, value) -> np.ndarray:
+    """The refinements' equations at knots (K+1, 3n): the model defects e_θ, e_w
+    (:func:`~reactionless_pin.knots.defects`, interval-major, [rad/s]; ``h`` the spacing
+    [s], a scalar or (K, 1)), then the scaled R w at the interior knots (``value``: the
+    R w function of :attr:`SymbolicRobot.reaction_blocks` mapped over them)."""
+    n = knots.shape[1] // 3
+    theta, w, a = knots[:, :n], knots[:, n : 2 * n], knots[:, 2 * n :]
+    e_theta, e_w = defects(theta, w, a, h)
+    rw = np.asarray(value(theta[1:-1].T, w[1:-1].T)).T.ravel()
+    return np.concatenate([e_theta.ravel(), e_w.ravel(), rw])
 
 
 def model_jacobian(spacing: np.ndarray, n: int) -> sp.csr_matrix:

@@ -51,7 +51,7 @@ from .ipopt import (
 )
 from .knots import KnotState, Motion, advance, defects, split, subdivide
 from .limits import Limits
-from .refine import knot_blocks, model_jacobian
+from .refine import equation_residual, knot_blocks, model_jacobian
 from .robot import SpaceRobot
 from .settings import SteerSettings
 from .symbolic import SymbolicRobot
@@ -342,13 +342,9 @@ class _Refiner:
         self.model = sp.hstack([start, model_jacobian(np.full(N, h), n)]).tocsr()
 
     def residual(self, knots: np.ndarray) -> np.ndarray:
-        """The equations at knots (N+1, 3n): model defects e_θ, e_w (interval-major,
-        [rad/s]), then the scaled R w at the interior knots."""
-        n = self.n
-        theta, w, a = knots[:, :n], knots[:, n : 2 * n], knots[:, 2 * n :]
-        e_theta, e_w = defects(theta, w, a, self.h)
-        rw = np.asarray(self.value(theta[1:-1].T, w[1:-1].T)).T.ravel()
-        return np.concatenate([e_theta.ravel(), e_w.ravel(), rw])
+        """The equations at knots (N+1, 3n) (:func:`~reactionless_pin.refine.
+        equation_residual`)."""
+        return equation_residual(knots, self.h, self.value)
 
     def jacobian(self, knots: np.ndarray) -> sp.csc_matrix:
         """∂ :meth:`residual` / ∂[θ_0; knots 1..N-1] at knots (N+1, 3n)."""
