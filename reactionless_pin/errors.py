@@ -413,3 +413,23 @@ class TimeScalingFailed(SolverError):
         self.detail = detail
         msg = f"time scaling failed ({status}): largest relative limit excess {violation:.3g}"
         super().__init__(f"{msg}; {detail}" if detail else msg)
+
+
+class SimulationDiverged(SolverError):
+    """The free-floating simulation's state left the finite numbers: the controller is too
+    stiff for the integration step on this robot (explicit RK4 is stable only while the
+    step times the fastest closed-loop rate stays below ~2.8).
+
+    Attributes:
+        t: Time at which the state stopped being finite [s].
+        controller: The controller flown.
+        dt: The integration step [s].
+    """
+
+    def __init__(self, t: float, controller: str, dt: float):
+        self.t, self.controller, self.dt = float(t), controller, float(dt)
+        super().__init__(
+            f"the simulation diverged at t = {t:.4g} s ({controller} controller, steps of "
+            f"{dt:.3g} s): the gains are too stiff for the step on this robot's links; "
+            "lower the gains (--kp, --kd; Gains) or the step (--dt)"
+        )

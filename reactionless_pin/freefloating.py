@@ -9,9 +9,12 @@ optimization constrains with the URDF's effort limits.
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pinocchio as pin
 
+from .errors import InputError
 from .limits import urdf_effort
 from .robot import SpaceRobot
 
@@ -43,6 +46,32 @@ class FreeFloatingModel:
             [self.model.joints[self.model.getJointId(n)].idx_v for n in robot.joint_names]
         )
         self.effort_limit = urdf_effort(robot)
+
+    def with_inertias(self, parameters: np.ndarray) -> FreeFloatingModel:
+        """The same robot with other inertial parameters: a copy with its own model and data.
+
+        Args:
+            parameters: Pinocchio's dynamic parameters of every body, in joint order
+                (the free flyer's, i.e. the bus's, first): per body [m, m c, I about the
+                body's origin (xx, xy, yy, xz, yz, zz)] (10·bodies,) [kg, kg m, kg m²].
+
+        Raises:
+            InputError: Not 10 parameters per body.
+        """
+        parameters = np.asarray(parameters, dtype=float)
+        bodies = self.model.njoints - 1
+        if parameters.shape != (10 * bodies,):
+            raise InputError(
+                f"inertial parameters must be 10 per body ({10 * bodies} for this robot), "
+                f"got an array of shape {parameters.shape}"
+            )
+        other = copy.copy(self)
+        other.model = pin.Model(self.model)
+        for j in range(1, self.model.njoints):
+            piece = parameters[10 * (j - 1) : 10 * j]
+            other.model.inertias[j] = pin.Inertia.FromDynamicParameters(piece)
+        other.data = other.model.createData()
+        return other
 
     def configuration(self, theta: np.ndarray, base_pose: np.ndarray) -> np.ndarray:
         """Pinocchio q from joint coordinates and a base pose.

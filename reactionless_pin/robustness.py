@@ -21,6 +21,13 @@ computed once; each sampled model then costs matrix products, so hundreds of mod
 take seconds in one process; :func:`study` can spread the models' batches over a local
 process pool or a Dask cluster, with the same result to the bit.
 
+*Tracked replay* (:class:`TrackedReplay`): instead of following the plan exactly, the
+joints follow it through the joint controllers of :func:`~reactionless_pin.simulate.simulate`
+on the sampled model's full dynamics, the controllers computing with the nominal model (the
+one the plan was made on): the joints then stray from the plan as the model errors make
+them, and the base turns for both reasons. Each model is a simulation, ~10² times a
+kinematic replay's cost.
+
 *Sensitivity*: on the nominal model ω ≡ 0, so to first order the attitude change at
 capture is the rotation vector φ = ∫ω dt, and dω/dπ = -[M_bb⁻¹ Y_b(q, 0, v)]_ang with v
 the nominal velocity [v_b; θ̇] (differentiating M_bb v_b + M_bθ θ̇ = 0). Chained with
@@ -30,18 +37,23 @@ the errors by their share of the variance of φ (uniform u: variance b²/3 for a
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
 
 from .errors import InputError
+from .freefloating import FreeFloatingModel
 from .robot import SpaceRobot
-from .settings import ModelErrors
+from .settings import SIMULATION_CONTROLLERS, ModelErrors
+from .simulate import Gains, SimulationReport, simulate
 from .verdict import base_rates, integrated_attitudes, rotation_angles
 from .workers import map_ordered
+
+if TYPE_CHECKING:
+    from .trajectory import Trajectory
 
 #: Per body: mass (relative), centre of mass x, y, z [m], principal moments 1-3 (relative).
 PARAMETERS = ("mass", "com x", "com y", "com z", "inertia 1", "inertia 2", "inertia 3")
@@ -129,6 +141,11 @@ class Replay:
         InputError: The robot's joints are not the plan's (:func:`in_robot_order`).
     """
 
+    #: Models per batch of :func:`study` (memory: batch × samples × 36 floats).
+    models_per_batch = _BATCH
+    #: What moves the joints (:attr:`Study.replay`).
+    kind = "kinematic"
+
     def __init__(self, robot: SpaceRobot, t, q, qd, joint_names):
         q, qd = in_robot_order(robot, joint_names, q, qd)
         model, data = robot.model, robot.model.createData()
@@ -169,6 +186,121 @@ class Replay:
                              for i, b in enumerate(self.bodies)]) for row in u]
         )  # fmt: skip
 
+    def motions(self, u: np.ndarray) -> Iterator[_Motion]:
+        """The base's motion on every model with errors u (B, 7·bodies)."""
+        for w in self.rates(self.parameters(u)):
+            yield _Motion(rotation_angles(integrated_attitudes(self.t, w)),
+                          float(np.linalg.norm(w, axis=1).max()))  # fmt: skip
+
+
+@dataclass(frozen=True)
+class Tracking:
+    """A replay through the joint controllers (:class:`TrackedReplay`).
+
+    Attributes:
+        controller: ``"computed-torque"`` or ``"pd"``
+            (:func:`~reactionless_pin.simulate.simulate`).
+        dt: Longest integration step [s]; None: one step per sample interval of the
+            plan (~10 ms; against 1 ms steps the attitude at capture differs by 1e-10 to
+            1e-8 rad on the built-ins, far below what the errors turn the base:
+            notes/robustness.md).
+        gains: Feedback gains; None: the controller's defaults
+            (:data:`~reactionless_pin.simulate.DEFAULT_GAINS`).
+        feedforward: ``pd`` only: add the plan's inverse-dynamics torque (of the
+            nominal model).
+    """
+
+    controller: str = "computed-torque"
+    dt: float | None = None
+    gains: Gains | None = None
+    feedforward: bool = False
+
+    def validate(self) -> None:
+        """Raises: InputError: An unknown controller, a step that is not > 0, or
+        feedforward with another controller than ``pd``."""
+        if self.controller not in SIMULATION_CONTROLLERS:
+            raise InputError(f"unknown controller {self.controller!r}; choose one of "
+                             f"{list(SIMULATION_CONTROLLERS)}")  # fmt: skip
+        if self.dt is not None and not (np.isfinite(self.dt) and self.dt > 0):
+            raise InputError(f"the integration step dt must be finite and > 0, got {self.dt}")
+        if self.feedforward and self.controller != "pd":
+            raise InputError("feedforward applies to the pd controller only "
+                             "(computed-torque has it)")  # fmt: skip
+
+    def step(self, traj: Trajectory) -> float:
+        """The longest integration step for a plan [s] (:attr:`dt`)."""
+        return float(np.diff(traj.t).max()) if self.dt is None else self.dt
+
+
+class TrackedReplay:
+    """The plan flown by the joint controllers on each sampled model (module docstring).
+
+    The sampled model is the plant; the controllers compute with the nominal one. The
+    errors, their sampling and the first-order sensitivity (of the kinematic replay:
+    the tracking errors add to it) are those of :class:`Replay`.
+
+    Args:
+        robot: The nominal robot.
+        traj: The plan.
+        tracking: Controller and step.
+
+    Raises:
+        InputError: The robot's joints are not the plan's, or a bad tracking setting.
+    """
+
+    models_per_batch = 1  # a simulation each: the progress bar moves per model
+
+    def __init__(self, robot: SpaceRobot, traj: Trajectory, tracking: Tracking):
+        tracking.validate()
+        traj.match_robot(robot)
+        self.kinematic = Replay(robot, traj.t, traj.q, traj.qd, traj.joint_names)
+        self.bodies, self.t = self.kinematic.bodies, self.kinematic.t
+        self.robot, self.traj, self.tracking = robot, traj, tracking
+        self.kind = tracking.controller
+        self.nominal = FreeFloatingModel(robot)
+
+    def error_sensitivity(self) -> np.ndarray:
+        """dφ/du (3, 7·bodies) of the kinematic replay (:meth:`Replay.error_sensitivity`)."""
+        return self.kinematic.error_sensitivity()
+
+    def fly(self, plant: FreeFloatingModel) -> _Motion:
+        """The plan flown on one plant: its attitude at the plan's samples, peak rate over
+        every step, and the largest tracking error [rad]."""
+        report = fly(self.robot, self.traj, self.tracking, plant)
+        at = np.searchsorted(report.t, self.traj.t)  # the steps start on the samples exactly
+        rotations = [pin.XYZQUATToSE3(q[:7]).rotation for q in report.q[at]]
+        angles = np.array([np.linalg.norm(pin.log3(r @ rotations[0].T)) for r in rotations])
+        return _Motion(angles, report.max_base_rate, report.tracking_error)
+
+    def motions(self, u: np.ndarray) -> Iterator[_Motion]:
+        """The plan flown on every model with errors u (B, 7·bodies)."""
+        for parameters in self.kinematic.parameters(u):
+            yield self.fly(self.nominal.with_inertias(parameters))
+
+
+def fly(robot: SpaceRobot, traj: Trajectory, tracking: Tracking,
+        plant: FreeFloatingModel) -> SimulationReport:  # fmt: skip
+    """The plan flown by controllers computing with ``robot`` on ``plant``'s dynamics
+    (:func:`~reactionless_pin.simulate.simulate`).
+
+    Raises:
+        InputError: A bad tracking setting, or a plant whose joints are not the robot's.
+    """
+    tracking.validate()
+    return simulate(robot, traj, controller=tracking.controller, dt=tracking.step(traj),
+                    gains=tracking.gains, feedforward=tracking.feedforward,
+                    plant=plant)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class _Motion:
+    """One model's replay: attitude angle at the plan's samples (K,) [rad], peak |ω|
+    [rad/s], largest tracking error [rad] (None: kinematic, the joints follow exactly)."""
+
+    angles: np.ndarray
+    peak_rate: float
+    tracking_error: float | None = None
+
 
 def _regressors(robot, model, data, q, qd, idx):
     """Base rows of the torque regressor at every sample: (K, 6, 6, P) for the six base
@@ -203,7 +335,12 @@ class Study:
         sensitivity: dφ/du (3, 7·bodies) [rad per unit error].
         names: Name of every error u ("bus mass", "arm1_link2 com x", ...).
         shares: Share of the variance of φ under the linear model, per error (7·bodies,).
-        linear_attitude: |S u| of every sample (S,) [rad] (the linear prediction).
+        linear_attitude: |S u| of every sample (S,) [rad] (the linear prediction, of the
+            kinematic replay).
+        replay: What moved the joints: ``"kinematic"`` (the plan exactly) or the
+            controller of a tracked replay.
+        tracking_error: Largest |θ - θ_plan| of every sample (S,) [rad]; None when
+            kinematic.
     """
 
     errors: ModelErrors
@@ -216,16 +353,23 @@ class Study:
     names: list[str]
     shares: np.ndarray
     linear_attitude: np.ndarray
+    replay: str = "kinematic"
+    tracking_error: np.ndarray | None = None
 
     def summary(self) -> dict:
-        """Median, 95th percentile and maximum of the attitude change and the peak rate,
-        the linear prediction's 95th percentile and the errors that matter most."""
+        """Median, 95th percentile and maximum of the attitude change and the peak rate
+        (and of the tracking error, tracked), the linear prediction's 95th percentile and
+        the errors that matter most."""
         order = np.argsort(-self.shares, kind="stable")
+        tracked = {} if self.tracking_error is None else {
+            "tracking_error": _stats(self.tracking_error)}  # fmt: skip
         return {
             "samples": int(self.attitude.size),
             "seed": self.seed,
+            "replay": self.replay,
             "attitude_change": _stats(self.attitude),
             "peak_rate": _stats(self.peak_rate),
+            **tracked,
             "linear_attitude_p95": float(np.percentile(self.linear_attitude, 95)),
             "ranking": [
                 {"error": self.names[j], "share": float(self.shares[j]),
@@ -244,7 +388,7 @@ def _stats(values: np.ndarray) -> dict:
 
 
 def study(
-    replay: Replay,
+    replay: Replay | TrackedReplay,
     errors: ModelErrors,
     samples: int = 500,
     seed: int = 0,
@@ -255,14 +399,14 @@ def study(
 ) -> Study:
     """Replay the plan on ``samples`` models drawn within ``errors`` (module docstring).
 
-    The models are drawn up front from ``seed`` and replayed in batches of
-    :data:`_BATCH`, here, on a local pool of ``workers`` processes, or on a Dask
+    The models are drawn up front from ``seed`` and replayed in batches (of
+    ``replay.models_per_batch``) here, on a local pool of ``workers`` processes, or on a Dask
     cluster (``scheduler``: an address or a ``distributed.Client``); the batches are the
     same and their results assembled in order, so the study is bit-identical wherever it
     ran.
 
     Args:
-        replay: The plan's regressors.
+        replay: The plan's regressors (kinematic) or its tracked replay.
         errors: The error bounds.
         samples: Models to draw.
         seed: Seed of the draw.
@@ -279,44 +423,50 @@ def study(
         raise InputError(f"samples must be ≥ 1, got {samples}")
     bounds = errors.bounds(len(replay.bodies))
     u = np.random.default_rng(seed).uniform(-1.0, 1.0, (samples, bounds.size)) * bounds
-    batches = [u[start : start + _BATCH] for start in range(0, samples, _BATCH)]
-    attitude, peak, worst = np.empty(samples), np.empty(samples), None
-    done = 0
+    size = replay.models_per_batch
+    batches = [u[start : start + size] for start in range(0, samples, size)]
+    done: list[_Batch] = []
     for batch in map_ordered(_replay_batch, replay, batches, workers=workers,
                              scheduler=scheduler):  # fmt: skip
-        size = batch.attitude.size
-        attitude[done : done + size], peak[done : done + size] = batch.attitude, batch.peak_rate
-        if worst is None or batch.worst[-1] >= worst[-1]:
-            worst = batch.worst
-        done += size
+        done.append(batch)
         if progress is not None:
-            progress(done)
+            progress(sum(b.attitude.size for b in done))
+    worst = done[0].worst
+    for batch in done[1:]:
+        if batch.worst[-1] >= worst[-1]:
+            worst = batch.worst
     S = replay.error_sensitivity()
     variance = (S**2).sum(axis=0) * bounds**2 / 3.0
     shares = variance / variance.sum() if variance.sum() > 0 else variance
-    return Study(errors, seed, attitude, peak, worst, replay.t, S, _names(replay.bodies), shares,
-                 np.linalg.norm(u @ S.T, axis=1))  # fmt: skip
+    tracking = None if done[0].tracking_error is None else np.concatenate(
+        [b.tracking_error for b in done])  # fmt: skip
+    return Study(errors, seed, np.concatenate([b.attitude for b in done]),
+                 np.concatenate([b.peak_rate for b in done]), worst, replay.t, S,
+                 _names(replay.bodies), shares, np.linalg.norm(u @ S.T, axis=1), replay.kind,
+                 tracking)  # fmt: skip
 
 
 @dataclass(frozen=True)
 class _Batch:
-    """One batch's replays: attitude change at capture and peak rate per model (B,), and
-    the attitude against time (K,) of its last model with the largest change."""
+    """One batch's replays: attitude change at capture, peak rate and tracking error per
+    model (B,) (tracking: None when kinematic), and the attitude against time (K,) of its
+    last model with the largest change."""
 
     attitude: np.ndarray
     peak_rate: np.ndarray
+    tracking_error: np.ndarray | None
     worst: np.ndarray
 
 
-def _replay_batch(replay: Replay, u: np.ndarray) -> _Batch:
+def _replay_batch(replay: Replay | TrackedReplay, u: np.ndarray) -> _Batch:
     """The models with errors u (B, 7·bodies) replayed."""
-    attitude, peak, worst = np.empty(len(u)), np.empty(len(u)), None
-    for j, w in enumerate(replay.rates(replay.parameters(u))):
-        angles = rotation_angles(integrated_attitudes(replay.t, w))
-        attitude[j], peak[j] = angles[-1], np.linalg.norm(w, axis=1).max()
-        if worst is None or angles[-1] >= worst[-1]:
-            worst = angles
-    return _Batch(attitude, peak, worst)
+    attitude, peak, tracking, worst = np.empty(len(u)), np.empty(len(u)), [], None
+    for j, motion in enumerate(replay.motions(u)):
+        attitude[j], peak[j] = motion.angles[-1], motion.peak_rate
+        tracking.append(motion.tracking_error)
+        if worst is None or motion.angles[-1] >= worst[-1]:
+            worst = motion.angles
+    return _Batch(attitude, peak, None if tracking[0] is None else np.array(tracking), worst)
 
 
 def _names(bodies: list[Body]) -> list[str]:

@@ -45,7 +45,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from .errors import InputError
+from .errors import InputError, SimulationDiverged
 from .freefloating import FreeFloatingModel
 from .knots import hermite
 from .robot import SpaceRobot
@@ -239,11 +239,17 @@ def _per_joint(name: str, value, n: int) -> np.ndarray:
 
 
 class _Plant:
-    """Free-floating dynamics, controller, and the momentum bookkeeping."""
+    """Free-floating dynamics, controller, and the momentum bookkeeping.
 
-    def __init__(self, ffm: FreeFloatingModel, ref: Reference, controller, kp, kd, feedforward):
+    The controller computes with ``ffm`` (the model the plan was made on); the dynamics
+    are integrated, and the momenta taken, on ``true`` (the same model unless given).
+    """
+
+    def __init__(self, ffm: FreeFloatingModel, ref: Reference, controller, kp, kd, feedforward,
+                 true: FreeFloatingModel | None = None):  # fmt: skip
         self.ffm = ffm
-        self.model, self.data = ffm.model, ffm.data
+        self.true = ffm if true is None else true
+        self.model, self.data = self.true.model, self.true.data
         self.ref = ref
         self.controller = controller
         self.kp, self.kd = kp, kd
@@ -339,12 +345,18 @@ def simulate(
     seed: int = 0,
     gains: Gains | None = None,
     feedforward: bool = False,
+    plant: FreeFloatingModel | None = None,
 ) -> SimulationReport:
     """Integrate the free-floating dynamics while joint controllers track a plan.
 
     The simulation starts in the plan's first state (joints at ``q[0]``,
     ``qd[0]``, base at ``base[0]``) with zero total momentum (base twist from
     :meth:`FreeFloatingModel.velocity`); nothing but the joint torques acts.
+
+    With ``plant``, the dynamics are those of another model of the same robot (its
+    masses, centres of mass or inertias off, :meth:`FreeFloatingModel.with_inertias`),
+    while the controllers still compute with ``robot``'s: how the plan flies when the
+    model it was planned and is controlled on is wrong.
 
     Args:
         robot: The robot the trajectory was planned for.
@@ -360,25 +372,32 @@ def simulate(
         seed: Seed of the noise generator.
         gains: Feedback gains; :data:`DEFAULT_GAINS` of the controller if None.
         feedforward: ``pd`` only: add the plan's inverse-dynamics torque.
+        plant: The model whose dynamics are integrated (default: ``robot``'s); its
+            joints must be ``robot``'s, in the same order.
 
     Returns:
         The report, with the per-step history.
 
     Raises:
+        SimulationDiverged: The state stopped being finite (gains too stiff for ``dt``).
         InputError: Unknown controller or integrator, a non-positive step,
-            negative noise or delay, malformed gains, or a robot whose joints
-            do not match the trajectory's (naming the missing joints).
+            negative noise or delay, malformed gains, a robot whose joints
+            do not match the trajectory's (naming the missing joints), or a plant
+            whose joints are not the robot's.
     """
     traj.match_robot(robot)
     _check_settings(controller, dt, integrator, noise_std, torque_delay, feedforward)
+    if plant is not None:
+        _check_plant(robot, plant)
     gains = gains or DEFAULT_GAINS[controller]
     kp = _per_joint("kp", gains.kp, robot.n)
     kd = _per_joint("kd", gains.kd, robot.n)
 
     started = time.perf_counter()
-    plant = _Plant(FreeFloatingModel(robot), Reference(traj), controller, kp, kd, feedforward)
-    history = _History(plant)
-    longest = _fly(plant, _Torques(plant, noise_std, torque_delay, seed), history, traj, dt)
+    flown = _Plant(FreeFloatingModel(robot), Reference(traj), controller, kp, kd, feedforward,
+                   plant)  # fmt: skip
+    history = _History(flown)
+    longest = _fly(flown, _Torques(flown, noise_std, torque_delay, seed), history, traj, dt)
     elapsed = time.perf_counter() - started
     return SimulationReport(
         controller=controller,
@@ -394,6 +413,17 @@ def simulate(
         elapsed=elapsed,
         **history.summary(),
     )
+
+
+def _check_plant(robot: SpaceRobot, plant: FreeFloatingModel) -> None:
+    """Raise :class:`InputError` unless the plant has the robot's joints in its order."""
+    mine, theirs = list(robot.joint_names), list(plant.robot.joint_names)
+    same_layout = plant.model.nq == robot.model.nq and plant.model.nv == robot.model.nv
+    if theirs != mine or not same_layout:
+        raise InputError(
+            f"the plant's joints {theirs} are not the robot's {mine} (in Pinocchio's order): "
+            "give a model of the same robot, with other masses or inertias"
+        )
 
 
 def _check_settings(controller, dt, integrator, noise_std, torque_delay, feedforward) -> None:
@@ -479,7 +509,7 @@ def _fly(plant: _Plant, torques: _Torques, history: _History, traj: Trajectory, 
     """
     ffm, t_all = plant.ffm, traj.t
     q = ffm.configuration(traj.q[0], traj.base[0])
-    v = ffm.velocity(q, traj.qd[0])
+    v = plant.true.velocity(q, traj.qd[0])  # zero momentum of the plant
     longest = 0.0
     for k in range(t_all.size - 1):
         m = max(1, math.ceil((t_all[k + 1] - t_all[k]) / dt - 1e-9))
@@ -489,10 +519,25 @@ def _fly(plant: _Plant, torques: _Torques, history: _History, traj: Trajectory, 
             t_n = t_all[k] + i * h
             tau_n = torques.at_step(k, t_n, q, v)
             history.record(k, t_n, q, v, tau_n)
-            q, v = _rk4_step(plant, q, v, h, torques.stages(k, t_n, h, tau_n))
+            q, v = _diverging_or(plant, q, v, h, torques.stages(k, t_n, h, tau_n), t_n)
     k_last, t_end = t_all.size - 2, float(t_all[-1])
     history.record(k_last, t_end, q, v, torques.at_step(k_last, t_end, q, v))
     return longest
+
+
+def _diverging_or(plant: _Plant, q, v, h, accel, t: float):
+    """One RK4 step (:func:`_rk4_step`) from time t, unless it leaves the finite numbers.
+
+    Raises:
+        SimulationDiverged: The step's state is not finite, or a stage's solve failed on it.
+    """
+    try:
+        q_next, v_next = _rk4_step(plant, q, v, h, accel)
+    except np.linalg.LinAlgError:
+        raise SimulationDiverged(t, plant.controller, h) from None
+    if not (np.isfinite(q_next).all() and np.isfinite(v_next).all()):
+        raise SimulationDiverged(t, plant.controller, h)
+    return q_next, v_next
 
 
 class _History:

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from reactionless_pin.dynamics import joint_torques
+from reactionless_pin.errors import InputError
 from reactionless_pin.freefloating import (
     FreeFloatingModel,
     affine_torques,
@@ -58,3 +60,28 @@ def test_torque_derivatives_are_the_finite_differences():
             d_theta[:, :, j], fd_theta / (2 * eps), atol=1e-7 * np.abs(d_theta).max()
         )
         np.testing.assert_allclose(d_w[:, :, j], fd_w / (2 * eps), atol=1e-7 * np.abs(d_w).max())
+
+
+def test_other_inertias_make_a_copy_with_those_inertias(planar_robot):
+    """The copy's bodies carry the given dynamic parameters (and its dynamics change);
+    the original's model, data and inertias are left as they were."""
+    ffm = FreeFloatingModel(planar_robot)
+    nominal = np.concatenate(
+        [ffm.model.inertias[j].toDynamicParameters() for j in range(1, ffm.model.njoints)]
+    )
+    heavier = nominal.copy()
+    heavier[:4] *= 1.1  # the bus: 10 % more mass, the same centre of mass
+    other = ffm.with_inertias(heavier)
+    assert other.model is not ffm.model and other.data is not ffm.data
+    np.testing.assert_allclose(other.model.inertias[1].toDynamicParameters(), heavier[:10],
+                               rtol=1e-15)  # fmt: skip
+    assert ffm.model.inertias[1].mass == planar_robot.model.inertias[1].mass
+    q = planar_robot.configuration(np.full(planar_robot.n, 0.3))
+    added = 0.1 * ffm.model.inertias[1].mass  # M[0, 0] is the total mass [kg]
+    assert other.mass_matrix(q)[0, 0] == pytest.approx(ffm.mass_matrix(q)[0, 0] + added, rel=1e-12)
+
+
+def test_other_inertias_need_ten_parameters_per_body(planar_robot):
+    ffm = FreeFloatingModel(planar_robot)
+    with pytest.raises(InputError, match="10 per body"):
+        ffm.with_inertias(np.ones(10))

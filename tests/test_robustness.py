@@ -12,10 +12,21 @@ import pytest
 from reactionless_pin.cli import main
 from reactionless_pin.errors import InputError
 from reactionless_pin.robot import SpaceRobot
-from reactionless_pin.robustness import ModelErrors, Replay, replay_on, study
+from reactionless_pin.robustness import (
+    Body,
+    ModelErrors,
+    Replay,
+    TrackedReplay,
+    Tracking,
+    fly,
+    replay_on,
+    study,
+)
 from reactionless_pin.trajectory import Trajectory
 
+from .conftest import TABLE1_CAPTURE, TABLE1_START
 from .samples import null_space_motion
+from .test_dynamics import reactionless_trajectory
 
 #: Errors of the study's acceptance: 5-10 % of masses and inertias, millimetres of COM.
 ERRORS = ModelErrors(bus_mass=0.05, bus_inertia=0.1, bus_com=0.01, link_mass=0.05,
@@ -203,3 +214,123 @@ def test_the_plans_columns_are_matched_to_the_robot_by_name(motion):
     np.testing.assert_array_equal(angle, replay_on(robot, t, q, qd, robot.joint_names)[0])
     with pytest.raises(InputError, match="has no joint x of the plan"):
         Replay(robot, t, q, qd, [*robot.joint_names[:-1], "x"])
+
+
+@pytest.fixture(scope="module")
+def tracked(planar_robot):
+    """1 s of reactionless knots of the Table 1 robot, and its tracked replay."""
+    plan = reactionless_trajectory(planar_robot, TABLE1_CAPTURE, TABLE1_START, 100)
+    return planar_robot, plan, TrackedReplay(planar_robot, plan, Tracking())
+
+
+def test_a_tracked_replay_of_the_nominal_model_does_not_turn_the_base(tracked):
+    """No error: computed torque on the model it computes with tracks the plan to the
+    integrator's truncation error, O(h⁴) = 1e-8 rad for the default step of one 10 ms
+    sample interval, and the base turns no more than between the reactionless knots
+    (the interpolated reference leaves ~1e-8 rad/s there, test_simulate)."""
+    robot, plan, replay = tracked
+    motion = next(replay.motions(np.zeros((1, 7 * len(replay.bodies)))))
+    assert motion.tracking_error <= 1e-7 and motion.angles[-1] <= 1e-8
+    assert motion.angles.shape == plan.t.shape
+
+
+def test_the_tracked_base_turns_as_the_plants_zero_momentum_dictates(tracked):
+    """On a plant with other masses, the controllers (computing with the nominal model)
+    let the joints stray. Whatever path they take, the momentum stays zero, so the base
+    rate along the simulated joint path, by the regressor replay of the same sampled model
+    (a second method: linear algebra on the CRBA's regressors, not ABA and RK4), is the
+    simulated one. Tolerance: the simulation's 1 ms RK4 steps are exact to ~1e-12, the
+    replay's rate is algebraic; 1e-9 relative covers both."""
+    robot, plan, replay = tracked
+    u = np.random.default_rng(5).uniform(-1, 1, (1, 7 * len(replay.bodies)))
+    u *= ERRORS.bounds(len(replay.bodies))
+    plant = replay.nominal.with_inertias(replay.kinematic.parameters(u)[0])
+    report = fly(robot, plan, Tracking(dt=1e-3), plant)
+    assert report.tracking_error > 1e-5  # the wrong model does make the joints stray
+    theta = np.array([robot.joint_coordinates(q) for q in report.q])
+    theta_dot = report.v[:, plant.idx_v]
+    along = Replay(robot, report.t, theta, theta_dot, robot.joint_names)
+    omega = along.rates(along.parameters(u))[0]
+    simulated = report.v[:, 3:6]  # the base's angular velocity, base frame (LOCAL)
+    np.testing.assert_allclose(omega, simulated, rtol=0, atol=1e-9 * np.abs(simulated).max())
+    assert np.abs(simulated).max() > 1e-4  # the base did turn: there was something to compare
+
+
+def test_one_step_per_sample_flies_like_millisecond_steps(tracked):
+    """The tracked study's default step (one per plan sample, here 10 ms) against 1 ms
+    steps on the same perturbed plant: the attitude at capture to 1e-6 relative (RK4's
+    error is O(h⁴): (10 ms)⁴ of ~10² rad/s⁴ derivatives, far below the drift)."""
+    robot, plan, replay = tracked
+    u = np.random.default_rng(6).uniform(-1, 1, (1, 7 * len(replay.bodies)))
+    plant = replay.nominal.with_inertias(
+        replay.kinematic.parameters(u * ERRORS.bounds(len(replay.bodies)))[0]
+    )
+    coarse = replay.fly(plant).angles[-1]
+    fine = fly(robot, plan, Tracking(dt=1e-3), plant).attitude_change
+    assert fine > 1e-4 and abs(coarse - fine) <= 1e-6 * fine
+
+
+def test_a_tracked_study_is_the_same_to_the_bit_on_a_pool(tracked):
+    robot, plan, replay = tracked
+    done = []
+    here = study(replay, ERRORS, samples=4, seed=2, progress=done.append)
+    pool = study(replay, ERRORS, samples=4, seed=2, workers=2)
+    assert done == [1, 2, 3, 4]  # a simulation per batch: the bar moves per model
+    for name in ("attitude", "peak_rate", "worst", "tracking_error", "linear_attitude"):
+        assert getattr(pool, name).tobytes() == getattr(here, name).tobytes(), name
+    summary = here.summary()
+    assert summary["replay"] == "computed-torque"
+    assert summary["tracking_error"]["max"] == here.tracking_error.max() > 0
+
+
+@pytest.mark.parametrize(
+    ("tracking", "message"),
+    [
+        (Tracking("lqr"), "unknown controller"),
+        (Tracking(dt=0.0), "dt must be finite and > 0"),
+        (Tracking("computed-torque", feedforward=True), "feedforward applies to the pd"),
+    ],
+)
+def test_bad_tracking_settings_are_refused(tracked, tracking, message):
+    robot, plan, _ = tracked
+    with pytest.raises(InputError, match=message):
+        TrackedReplay(robot, plan, tracking)
+
+
+def test_the_command_flies_the_study_through_the_controllers(planned, capsys):
+    args = ["robustness", str(planned), "--bus-inertia", "10%", "--link-mass", "5%",
+            "--samples", "3", "--replay", "pd", "--feedforward", "--json"]  # fmt: skip
+    assert main(args) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["replay"] == "pd" and report["samples"] == 3
+    assert report["tracking_error"]["max"] > 0 and report["attitude_change"]["max"] > 0
+
+
+def test_the_true_robot_is_flown_through_the_controllers(planned, capsys, tmp_path):
+    """A heavier bus in the URDF, flown by computed torque that believes the nominal one:
+    the same flight as the tracked replay's plant with that mass error."""
+    traj = Trajectory.load(planned)
+    robot = SpaceRobot.from_urdf("planar_dual_arm")
+    text = robot.urdf_path.read_text()
+    bus = Body.of(robot.model, 1)
+    pattern = re.compile(r'(<link name="' + re.escape(bus.name) + r'">.*?<mass value=")([^"]+)"',
+                         re.S)  # fmt: skip
+    path = tmp_path / "heavier.urdf"
+    path.write_text(pattern.sub(lambda m: f'{m.group(1)}{float(m.group(2)) * 1.05!r}"', text, 1))
+    args = ["robustness", str(planned), "--true-robot", str(path), "--replay", "computed-torque"]
+    assert main([*args, "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    replay = TrackedReplay(robot, traj, Tracking())
+    u = np.zeros((1, 7 * len(replay.bodies)))
+    u[0, 0] = 0.05
+    expected = next(replay.motions(u))
+    assert report["attitude_change"] == pytest.approx(expected.angles[-1], rel=1e-9)
+    assert report["tracking_error"] == pytest.approx(expected.tracking_error, rel=1e-9)
+    assert report["attitude_change"] > 1e-5
+
+
+def test_tracked_flags_without_a_tracked_replay_exit_2(planned, capsys):
+    assert main(["robustness", str(planned), "--dt", "0.001"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "--replay computed-torque" in err and "\n" not in err
+    assert main(["robustness", str(planned), "--kd", "5"]) == 2

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 
 import numpy as np
 import pinocchio as pin
@@ -11,7 +12,7 @@ import pytest
 
 from reactionless_pin.cli.simulate import register
 from reactionless_pin.dynamics import joint_torques
-from reactionless_pin.errors import InputError
+from reactionless_pin.errors import InputError, SimulationDiverged
 from reactionless_pin.freefloating import FreeFloatingModel
 from reactionless_pin.robot import SpaceRobot
 from reactionless_pin.simulate import DEFAULT_GAINS, Gains, Reference, simulate
@@ -213,6 +214,35 @@ def test_bad_settings_raise_input_errors(kwargs, match, planar_robot, planar_pla
         simulate(planar_robot, planar_plan, **kwargs)
 
 
+def test_a_plant_of_the_same_model_flies_the_same_to_the_bit(planar_robot, planar_plan):
+    """The plant defaults to the robot's own model: given as a copy, nothing changes."""
+    alone = simulate(planar_robot, planar_plan, dt=5e-3)
+    given = simulate(planar_robot, planar_plan, dt=5e-3, plant=FreeFloatingModel(planar_robot))
+    for name in ("q", "v", "tau"):
+        assert getattr(alone, name).tobytes() == getattr(given, name).tobytes(), name
+
+
+def test_a_wrong_plant_lets_the_joints_stray_and_turns_the_base(planar_robot, planar_plan):
+    """Computed torque with the nominal model on a plant whose bus is 10 % heavier: the
+    joints stray from the plan and the base turns, while momentum is still conserved
+    (the plant's own dynamics are integrated)."""
+    ffm = FreeFloatingModel(planar_robot)
+    parameters = np.concatenate(
+        [ffm.model.inertias[j].toDynamicParameters() for j in range(1, ffm.model.njoints)]
+    )
+    parameters[:4] *= 1.1
+    report = simulate(planar_robot, planar_plan, plant=ffm.with_inertias(parameters))
+    nominal = simulate(planar_robot, planar_plan)
+    assert report.tracking_error > 1e3 * nominal.tracking_error
+    assert report.attitude_change > 1e3 * nominal.attitude_change
+    assert report.momentum_drift <= 1e-8  # Issue 8's bound: the integration is still exact
+
+
+def test_a_plant_of_another_robot_is_refused(planar_plan, planar_robot, spatial_robot):
+    with pytest.raises(InputError, match="are not the robot's"):
+        simulate(planar_robot, planar_plan, plant=FreeFloatingModel(spatial_robot))
+
+
 def test_mismatched_robot_names_the_missing_joints(other_planar_urdf, planar_plan):
     with pytest.raises(InputError, match="joint1"):
         simulate(SpaceRobot.from_urdf(other_planar_urdf), planar_plan)
@@ -269,3 +299,38 @@ def test_cli_reports_and_saves_torques_beside_the_trajectory(
     violent_file = violent.save(tmp_path / "violent.npz")
     assert _cli(["simulate", str(violent_file), "--dt", "0.005"]) == 1
     assert "WARNING: effort limits exceeded" in capsys.readouterr().out
+
+
+def test_cli_flies_on_a_true_robot_and_refuses_another_one(
+    tmp_path, capsys, planar_robot, planar_plan, spatial_urdf
+):
+    """``--true-robot`` with a heavier bus: the base turns where the robot's own model
+    leaves it still. Another robot's URDF exits 2 with one line and writes no torques."""
+    traj_file = planar_plan.save(tmp_path / "plan.npz")
+    text = planar_robot.urdf_path.read_text()
+    first = re.search(r'<mass value="([^"]+)"', text)  # the root link's, the bus
+    assert float(first.group(1)) == planar_robot.model.inertias[1].mass
+    heavier = f"{text[: first.start(1)]}{1.1 * float(first.group(1))!r}{text[first.end(1) :]}"
+    (tmp_path / "heavier.urdf").write_text(heavier)
+    code = _cli(["simulate", str(traj_file), "--dt", "0.005", "--true-robot",
+                 str(tmp_path / "heavier.urdf"), "--json"])  # fmt: skip
+    out = json.loads(capsys.readouterr().out)["simulation"]
+    own = simulate(planar_robot, planar_plan, dt=0.005)
+    assert code in (0, 1) and out["attitude_change"] > 1e3 * own.attitude_change
+    assert out["tracking_error"] > 1e3 * own.tracking_error
+
+    from reactionless_pin.cli import main
+
+    other = tmp_path / "other.npz"
+    planar_plan.save(other)
+    assert main(["simulate", str(other), "--true-robot", str(spatial_urdf)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "are not the robot's" in err and "\n" not in err
+    assert not (tmp_path / "other_torques.npz").exists()
+
+
+def test_a_diverging_simulation_says_so(planar_robot, planar_plan):
+    """PD gains far too stiff for the step (kd/I ~ 1e5 1/s against RK4's stability
+    limit of ~2.8/dt): a clear error with the time and the fix, not a LinAlgError."""
+    with pytest.raises(SimulationDiverged, match="lower the gains"):
+        simulate(planar_robot, planar_plan, controller="pd", gains=Gains(1e7, 1e6), dt=5e-3)

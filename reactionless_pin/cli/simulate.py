@@ -46,6 +46,12 @@ def register(subparsers) -> None:
         "--feedforward", action="store_true", help="pd: add the planned inverse-dynamics torque"
     )
     p.add_argument(
+        "--true-robot",
+        metavar="URDF",
+        help="fly on this model's dynamics (the same robot, other masses or inertias) while "
+        "the controllers compute with the plan's",
+    )
+    p.add_argument(
         "--torques-out",
         type=Path,
         default=None,
@@ -59,13 +65,17 @@ def register(subparsers) -> None:
 def run(args: argparse.Namespace) -> int:
     """Save the planned torques, simulate, report; exit code 1 if an effort limit is exceeded."""
     from ..dynamics import EffortLimitWarning, joint_torques, save_torques, torques_path
+    from ..freefloating import FreeFloatingModel
+    from ..robot import SpaceRobot
     from ..simulate import simulate
 
     traj, robot = load_trajectory(args)
+    plant = None
+    if args.true_robot is not None:
+        plant = FreeFloatingModel(SpaceRobot.from_urdf(args.true_robot))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", EffortLimitWarning)  # reported below instead
         profile = joint_torques(robot, traj)
-    torques_file = save_torques(args.torques_out or torques_path(args.trajectory), profile)
     report = simulate(
         robot,
         traj,
@@ -74,9 +84,11 @@ def run(args: argparse.Namespace) -> int:
         noise_std=args.noise,
         torque_delay=args.delay,
         seed=args.seed,
-        gains=_gains(args),
+        gains=gains_from(args),
         feedforward=args.feedforward,
+        plant=plant,
     )
+    torques_file = save_torques(args.torques_out or torques_path(args.trajectory), profile)
     exceeded = sorted(set(profile.exceeded) | set(report.exceeded))
     if args.json:
         print_json(
@@ -93,13 +105,14 @@ def run(args: argparse.Namespace) -> int:
     return 1 if exceeded else 0
 
 
-def _gains(args: argparse.Namespace):
-    """``--kp``/``--kd`` over the controller's default gains; None if neither is given."""
+def gains_from(args: argparse.Namespace, controller: str | None = None):
+    """``--kp``/``--kd`` over the default gains of the controller (``args.controller``
+    unless given); None if neither is given."""
     from ..simulate import DEFAULT_GAINS, Gains
 
     if args.kp is None and args.kd is None:
         return None
-    default = DEFAULT_GAINS[args.controller]
+    default = DEFAULT_GAINS[controller or args.controller]
     return Gains(
         default.kp if args.kp is None else args.kp, default.kd if args.kd is None else args.kd
     )
