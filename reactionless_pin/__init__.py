@@ -43,12 +43,10 @@ only the modules it needs.
 """
 
 from importlib import import_module
-from importlib.metadata import PackageNotFoundError, version
 
-try:
-    __version__ = version("reactionless_pin")
-except PackageNotFoundError:  # running from a source tree that is not installed
-    __version__ = "0.0.0+unknown"
+#: The package's version, the one source of it (pyproject.toml reads it from here):
+#: a constant, so that no command pays ~45 ms for importlib.metadata to look it up.
+__version__ = "0.1.0"
 
 #: The exports, each imported on first use from the module that defines it: ``import
 #: reactionless_pin`` (and the ``reactionless`` command's start) loads none of the

@@ -21,7 +21,6 @@ Search order of :func:`robots_dir`:
 from __future__ import annotations
 
 import functools
-import importlib.metadata
 import os
 import sys
 from dataclasses import dataclass
@@ -93,6 +92,8 @@ def _from_ros_package_path(ros_package_path: str) -> Path | None:
 
 
 def _from_distribution() -> Path | None:
+    import importlib.metadata  # ~20 ms: only when the robots are looked up this way
+
     try:
         dist = importlib.metadata.distribution("example-robot-data")
     except importlib.metadata.PackageNotFoundError:
