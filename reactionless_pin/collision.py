@@ -5,9 +5,10 @@ of the robot's URDF (read by :mod:`reactionless_pin.urdf_geometry`; meshes
 loaded with trimesh, imported only for a URDF that has some, into BVH models) and
 one per static obstacle of the scenario. For a state (θ, COM) it places the robot
 geometry by Pinocchio forward kinematics, with the base position that keeps the
-system COM fixed (paper eq. 4, base attitude the identity), and queries python-fcl
-broadphase managers (robot against itself, robot against obstacles) whose callbacks
-skip the pairs that are not checked.
+system COM fixed (paper eq. 4, base attitude the identity), and queries python-fcl:
+pair by pair for the free-state test (the checked pairs whose bounding balls come
+within the margin), through broadphase managers (robot against itself, robot against
+obstacles) whose callbacks skip the pairs that are not checked for distances.
 
 Checked pairs: every pair of robot links except links of the same rigid body
 (links joined by fixed joints), bodies joined by a movable joint (adjacent), and
@@ -30,7 +31,9 @@ abort the process, fcl issues #493, #578; see notes/collision.md.)
 The free-state test is the fast path: with no margin a collision query; with a
 margin a collision query on every shape grown by margin/2 (a superset of the
 shape's margin/2 neighbourhood), where only the pairs that touch are measured,
-stopping at the first one closer than the margin.
+stopping at the first one closer than the margin. Either way only the checked pairs
+whose bounding balls are within the margin are queried: a broadphase would query
+every pair whose boxes overlap, adjacent links included, before skipping them.
 
 Sequences of states (an edge's sub-steps, a trajectory's samples) reuse what was
 measured at other states of the sequence through conservative lower bounds on
@@ -200,8 +203,8 @@ class _Obstacle:
 class _Objects:
     """fcl objects of a set of elements, and broadphase managers over them.
 
-    ``manager`` holds the collide objects; ``grown_manager`` (margin > 0 only)
-    holds the shapes grown by margin/2.
+    ``manager`` holds the collide objects (distance queries); ``grown`` (margin > 0
+    only) the shapes grown by margin/2 (free-state tests, pair by pair).
     """
 
     def __init__(self, shapes: Sequence[_Shape], margin: float):
@@ -214,7 +217,6 @@ class _Objects:
         self.grown = [fcl.CollisionObject(g, fcl.Transform()) for g in self.grown_geometries]
         self._centres = [s.centre if s.centre.any() else None for s in shapes]
         self.manager = self._manager(self.collide)
-        self.grown_manager = self._manager(self.grown) if self.grown else None
 
     @staticmethod
     def _manager(objects: list[fcl.CollisionObject]) -> fcl.DynamicAABBTreeCollisionManager:
@@ -236,10 +238,8 @@ class _Objects:
             self.grown[k].setTransform(pose)
 
     def refit(self) -> None:
-        """Update the managers after :meth:`move`."""
+        """Update the manager after :meth:`move`."""
         self.manager.update()
-        if self.grown_manager is not None:
-            self.grown_manager.update()
 
 
 class _PairBounds:
@@ -429,11 +429,11 @@ class _Fcl:
         obstacles: The obstacles' (placed once, in the world frame).
         collide: Collide object of every element (robot, then obstacles).
         distance: Distance object of every element.
-        index: Element index of every collide and grown geometry by ``id``:
-            python-fcl hands the callbacks wrappers of the objects, and the
-            geometries identify them.
+        grown: Every element grown by margin/2 (empty without a margin).
+        index: Element index of every collide geometry by ``id``: python-fcl hands
+            the callbacks wrappers of the objects, and the geometries identify them.
         distance_request: Distance only.
-        collision_request: Collision only (its contacts name the two objects).
+        collision_request: Collision only.
         contact_request: Collision with the contact (point, normal, depth).
     """
 
@@ -441,6 +441,7 @@ class _Fcl:
     obstacles: _Objects
     collide: list[fcl.CollisionObject]
     distance: list[fcl.CollisionObject]
+    grown: list[fcl.CollisionObject]
     index: dict[int, int]
     distance_request: fcl.DistanceRequest
     collision_request: fcl.CollisionRequest
@@ -457,15 +458,13 @@ class _Fcl:
             fixed.move(k, o.rotation, o.position)
         fixed.refit()
         shapes = [g.shape for g in geometries] + [o.shape for o in obstacles]
-        grown = robot.grown_geometries + fixed.grown_geometries
-        index = {id(s.collide): i for i, s in enumerate(shapes)}
-        index.update({id(g): i for i, g in enumerate(grown)})
         return cls(
             robot=robot,
             obstacles=fixed,
             collide=robot.collide + fixed.collide,
             distance=robot.distance + fixed.distance,
-            index=index,
+            grown=robot.grown + fixed.grown,
+            index={id(s.collide): i for i, s in enumerate(shapes)},
             distance_request=fcl.DistanceRequest(),
             collision_request=fcl.CollisionRequest(),
             contact_request=fcl.CollisionRequest(enable_contact=True),
@@ -664,6 +663,7 @@ class CollisionModel:
             InputError: θ or com has the wrong shape.
         """
         self._place(theta, com)
+        self._fcl.robot.refit()
         self._query.best, self._query.best_pair = math.inf, None
         robot = self._fcl.robot.manager
         robot.distance(None, self._distance_callback)
@@ -889,11 +889,11 @@ class CollisionModel:
         return thetas
 
     def _place(self, theta: np.ndarray, com: np.ndarray) -> None:
-        """Move the robot geometry to state (θ, com) and update the managers."""
+        """Move the robot geometry to state (θ, com) (the broadphase manager is updated
+        only by the distance query that uses it, :meth:`clearance`)."""
         self._poses(theta, com, self._placed.rotations, self._placed.positions)
         for k in range(len(self._elements.geoms)):
             self._fcl.robot.move(k, self._placed.rotations[k], self._placed.positions[k])
-        self._fcl.robot.refit()
 
     def _poses(
         self, theta: np.ndarray, com: np.ndarray, rotations: np.ndarray, positions: np.ndarray
@@ -961,20 +961,37 @@ class CollisionModel:
         return distance, pair, sample
 
     def _free(self) -> bool:
-        self._query.hit = False
+        """Whether the placed state is free: no checked pair closer than the margin.
+
+        Only the checked pairs whose bounding balls come within the margin are tested,
+        one by one: with no margin by a collision query, with one by a collision query
+        of the shapes grown by margin/2, measuring the pairs that touch. (A broadphase
+        manager tests every pair whose boxes overlap, the adjacent links' too, whose
+        mesh-mesh contacts were most of a UR5 search, and skips the unchecked ones only
+        after the narrow phase.)
+        """
         objects = self._fcl
-        if self.margin == 0.0:
-            robot, obstacles = objects.robot.manager, objects.obstacles.manager
-            callback = self._collide_callback
-        else:
-            robot, obstacles = objects.robot.grown_manager, objects.obstacles.grown_manager
-            callback = self._margin_callback
-        robot.collide(None, callback)
-        self._raise_kept()
-        if not self._query.hit and obstacles is not None and objects.obstacles.collide:
-            robot.collide(obstacles, None, callback)
-            self._raise_kept()
-        return not self._query.hit
+        for i, j in self._ball_candidates(self.margin):
+            result = fcl.CollisionResult()
+            if self.margin == 0.0:
+                if fcl.collide(objects.collide[i], objects.collide[j],
+                               objects.collision_request, result):  # fmt: skip
+                    return False
+            elif fcl.collide(objects.grown[i], objects.grown[j], objects.collision_request,
+                             result) and self._closer_than_margin(i, j):  # fmt: skip
+                return False
+        return True
+
+    def _ball_candidates(self, within: float) -> np.ndarray:
+        """The checked pairs (C, 2) whose bounding balls at the placed state are closer
+        than ``within`` [m] (with :data:`_BOUND_SLACK`): the only ones that can be."""
+        elements, placed = self._elements, self._placed
+        R, x = placed.rotations, placed.positions
+        centres = x + np.einsum("kij,kj->ki", R, elements.centres)
+        i, j = elements.pairs[:, 0], elements.pairs[:, 1]
+        reach = elements.radii[i] + elements.radii[j]
+        gap = np.linalg.norm(centres[i] - centres[j], axis=1) - reach
+        return elements.pairs[gap < within + _BOUND_SLACK]
 
     def _signed_distance(self, i: int, j: int, d: float | None = None) -> float:
         """Signed distance [m] of elements i and j; ``d``: fcl's distance of their collide objects.
@@ -1017,16 +1034,6 @@ class CollisionModel:
                 self._query.best, self._query.best_pair = d, (i, j)
         return False, max(self._query.best, _PRUNE_FLOOR)
 
-    @_keeps_exception(stop=True)
-    def _margin_callback(self, o1, o2, _data) -> bool:
-        result = fcl.CollisionResult()
-        if fcl.collide(o1, o2, self._fcl.collision_request, result):  # grown shapes touch
-            contact = result.contacts[0]
-            i, j = self._fcl.index[id(contact.o1)], self._fcl.index[id(contact.o2)]
-            if self._elements.checked[i][j] and self._closer_than_margin(i, j):
-                self._query.hit = True
-        return self._query.hit
-
     def _closer_than_margin(self, i: int, j: int) -> bool:
         """Whether elements i and j are closer than the margin at the placed state.
 
@@ -1052,16 +1059,6 @@ class CollisionModel:
         d = self._signed_distance(i, j)
         self._query.recent[p] = (d, frames)
         return d < self.margin
-
-    @_keeps_exception(stop=True)
-    def _collide_callback(self, o1, o2, _data) -> bool:
-        result = fcl.CollisionResult()
-        if fcl.collide(o1, o2, self._fcl.collision_request, result):
-            contact = result.contacts[0]
-            index = self._fcl.index
-            if self._elements.checked[index[id(contact.o1)]][index[id(contact.o2)]]:
-                self._query.hit = True
-        return self._query.hit
 
     def __repr__(self) -> str:
         return (

@@ -103,21 +103,18 @@ class _Interrupting:
         raise KeyboardInterrupt
 
 
-@pytest.mark.parametrize(
-    ("margin", "query"),
-    [(0.0, "is_free"), (0.05, "is_free"), (0.0, "clearance")],
-    ids=["collide", "margin", "distance"],
-)
-def test_an_exception_in_an_fcl_callback_reaches_the_caller(robot, monkeypatch, margin, query):
+def test_an_exception_in_an_fcl_callback_reaches_the_caller(robot, monkeypatch):
     # python-fcl's Cython callbacks print and drop what they raise ("Exception ignored
     # in: 'fcl.fcl.CollisionCallBack'"): a SIGTERM met inside one printed two
     # tracebacks. Each callback now stops its query and the exception is raised after.
+    # (The distance query is the one with callbacks: the free-state test goes pair by
+    # pair in Python.)
     dropped = []
     monkeypatch.setattr("sys.unraisablehook", dropped.append)
-    model = CollisionModel.from_robot(robot, margin=margin)
+    model = CollisionModel.from_robot(robot)
     model._elements = dataclasses.replace(model._elements, checked=_Interrupting())
     with pytest.raises(KeyboardInterrupt):
-        getattr(model, query)(ARMS_CROSSED, at_origin(robot, ARMS_CROSSED))
+        model.clearance(ARMS_CROSSED, at_origin(robot, ARMS_CROSSED))
     assert dropped == []
     assert model._query.raised is None  # raised once, not again by the next query
 
@@ -569,6 +566,26 @@ def test_first_collision_is_the_first_state_that_is_not_free_on_meshes(ur5_model
             crossings += 1
     assert crossings == 2  # both outcomes occur
     assert measured["sequence"] < measured["states"], measured  # and pairs were skipped
+
+
+@pytest.mark.parametrize("margin", [0.0, 0.0135])
+def test_is_free_agrees_with_the_distance_query_on_meshes(ur5_model, margin):
+    """The free-state test (the checked pairs within their bounding balls, pair by pair)
+    against the distance query (every pair the broadphase finds, the unchecked ones
+    skipped in its callback): free iff the clearance is at least the margin, at random
+    states of the UR5 meshes where both outcomes occur."""
+    model = CollisionModel.from_robot(ur5_model.robot, margin=margin, package_dirs=package_dirs())
+    arm = np.array([0.0, -1.0, 1.4, -0.4, 1.2, 0.0])
+    start = np.concatenate([arm, arm])
+    rng = np.random.default_rng(3)
+    outcomes = set()
+    for _ in range(40):
+        theta = start + rng.normal(0.0, 0.5, 12)
+        com = model.robot.com_offset(theta)
+        free = model.is_free(theta, com)
+        assert free == (model.clearance(theta, com).distance >= margin), theta
+        outcomes.add(free)
+    assert outcomes == {True, False}
 
 
 def test_is_free_agrees_with_clearance_and_exact_planar_geometry(robot):
