@@ -13,7 +13,7 @@ subpackages: ``notes/layout.md``.
 layer          modules
 =============  ===============================================================
 foundation     errors, files, boxqp, ipopt, knots, limits, obstacles, protocols,
-               native, settings, workers
+               meshes, native, settings, workers
 model          robot, robot_data, symbolic, robust, compose, urdf_geometry, collision,
                freefloating
 scenario       scenario

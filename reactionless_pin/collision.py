@@ -66,6 +66,7 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import CollisionError, InputError, RobotError
+from .meshes import read_mesh
 from .obstacles import ObstacleSpec, check_obstacle, obstacle_rotation
 from .robot import SpaceRobot
 from .urdf_geometry import UrdfGeometry, UrdfShape, read_geometry
@@ -1158,9 +1159,9 @@ def _urdf_shape(shape: UrdfShape, link: str, urdf_path: Path, roots: Sequence[Pa
         return _primitive(shape.kind, shape.size)
     path = _resolve_mesh(shape.filename, link, urdf_path, roots)
     scale = 1.0 if shape.scale is None else shape.scale
-    mesh = _load_mesh(path, link)
-    vertices = np.asarray(mesh.vertices, dtype=float) * np.asarray(scale, dtype=float)
-    bvh = _bvh(vertices, np.asarray(mesh.faces))
+    vertices, faces = _load_mesh(path, link)
+    vertices = vertices * np.asarray(scale, dtype=float)
+    bvh = _bvh(vertices, faces)
     low, high = vertices.min(axis=0), vertices.max(axis=0)
     centre = (low + high) / 2
     radius = float(np.linalg.norm(vertices - centre, axis=1).max())
@@ -1222,27 +1223,24 @@ def _resolve_mesh(filename: str, link: str, urdf_path: Path, roots: Sequence[Pat
     )
 
 
-def _load_mesh(path: Path, link: str):
-    """The mesh file's triangles (a ``trimesh.Trimesh``).
-
-    trimesh is imported here, not with the module: it takes ~0.6 s to import, and only a
-    URDF with mesh collision geometry needs it.
+def _load_mesh(path: Path, link: str) -> tuple[np.ndarray, np.ndarray]:
+    """The mesh file's vertices (V, 3) and triangles (F, 3), read by trimesh or from the
+    per-user mesh cache (:func:`~reactionless_pin.meshes.read_mesh`: trimesh takes ~0.6 s
+    to import, and only a URDF with mesh collision geometry needs it).
 
     Raises:
         RobotError: The file cannot be read or has no triangles.
     """
-    import trimesh
-
     try:
-        mesh = trimesh.load(str(path), force="mesh")
+        vertices, faces = read_mesh(path)
     except Exception as exc:  # trimesh raises ValueError, KeyError, ... by format
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise RobotError(
             path.name, f"collision mesh of link {link!r} cannot be read: {first}"
         ) from exc
-    if len(getattr(mesh, "faces", ())) == 0:
+    if len(faces) == 0:
         raise RobotError(path.name, f"collision mesh of link {link!r} has no triangles")
-    return mesh
+    return vertices, faces
 
 
 def _bvh(vertices: np.ndarray, faces: np.ndarray) -> fcl.BVHModel:

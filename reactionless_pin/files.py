@@ -7,6 +7,7 @@
   for numpy arrays and scalars and paths (the trajectory metadata, ``--json``).
 * :func:`load_toml`: parse a TOML file, its errors mapped to the caller's
   exception (scenario and sweep files).
+* :func:`cache_root`: the per-user cache folder (native builds, meshes).
 """
 
 from __future__ import annotations
@@ -116,6 +117,16 @@ def _umask() -> int:
     umask = os.umask(0)
     os.umask(umask)
     return umask
+
+
+def cache_root() -> Path:
+    """The per-user cache folder: ``$REACTIONLESS_CACHE``, else
+    ``$XDG_CACHE_HOME/reactionless_pin``, else ``~/.cache/reactionless_pin``."""
+    root = os.environ.get("REACTIONLESS_CACHE")
+    if root:
+        return Path(root)
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "reactionless_pin"
 
 
 def json_default(obj: Any) -> Any:

@@ -41,6 +41,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from .files import cache_root
+
 #: The compiler's options: position-independent, no contraction of a multiply and an
 #: add into one rounding (the virtual machine rounds twice).
 FLAGS = ("-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math")
@@ -54,11 +56,7 @@ STALE_LOCK = 600.0
 
 def cache_dir() -> Path:
     """The folder of the native builds (module docstring)."""
-    root = os.environ.get("REACTIONLESS_CACHE")
-    if root:
-        return Path(root) / "native"
-    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(base) / "reactionless_pin" / "native"
+    return cache_root() / "native"
 
 
 def compiler() -> str | None:

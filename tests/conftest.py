@@ -17,6 +17,9 @@ from .urdf_factory import OTHER_PLANAR, SMALL_SPATIAL, dual_arm_urdf
 # CLI's subprocesses inherit it) unless the environment asks; tests/test_native.py
 # turns them on in a cache of its own.
 os.environ.setdefault("REACTIONLESS_NATIVE", "0")
+# The mesh cache (reactionless_pin.meshes) likewise: off, so that the tests write
+# nothing under ~/.cache; tests/test_meshes.py turns it on in a folder of its own.
+os.environ.setdefault("REACTIONLESS_MESH_CACHE", "0")
 
 #: Paper Table 1.
 TABLE1_START = np.array([2.3562, -1.5708, -1.5708, -2.3562, 1.5708, 1.5708])
