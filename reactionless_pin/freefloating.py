@@ -10,6 +10,7 @@ optimization constrains with the URDF's effort limits.
 from __future__ import annotations
 
 import copy
+import functools
 
 import numpy as np
 import pinocchio as pin
@@ -33,6 +34,7 @@ class FreeFloatingModel:
         model: Pinocchio model, gravity zero.
         data: Pinocchio data of :attr:`model`.
         idx_v: Indices of the joint coordinates θ in Pinocchio's v, in θ order (n,).
+        joint_block: ``np.ix_(idx_v, idx_v)``: the joints' block of an (nv, nv) matrix.
         effort_limit: |τ| bounds from the URDF (n,) [N m]
             (:func:`~reactionless_pin.limits.urdf_effort`).
     """
@@ -45,6 +47,7 @@ class FreeFloatingModel:
         self.idx_v = np.array(
             [self.model.joints[self.model.getJointId(n)].idx_v for n in robot.joint_names]
         )
+        self.joint_block = np.ix_(self.idx_v, self.idx_v)  # M[joint_block] = M_θθ
         self.effort_limit = urdf_effort(robot)
 
     def with_inertias(self, parameters: np.ndarray) -> FreeFloatingModel:
@@ -89,8 +92,7 @@ class FreeFloatingModel:
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Joint-space inertia matrix M(q) (nv, nv) from CRBA, symmetrized."""
-        M = pin.crba(self.model, self.data, q)
-        return np.triu(M) + np.triu(M, 1).T
+        return symmetrized(pin.crba(self.model, self.data, q))
 
     def velocity(self, q: np.ndarray, theta_dot: np.ndarray) -> np.ndarray:
         """Generalized velocity with the base twist that keeps the momentum zero.
@@ -157,6 +159,23 @@ class FreeFloatingModel:
         return v, a, tau
 
 
+def symmetrized(upper: np.ndarray) -> np.ndarray:
+    """The symmetric matrix whose upper triangle is ``upper``'s (CRBA fills only that):
+    ``triu(M) + triu(M, 1)ᵀ``, by the same operations as ``np.triu`` (so to the bit),
+    with its masks built once per size instead of at every call."""
+    below, below_or_on = _masks(upper.shape[0])
+    return np.where(below, _ZERO, upper) + np.where(below_or_on, _ZERO, upper).T
+
+
+_ZERO = np.zeros(1)
+
+
+@functools.lru_cache(maxsize=8)
+def _masks(size: int) -> tuple[np.ndarray, np.ndarray]:
+    """``np.triu``'s masks of ``triu(M)`` and ``triu(M, 1)`` for (size, size) matrices."""
+    return np.tri(size, size, k=-1, dtype=bool), np.tri(size, size, k=0, dtype=bool)
+
+
 def torque_terms(ffm: FreeFloatingModel, com: np.ndarray, theta, w) -> tuple:
     """Ā(θ_k) (K, n, n) and c(θ_k, w_k) (K, n): the joint torques τ = Ā θ̈ + c [N m].
 
@@ -190,7 +209,7 @@ class _ZeroMomentumState:
         self.b = pin.nonLinearEffects(model, ffm.data, self.q, self.v)
         # M_bb⁻¹ [M_bθ, b_b]: the base's response to joint accelerations and its bias
         self.response = self.base_solve(np.column_stack([self.coupling, self.b[:6]]))
-        self.A = self.M[np.ix_(idx, idx)] - self.coupling.T @ self.response[:, :-1]
+        self.A = self.M[ffm.joint_block] - self.coupling.T @ self.response[:, :-1]
         self.c = self.b[idx] - self.coupling.T @ self.response[:, -1]
 
     def base_solve(self, rhs: np.ndarray) -> np.ndarray:

@@ -43,6 +43,7 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import InputError
+from .freefloating import symmetrized
 from .knots import hermite
 
 #: Relative excess over a limit that counts as round-off: the checks compare sums of
@@ -243,8 +244,7 @@ def base_rates(robot, joint_names: list[str], q: np.ndarray, qd: np.ndarray) -> 
     idx = np.array([model.joints[model.getJointId(n)].idx_v for n in joint_names])
     out = np.empty((len(q), 3))
     for j in range(len(q)):
-        M = pin.crba(model, data, robot.configuration(q[j]))
-        M = np.triu(M) + np.triu(M, 1).T
+        M = symmetrized(pin.crba(model, data, robot.configuration(q[j])))
         out[j] = -np.linalg.solve(M[:6, :6], M[:6, idx] @ qd[j])[3:6]
     return out
 

@@ -10,6 +10,7 @@ from reactionless_pin.errors import InputError
 from reactionless_pin.freefloating import (
     FreeFloatingModel,
     affine_torques,
+    symmetrized,
     torque_derivatives,
     torque_terms,
 )
@@ -85,3 +86,13 @@ def test_other_inertias_need_ten_parameters_per_body(planar_robot):
     ffm = FreeFloatingModel(planar_robot)
     with pytest.raises(InputError, match="10 per body"):
         ffm.with_inertias(np.ones(10))
+
+
+def test_symmetrized_is_numpys_triu_formula_to_the_bit():
+    """CRBA fills the upper triangle; symmetrized must give triu(M) + triu(M, 1)ᵀ exactly
+    (signed zeros included: the plans' goldens rest on these bits)."""
+    rng = np.random.default_rng(0)
+    for n in (6, 12, 18):
+        M = rng.normal(size=(n, n))
+        M[rng.random((n, n)) < 0.2] = -0.0
+        assert symmetrized(M).tobytes() == (np.triu(M) + np.triu(M, 1).T).tobytes()
