@@ -338,3 +338,33 @@ def test_a_later_round_starts_from_the_last_solves_multipliers(planar_robot, pla
     cold = optimize._solve_round(problem, first)
     assert last.nlp.solver.stats()["iter_count"] > 0
     assert pytest.approx(cold.T, rel=1e-3) == warm.T
+
+
+def test_a_failed_first_round_is_retried_within_a_trust_region(
+    planar_robot, planar_limits, table1, monkeypatch
+):
+    """Round 1 has no trust region; when its IPOPT solve ends far from feasible (here made
+    to, by refusing its iterate once) the next round tries again inside half the trust
+    radius, like any later round, instead of giving up on the optimization (a generated
+    servicer kept its 19 s search plan this way; the retried rounds reach 9 s)."""
+    from reactionless_pin import optimize
+
+    capture, solvers, initial = table1
+    calls, trusts = [], []
+    real_worth, real_bounds = optimize.worth_refining, optimize._variable_bounds
+
+    def refuse_the_first(status, violation):
+        calls.append(status)
+        return len(calls) > 1 and real_worth(status, violation)
+
+    def bounds(problem, reference, nlp):
+        trusts.append((problem.progress.rounds, problem.progress.trust))
+        return real_bounds(problem, reference, nlp)
+
+    monkeypatch.setattr(optimize, "worth_refining", refuse_the_first)
+    monkeypatch.setattr(optimize, "_variable_bounds", bounds)
+    result = _optimize(planar_robot, planar_limits, capture, solvers, initial)
+    assert trusts[:2] == [(1, 0.5), (2, 0.25)]  # round 2 inside half the radius
+    assert result.rounds >= 2 and result.duration < initial.t[-1] - initial.t[0]
+    report = _trajectory(planar_robot, result, capture).check(planar_robot, limits=planar_limits)
+    assert report.ok, report.format()
