@@ -712,10 +712,12 @@ def _ipopt(problem: _Problem, nlp: MotionNLP, x0, params, lbx, ubx) -> np.ndarra
     g = np.asarray(sol["g"]).ravel()
     violation = float(max(np.max(nlp.lbg - g, initial=0.0), np.max(g - nlp.ubg, initial=0.0)))
     if not worth_refining(problem.progress.status, violation):
-        # Every round's failure is retried with a smaller trust region, round 1's too: it
-        # has none, and from a verified start its long unbounded steps can keep IPOPT
-        # from converging where the next round's bounded ones do.
-        raise _RoundFailed(
+        # A failed round is retried with a smaller trust region. So is round 1 from a
+        # feasible start (a plan, or the robust stage's shortest motion): it has none, and
+        # its unbounded steps can keep IPOPT from converging where bounded ones do. From an
+        # infeasible guess (a repair) round 1's failure ends the optimization.
+        retry = problem.progress.rounds > 1 or not problem.fix_first
+        raise (_RoundFailed if retry else OptimizationFailed)(
             f"IPOPT: {problem.progress.status}, constraint violation {violation:.3g} "
             f"(round {problem.progress.rounds})"
         )

@@ -340,13 +340,14 @@ def test_a_later_round_starts_from_the_last_solves_multipliers(planar_robot, pla
     assert pytest.approx(cold.T, rel=1e-3) == warm.T
 
 
-def test_a_failed_first_round_is_retried_within_a_trust_region(
-    planar_robot, planar_limits, table1, monkeypatch
+def test_a_failed_first_round_from_a_plan_is_retried_within_a_trust_region(
+    planar_robot, planar_limits, table1, table1_motion, monkeypatch
 ):
-    """Round 1 has no trust region; when its IPOPT solve ends far from feasible (here made
-    to, by refusing its iterate once) the next round tries again inside half the trust
-    radius, like any later round, instead of giving up on the optimization (a generated
-    servicer kept its 19 s search plan this way; the retried rounds reach 9 s)."""
+    """Round 1 has no trust region; when its IPOPT solve from a feasible start (a plan)
+    ends far from feasible (here made to, by refusing its iterate once) the next round
+    tries again inside half the trust radius, like any later round, instead of giving up
+    on the optimization (a generated servicer kept its 19 s search plan this way; the
+    retried rounds reach 9 s). From an infeasible guess (a repair) it still gives up."""
     from reactionless_pin import optimize
 
     capture, solvers, initial = table1
@@ -363,8 +364,12 @@ def test_a_failed_first_round_is_retried_within_a_trust_region(
 
     monkeypatch.setattr(optimize, "worth_refining", refuse_the_first)
     monkeypatch.setattr(optimize, "_variable_bounds", bounds)
-    result = _optimize(planar_robot, planar_limits, capture, solvers, initial)
+    plan = table1_motion
+    result = _optimize(planar_robot, planar_limits, capture, solvers, plan, feasible=True)
     assert trusts[:2] == [(1, 0.5), (2, 0.25)]  # round 2 inside half the radius
-    assert result.rounds >= 2 and result.duration < initial.t[-1] - initial.t[0]
+    assert result.rounds >= 2 and result.duration <= plan.duration * (1 + 1e-9)
     report = _trajectory(planar_robot, result, capture).check(planar_robot, limits=planar_limits)
     assert report.ok, report.format()
+    calls.clear()
+    with pytest.raises(OptimizationFailed, match=r"\(round 1\)"):
+        _optimize(planar_robot, planar_limits, capture, solvers, initial)
