@@ -930,7 +930,25 @@ def _tighten(problem: _Problem, excess: dict[str, float] | None) -> None:
     if excess is not None:
         rates = max(excess["velocity"], excess["acceleration"], 1.0)
         problem.caps.margin = min(1.0 - (1.0 - problem.caps.margin) / rates, 0.5)
-        problem.caps.jerk_keep /= max(excess["jerk"], 1.0)
+        problem.caps.jerk_keep = _tightened_jerk(problem.caps.jerk_keep, excess["jerk"])
+
+
+def _tightened_jerk(keep: float, excess: float) -> float:
+    """The share of the jerk limit the coarse grid keeps after a refined motion left it by
+    ``excess`` (its largest jerk over the limit).
+
+    The refinement adds a correction c to the coarse jerk, which sits at ``keep`` of the
+    limit: excess ≈ keep + c. Dividing ``keep`` by the excess leaves c, so the excess
+    shrinks only by keep (1 - 1/excess) a round, and a small one does not reach 1 (a
+    generated servicer: 1.006, 1.003, ..., 1.0001 after 12 rounds). Where that additive
+    model leaves room (``keep - 1.1 (excess - 1)`` at least half of ``keep / excess``),
+    ``keep`` drops by the excess itself, 10 % to spare; a large excess (the correction
+    grows with the motion's speed) divides it as before.
+    """
+    if excess <= 1.0:
+        return keep
+    scaled, additive = keep / excess, keep - 1.1 * (excess - 1.0)
+    return additive if additive >= 0.5 * scaled else scaled
 
 
 def _check_effort(problem: _Problem, theta, w, a, candidate) -> float:

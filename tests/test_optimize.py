@@ -373,3 +373,21 @@ def test_a_failed_first_round_from_a_plan_is_retried_within_a_trust_region(
     calls.clear()
     with pytest.raises(OptimizationFailed, match=r"\(round 1\)"):
         _optimize(planar_robot, planar_limits, capture, solvers, initial)
+
+
+def test_a_small_jerk_excess_is_taken_off_the_kept_share_not_divided_into_it():
+    """The refined jerk is the coarse one (at ``keep`` of the limit) plus the refinement's
+    correction c. With c fixed, dividing ``keep`` by the excess approaches the limit
+    without reaching it (a servicer: 1.006, 1.003, ..., 1.0001 in 12 rounds); taking the
+    excess off reaches it in one retry. A large excess (the correction grows with speed)
+    is divided into it as before, and none changes nothing."""
+    from reactionless_pin.optimize import _tightened_jerk
+
+    keep, c = 0.5, 0.506  # excess 1.006
+    for _ in range(12):
+        keep /= keep + c
+    assert keep + c > 1.0  # the old rule: still over after 12 retries
+    keep = _tightened_jerk(0.5, 0.5 + c)
+    assert keep + c <= 1.0
+    assert _tightened_jerk(0.9, 2.5) == 0.9 / 2.5  # round 1's 2-4x: as before
+    assert _tightened_jerk(0.7, 0.98) == 0.7
