@@ -58,6 +58,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/compare_ompl.py --seeds 5 --budget 120 --out benchmarks/results/ompl_long.md
 	$(BIN)/python benchmarks/compare_drake.py
 	$(BIN)/python benchmarks/batch_dask.py
+	$(BIN)/python benchmarks/servicer.py --count 10 --seed 0
 	rm -rf out/robust-suite && $(BIN)/reactionless generate --count 12 --seed 0 --out out/robust-suite
 	$(BIN)/python benchmarks/robust_plans.py --slack 0.15 --samples 500 --seed 0 --suite out/robust-suite
 	mkdir -p out && rm -rf out/suite-0 && $(BIN)/reactionless generate --count 50 --seed 0 --out out/suite-0

@@ -14,6 +14,7 @@ ORDER = [
     "plan_search.md",
     "suite.md",
     "suite_second.md",
+    "servicer.md",
     "quality.md",
     "clearance.md",
     "toppra.md",
