@@ -285,6 +285,7 @@ def fly(robot: SpaceRobot, traj: Trajectory, tracking: Tracking,
 
     Raises:
         InputError: A bad tracking setting, or a plant whose joints are not the robot's.
+        SimulationDiverged: The gains are too stiff for the step on this plant.
     """
     tracking.validate()
     return simulate(robot, traj, controller=tracking.controller, dt=tracking.step(traj),
