@@ -517,11 +517,21 @@ def direct_guess(
     return Motion.from_packed(np.linspace(0.0, T, N + 1), knots, n)
 
 
+#: Longest coarse segment [s] a long initial motion is cut into, past ``max_segments``
+#: (up to twice as many): on 40 segments of ~1 s, a 25-39 s plan's shape is lost and
+#: every round's optimum came out 2-6x longer than the plan (a generated servicer,
+#: notes/optimization.md, session 16). Shorter plans keep ``max_segments``.
+LONGEST_SEGMENT = 0.5
+
+
 def _initial_motion(initial: Motion, settings: OptimizeSettings) -> _CoarseMotion:
-    """The initial motion on a uniform grid of N = T/spacing segments."""
+    """The initial motion on a uniform grid of N = T/spacing segments (within
+    ``[min_segments, max_segments]``, or more for a motion longer than ``max_segments``
+    segments of :data:`LONGEST_SEGMENT`)."""
     t = np.asarray(initial.t, dtype=float)
     T = float(t[-1] - t[0])
     N = int(np.clip(round(T / settings.spacing), settings.min_segments, settings.max_segments))
+    N = max(N, min(math.ceil(T / LONGEST_SEGMENT), 2 * settings.max_segments))
     spacing = np.full(N, 1.0 / N)
     times = T * np.concatenate([[0], np.cumsum(spacing)])
     return _CoarseMotion(T, spacing, _resample(initial, times))

@@ -391,3 +391,20 @@ def test_a_small_jerk_excess_is_taken_off_the_kept_share_not_divided_into_it():
     assert keep + c <= 1.0
     assert _tightened_jerk(0.9, 2.5) == 0.9 / 2.5  # round 1's 2-4x: as before
     assert _tightened_jerk(0.7, 0.98) == 0.7
+
+
+@pytest.mark.parametrize(
+    ("duration", "segments"), [(10.0, 40), (20.0, 40), (39.15, 79), (90.0, 80)]
+)
+def test_a_long_initial_motion_gets_segments_of_at_most_half_a_second(duration, segments):
+    """max_segments (40) holds up to 20 s; past it the segments stay within
+    LONGEST_SEGMENT (0.5 s), up to twice max_segments."""
+    from types import SimpleNamespace
+
+    from reactionless_pin import optimize
+
+    still = np.zeros((11, 2))
+    motion = SimpleNamespace(t=np.linspace(0.0, duration, 11), theta=still, w=still, a=still)
+    coarse = optimize._initial_motion(motion, OptimizeSettings())
+    assert coarse.spacing.size == segments
+    assert pytest.approx(duration, rel=1e-15) == coarse.T
