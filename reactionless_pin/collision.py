@@ -504,7 +504,6 @@ class _Query:
     """What a query shares with its fcl callbacks.
 
     Attributes:
-        hit: A checked pair collides (collision queries).
         best: Least signed distance [m] found so far (distance queries).
         best_pair: The elements attaining it.
         raised: What a callback raised, until the query re-raises it (see
@@ -513,7 +512,6 @@ class _Query:
             (distance [m], :func:`_pair_frames`) at its last measurement.
     """
 
-    hit: bool = False
     best: float = math.inf
     best_pair: tuple[int, int] | None = None
     raised: BaseException | None = None
@@ -800,13 +798,10 @@ class CollisionModel:
             InputError: θ or com has the wrong shape.
         """
         self._place(theta, com)
-        elements, placed = self._elements, self._placed
-        centres = (
-            placed.positions + np.matmul(placed.rotations, elements.centres[:, :, None])[..., 0]
-        )
+        elements = self._elements
+        centres, gaps = self._ball_gaps()
         out = []
-        for i, j in elements.pairs:
-            gap = np.linalg.norm(centres[i] - centres[j]) - elements.radii[i] - elements.radii[j]
+        for (i, j), gap in zip(elements.pairs, gaps, strict=True):
             if gap >= within:
                 continue
             d = self._measure(int(i), int(j))
@@ -986,13 +981,19 @@ class CollisionModel:
     def _ball_candidates(self, within: float) -> np.ndarray:
         """The checked pairs (C, 2) whose bounding balls at the placed state are closer
         than ``within`` [m] (with :data:`_BOUND_SLACK`): the only ones that can be."""
+        _, gaps = self._ball_gaps()
+        return self._elements.pairs[gaps < within + _BOUND_SLACK]
+
+    def _ball_gaps(self) -> tuple[np.ndarray, np.ndarray]:
+        """At the placed state: every element's ball centre (E, 3) [m, world], and every
+        checked pair's distance between the balls (P,) [m], a lower bound on the pair's."""
         elements, placed = self._elements, self._placed
-        R, x = placed.rotations, placed.positions
-        centres = x + np.einsum("kij,kj->ki", R, elements.centres)
+        centres = (
+            placed.positions + np.matmul(placed.rotations, elements.centres[:, :, None])[..., 0]
+        )
         i, j = elements.pairs[:, 0], elements.pairs[:, 1]
-        reach = elements.radii[i] + elements.radii[j]
-        gap = np.linalg.norm(centres[i] - centres[j], axis=1) - reach
-        return elements.pairs[gap < within + _BOUND_SLACK]
+        gaps = np.linalg.norm(centres[i] - centres[j], axis=1) - elements.radii[i]
+        return centres, gaps - elements.radii[j]
 
     def _signed_distance(self, i: int, j: int, d: float | None = None) -> float:
         """Signed distance [m] of elements i and j; ``d``: fcl's distance of their collide objects.
