@@ -269,8 +269,8 @@ class TrackedReplay:
         report = fly(self.robot, self.traj, self.tracking, plant)
         at = np.searchsorted(report.t, self.traj.t)  # the steps start on the samples exactly
         rotations = [pin.XYZQUATToSE3(q[:7]).rotation for q in report.q[at]]
-        angles = np.array([np.linalg.norm(pin.log3(r @ rotations[0].T)) for r in rotations])
-        return _Motion(angles, report.max_base_rate, report.tracking_error)
+        turned = np.array([r @ rotations[0].T for r in rotations])  # from the start
+        return _Motion(rotation_angles(turned), report.max_base_rate, report.tracking_error)
 
     def motions(self, u: np.ndarray) -> Iterator[_Motion]:
         """The plan flown on every model with errors u (B, 7·bodies)."""
