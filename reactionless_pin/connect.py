@@ -2,8 +2,9 @@
 
 A :class:`Connector` turns a node of the search tree into a :class:`Connection`:
 the exact steering motion from rest at the start to the node's state
-(:func:`~reactionless_pin.steer.steer`), or, when that motion collides and the
-collision model gives distances, the whole-motion optimization of that motion
+(:func:`~reactionless_pin.steer.steer`), or, when that motion collides or misses the
+tolerance only by its refinement (``SteeringInexact``) and the collision model gives
+distances, the whole-motion optimization of that motion
 followed by the tree path (:func:`~reactionless_pin.optimize.optimize_motion`,
 linearised clearance and torque rows): the repaired motion is then the whole plan.
 Each attempt is capped in wall time (``steer_time_limit``, multiplied by
@@ -306,7 +307,7 @@ class Connector:
                 deadline=deadline,
                 solvers=self.solvers.steering,
             )
-        except steer.SteeringCollided as exc:
+        except (steer.SteeringCollided, steer.SteeringInexact) as exc:
             if radius == 0.0 and self.repairable:
                 return self.repair(tree, node, exc.motion)
             return None
@@ -316,8 +317,9 @@ class Connector:
         return Connection(node, ConnectionKind.STEERED, result)
 
     def repair(self, tree: Tree, node: int, motion: SteerResult) -> Connection | None:
-        """The whole-motion optimization (clearance and torque rows) from a colliding
-        steering motion followed by the tree path, within the cap. None: it failed."""
+        """The whole-motion optimization (clearance and torque rows) from a colliding or
+        inexact steering motion followed by the tree path, within the cap. None: it
+        failed."""
         from . import optimize  # CasADi
 
         p, solvers = self.problem, self.solvers.motion()

@@ -40,7 +40,10 @@ that is exact but collides is repaired, when ``optimize`` is on, by the whole-mo
 optimization (:mod:`reactionless_pin.optimize`, linearised clearance and torque rows)
 from that motion followed by the tree path, under the same cap; the repaired motion is
 the plan. The first horizon whose motion collides is repaired at once: longer horizons
-sweep the same loop and mostly collide too (notes/steering.md). With
+sweep the same loop and mostly collide too (notes/steering.md). So is, once every
+horizon has failed, a motion that missed the tolerance only because its refinement
+stalled (:class:`~reactionless_pin.steer.SteeringInexact`: long horizons that end near
+the start). With
 ``exact_start=False`` the paper's behaviour is kept instead: the plan starts at rest
 anywhere within ``goal_tolerance`` of the start.
 

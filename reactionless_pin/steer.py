@@ -60,6 +60,7 @@ __all__ = [
     "KnotState",
     "SteerResult",
     "SteeringCollided",
+    "SteeringInexact",
     "SteeringSolvers",
     "steer",
 ]
@@ -125,6 +126,29 @@ class SteeringCollided(SteeringFailed):
 
     Attributes:
         motion: The colliding motion (exact, reactionless, within the rate limits).
+    """
+
+    def __init__(self, residual: float, status: str, motion: SteerResult):
+        super().__init__(residual, status)
+        self.motion = motion
+
+
+class SteeringInexact(SteeringFailed):
+    """A refined motion within IPOPT's tolerance that the refinement could not bring onto
+    the h-model's equations to ``tol``.
+
+    On long horizons that end near the target the Gauss-Newton system ``J Jᵀ`` is close
+    to singular (the forbidden directions are reached only through Lie brackets, weak
+    for a small loop), so its solves stop improving at ~1e-9 rad/s defects, which the
+    rolled-out model carries to ~1e-7 rad at the target (notes/steering.md). Such a
+    motion is no result, but it is as good a guess as a colliding one: a caller can
+    repair it, e.g. by the whole-motion optimization, which verifies its own motion.
+    Raised by :func:`steer` when no horizon gave a verified motion and none collided (it
+    carries the first inexact motion).
+
+    Attributes:
+        motion: The inexact motion (refined, its velocities projected; not checked
+            against the limits or for collisions).
     """
 
     def __init__(self, residual: float, status: str, motion: SteerResult):
@@ -646,6 +670,8 @@ def steer(
             ``deadline: ...``). :class:`SteeringCollided` (a SteeringFailed) when an
             attempt's motion collided and no later attempt gave a verified one: it
             carries the colliding motion (of the first, shortest, horizon that collided).
+            :class:`SteeringInexact` (a SteeringFailed) when none collided but one
+            missed ``tol`` only by its refinement: it carries the first such motion.
         InputError: ``solvers`` belong to another robot.
         SettingError: A setting is out of its range.
     """
@@ -757,7 +783,7 @@ class _Steering:
         ladder = self.ladder()
         self.t0, self.built0 = time.perf_counter(), self.solvers.build_time
         failure = SteeringFailed(np.inf, "no horizon tried")
-        collided = None
+        collided = inexact = None
         for N in ladder:
             if time.perf_counter() > self.deadline:
                 raise _OutOfTime(f"before the horizon of {N} segments")
@@ -769,9 +795,11 @@ class _Steering:
                 if self.settings.stop_at_collision:
                     raise
                 failure, collided = exc, collided or exc
+            except SteeringInexact as exc:
+                failure, inexact = exc, inexact or exc
             except SteeringFailed as exc:
                 failure = exc
-        raise collided or failure
+        raise collided or inexact or failure
 
     def attempt(self, N: int) -> SteerResult:
         """Coarse solve on N segments, refinement, checks; the h-grid fallback if a limit broke."""
@@ -860,7 +888,9 @@ def _accept(result: SteerResult, limits, tol, target, radius, collision) -> None
     """Raise SteeringFailed (_LimitsExceeded for a limit) unless the result is acceptable."""
     residual = max(result.residual, result.model_residual)
     if residual > tol:
-        raise SteeringFailed(residual, f"{result.status}, but the residual exceeds tol {tol:.3g}")
+        raise SteeringInexact(
+            residual, f"{result.status}, but the residual exceeds tol {tol:.3g}", result
+        )
     if result.reactionless_residual > 1e-12:
         raise SteeringFailed(
             residual, f"reactionless residual {result.reactionless_residual:.3g} after projection"

@@ -525,6 +525,37 @@ def test_a_colliding_steering_motion_is_repaired_into_the_plan(
     assert report.limits_ok and report.collision_free and report.start_error <= 1e-9
 
 
+def test_an_inexact_steering_motion_is_repaired_into_the_plan(
+    monkeypatch, planar_robot, planar_limits, capture
+):
+    """Steering whose motion missed only its tolerance (SteeringInexact: the refinement
+    stalled) hands it to the whole-motion optimization like a colliding one; the repaired
+    motion is the plan and passes the check."""
+    from reactionless_pin import steer as steering
+    from reactionless_pin.collision import CollisionModel
+
+    real, inexact = steering.steer, []
+
+    def stalled(*args, **kwargs):
+        motion = real(*args, **kwargs)
+        if len(inexact) < 1:  # the first attempt only
+            inexact.append(motion)
+            raise steering.SteeringInexact(2e-7, "Solve_Succeeded, but (test)", motion)
+        return motion
+
+    monkeypatch.setattr(steering, "steer", stalled)
+    model = CollisionModel.from_robot(planar_robot, margin=0.01)
+    result = plan(
+        planar_robot, TABLE1_START, capture, planar_limits,
+        settings=PlannerSettings(seed=0), collision=model,
+    )  # fmt: skip
+    assert inexact and result.repairs == 1 and result.optimization.repaired
+    report = result.trajectory.check(
+        planar_robot, limits=planar_limits, start=TABLE1_START, collision=model
+    )
+    assert report.limits_ok and report.collision_free and report.start_error <= 1e-9
+
+
 def test_a_repair_whose_cap_ended_its_rounds_is_shortened_further(
     monkeypatch, planar_robot, planar_limits, capture
 ):

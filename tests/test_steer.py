@@ -24,6 +24,7 @@ from reactionless_pin.steer import (
     HORIZONS,
     KnotState,
     SteeringCollided,
+    SteeringInexact,
     SteeringSolvers,
     _guess,
     _Steering,
@@ -361,6 +362,24 @@ def test_collision_checker_sees_every_knot_and_rejects(planar):
         steer(robot, limits, state, START, settings=settings, collision=first, solvers=solvers)
     assert len(first.calls) == 1
     assert np.array_equal(info.value.motion.theta, motion.theta)
+
+
+def test_a_motion_that_misses_only_the_tolerance_is_raised_with_it(planar):
+    """A refined motion whose only fault is a residual above ``tol`` (here a tolerance
+    below round-off; in planning, a Gauss-Newton stalled on a long horizon) is raised as
+    SteeringInexact carrying the first such motion, for a caller to repair."""
+    robot, limits, solvers = planar
+    state = at_rest(START + 0.02)
+    exact = steer(robot, limits, state, START, solvers=solvers)
+    strict = SteerSettings(tol=1e-300)
+    assert max(exact.residual, exact.model_residual) > strict.tol  # it cannot pass
+    with pytest.raises(SteeringInexact, match="exceeds tol") as info:
+        steer(robot, limits, state, START, settings=strict, solvers=solvers)
+    motion = info.value.motion
+    # the first horizon's motion: the same refinement as the exact plan's, unverified
+    np.testing.assert_array_equal(motion.theta, exact.theta)
+    assert info.value.residual == max(motion.residual, motion.model_residual)
+    assert isinstance(info.value, SteeringFailed)
 
 
 def test_solvers_of_another_robot_are_refused(planar, spatial):
