@@ -530,11 +530,30 @@ def _initial_motion(initial: Motion, settings: OptimizeSettings) -> _CoarseMotio
     segments of :data:`LONGEST_SEGMENT`)."""
     t = np.asarray(initial.t, dtype=float)
     T = float(t[-1] - t[0])
-    N = int(np.clip(round(T / settings.spacing), settings.min_segments, settings.max_segments))
-    N = max(N, min(math.ceil(T / LONGEST_SEGMENT), 2 * settings.max_segments))
+    N = _segments(T, settings)
     spacing = np.full(N, 1.0 / N)
     times = T * np.concatenate([[0], np.cumsum(spacing)])
     return _CoarseMotion(T, spacing, _resample(initial, times))
+
+
+def _segments(T: float, settings: OptimizeSettings) -> int:
+    """Segments of a motion of duration T [s] (:func:`_initial_motion`)."""
+    N = int(np.clip(round(T / settings.spacing), settings.min_segments, settings.max_segments))
+    return max(N, min(math.ceil(T / LONGEST_SEGMENT), 2 * settings.max_segments))
+
+
+def _next_reference(
+    problem: _Problem, candidate: _CoarseMotion, result: MotionResult
+) -> _CoarseMotion:
+    """A verified round's motion as the next round's reference: on its own grid, unless
+    it came out longer than that grid holds (:func:`_segments`), when it is cut anew
+    from its verified samples like an initial motion. (A generated arm whose search plan
+    broke its torque limits verified 40 s on the 49 segments of its 24 s plan: on
+    0.82 s segments the overshoot terms of the bounds left its own reference outside
+    them, and the nine rounds after failed in IPOPT at every trust radius.)"""
+    if _segments(candidate.T, problem.settings) <= candidate.spacing.size:
+        return candidate
+    return _initial_motion(result, problem.settings)
 
 
 def _rounds(problem: _Problem, reference: _CoarseMotion) -> MotionResult:
@@ -573,7 +592,7 @@ def _rounds(problem: _Problem, reference: _CoarseMotion) -> MotionResult:
             best, best_score = result, score
         if _settled(problem, reference, candidate, radius, score):
             break
-        reference = candidate
+        reference = _next_reference(problem, candidate, result)
     if best is None:
         raise failure
     return best

@@ -408,3 +408,30 @@ def test_a_long_initial_motion_gets_segments_of_at_most_half_a_second(duration, 
     coarse = optimize._initial_motion(motion, OptimizeSettings())
     assert coarse.spacing.size == segments
     assert pytest.approx(duration, rel=1e-15) == coarse.T
+
+
+def test_a_verified_round_longer_than_its_grid_is_cut_anew():
+    """A verified round's motion is the next reference on its own grid while the grid
+    holds it; one that came out longer than its segments of LONGEST_SEGMENT hold is
+    resampled from its verified samples onto the grid an initial motion of its duration
+    gets (a 24 s plan's 49 segments, a 40 s round: 80)."""
+    from types import SimpleNamespace
+
+    from reactionless_pin import optimize
+
+    problem = SimpleNamespace(settings=OptimizeSettings())
+    t = np.linspace(0.0, 40.0, 4001)
+    theta = np.column_stack([np.sin(t / 7.0), np.cos(t / 5.0)])
+    w = np.column_stack([np.cos(t / 7.0) / 7.0, -np.sin(t / 5.0) / 5.0])
+    a = np.column_stack([-np.sin(t / 7.0) / 49.0, -np.cos(t / 5.0) / 25.0])
+    verified = SimpleNamespace(t=t, theta=theta, w=w, a=a)
+    fits = optimize._CoarseMotion(40.0, np.full(80, 1 / 80), np.zeros((81, 6)))
+    assert optimize._next_reference(problem, fits, verified) is fits
+    grown = optimize._CoarseMotion(40.0, np.full(49, 1 / 49), np.zeros((50, 6)))
+    cut = optimize._next_reference(problem, grown, verified)
+    assert cut.spacing.size == 80 and pytest.approx(40.0, rel=1e-15) == cut.T
+    knot_times = 40.0 * np.arange(81) / 80
+    # the knots are the verified motion's at the new grid's times (linear interpolation
+    # of its 0.01 s samples errs by ~h²/8 |θ''| = 5e-7 rad)
+    expected = np.column_stack([np.interp(knot_times, t, column) for column in theta.T])
+    np.testing.assert_allclose(cut.knots[:, :2], expected, atol=1e-6)
