@@ -288,8 +288,8 @@ def test_a_round_much_longer_than_the_best_is_not_refined(monkeypatch):
     durations = iter([10.0, 10.0 * optimize.LONGER_THAN_BEST + 1e-9, 9.0])
     refined = []
 
-    def solve_round(problem, reference):
-        return SimpleNamespace(T=next(durations))
+    def solve_round(problem, reference):  # on 40 segments: each motion fits its grid
+        return SimpleNamespace(T=next(durations), spacing=np.full(40, 1 / 40))
 
     def refine_and_check(problem, candidate):
         refined.append(candidate.T)
