@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import base64
+import contextlib
+import os
 import re
 import signal
 import subprocess
@@ -359,13 +361,22 @@ def test_default_package_dirs_start_with_the_urdf_folder(planar):
 
 
 def _listening(port: int) -> list[str]:
-    """Local addresses (hex, /proc/net format) listening on a TCP port, IPv4 and IPv6."""
+    """Local addresses (hex, /proc/net format) where a socket of this process listens on
+    a TCP port, IPv4 and IPv6 (another process's server, e.g. of a parallel test worker,
+    may take the port once it is released)."""
+    ours = set()
+    for fd in Path("/proc/self/fd").iterdir():
+        with contextlib.suppress(OSError):  # fds close while we look
+            target = os.readlink(fd)
+            if target.startswith("socket:["):
+                ours.add(target[8:-1])
     found = []
     for table in ("/proc/net/tcp", "/proc/net/tcp6"):
         for line in Path(table).read_text().splitlines()[1:]:
-            local, state = line.split()[1], line.split()[3]
-            address, hex_port = local.rsplit(":", 1)
-            if state == "0A" and int(hex_port, 16) == port:  # 0A: LISTEN
+            fields = line.split()
+            address, hex_port = fields[1].rsplit(":", 1)
+            listens = fields[3] == "0A"  # LISTEN
+            if listens and int(hex_port, 16) == port and fields[9] in ours:  # 9: inode
                 found.append(address)
     return found
 

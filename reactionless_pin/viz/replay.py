@@ -39,9 +39,7 @@ import asyncio
 import contextlib
 import io
 import queue
-import socket
 import threading
-import time
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -51,6 +49,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 import umsgpack
+import zmq
 
 with warnings.catch_warnings():  # meshcat 0.3 imports pyzmq's deprecated zmq.eventloop.ioloop
     warnings.simplefilter("ignore", DeprecationWarning)
@@ -447,7 +446,13 @@ def export_html(robot: SpaceRobot, traj: Trajectory, out: str | Path, **options)
 
 # ------------------------------------------------------------------ live server
 class _LoopbackBridge(ZMQWebSocketBridge):
-    """meshcat's server with its web server bound to 127.0.0.1 (meshcat binds all)."""
+    """meshcat's server with its web server bound to 127.0.0.1 (meshcat binds all), and
+    its ZeroMQ socket in a context of its own, so that :meth:`LiveReplay.close` can wait
+    for exactly that socket's release by terminating the context."""
+
+    def __init__(self, **kwargs):
+        self.context = zmq.Context()  # meshcat's default: one context for every bridge
+        super().__init__(**kwargs)
 
     def make_app(self):
         app = super().make_app()
@@ -490,30 +495,19 @@ class LiveReplay:
         bridge.ioloop.add_callback(shutdown)
         self._thread.join(timeout=10)
         self._vis.window.zmq_socket.close(linger=0)
-        # ZeroMQ releases a closed socket's port in its own I/O thread, later: wait
-        # until both ports can be bound again, so that "closed" means "released".
-        ports = (int(self.url.rsplit(":", 1)[1].split("/")[0]), int(self.zmq_url.rsplit(":", 1)[1]))
-        _wait_until_free(ports, timeout=10.0)
+        # Tornado closed the web port in the server thread. ZeroMQ releases a closed
+        # socket's port later, in its own I/O thread; terminating the bridge's context
+        # waits for that, so "closed" means "released". (Probing the ports instead waited
+        # out its timeout whenever another process's server had taken a port since:
+        # meshcat hands out ports in order from 7000 and 6000.)
+        if not self._thread.is_alive():  # else its socket may still be in use there
+            bridge.context.destroy(linger=0)
 
     def __enter__(self) -> LiveReplay:
         return self
 
     def __exit__(self, *exc) -> None:
         self.close()
-
-
-def _wait_until_free(ports: Sequence[int], timeout: float) -> None:
-    """Return once every loopback TCP port can be bound (or after ``timeout`` [s])."""
-    deadline = time.monotonic() + timeout
-    for port in ports:
-        while time.monotonic() < deadline:
-            with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
-                probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-                try:
-                    probe.bind((LOOPBACK, port))
-                    break
-                except OSError:
-                    time.sleep(0.01)
 
 
 def _run_server(ready: queue.Queue) -> None:
