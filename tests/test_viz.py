@@ -540,12 +540,14 @@ def test_replay_html_command(planar_path, tmp_path, capsys):
 
 
 def test_replay_command_serves_until_interrupted(planar_path):
+    """`reactionless replay` serves until Ctrl-C, which is its normal end: exit 0, no
+    "interrupted" line. Through the CLI's entry point, as a user runs it (its own signal
+    handler; a child of a pytest worker may inherit SIGINT ignored)."""
     script = textwrap.dedent(
         f"""
         import sys
-        from reactionless_pin.cli import build_parser
-        args = build_parser().parse_args(["replay", {str(planar_path)!r}])
-        sys.exit(args.func(args))
+        from reactionless_pin.cli import main
+        sys.exit(main(["replay", {str(planar_path)!r}]))
         """
     )
     proc = subprocess.Popen(
@@ -557,10 +559,16 @@ def test_replay_command_serves_until_interrupted(planar_path):
         assert url, line + proc.stderr.read()
         assert "MeshCat" in urllib.request.urlopen(url.group(0), timeout=10).read().decode()
         proc.send_signal(signal.SIGINT)
-        out, _ = proc.communicate(timeout=20)
+        try:
+            out, err = proc.communicate(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            out, err = proc.communicate()
+            pytest.fail(f"the replay did not stop on SIGINT: {out!r} {err!r}")
     finally:
         proc.kill()
-    assert proc.returncode == 0 and "replay stopped" in out
+    assert proc.returncode == 0, err
+    assert "replay stopped" in out and "interrupted" not in err
 
 
 # ---------------------------------------------------------------- bad input

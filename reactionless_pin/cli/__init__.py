@@ -96,6 +96,12 @@ def _on_signal(signum, frame):
     raise KeyboardInterrupt
 
 
+def consume_interrupt() -> None:
+    """Forget a signal that a command took as its normal end (Ctrl-C stops a replay)."""
+    global _interrupted
+    _interrupted = False
+
+
 def check_interrupt() -> None:
     """Raise KeyboardInterrupt if a signal arrived, even if a library swallowed it."""
     if _interrupted:

@@ -58,7 +58,10 @@ def run(args: argparse.Namespace) -> int:
         # (a long sleep would then hold the replay open for its whole length).
         while True:
             time.sleep(0.2)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # the way to stop it: a success, not an interruption
+        from . import consume_interrupt
+
+        consume_interrupt()
         print("replay stopped", flush=True)
     finally:
         live.close()
