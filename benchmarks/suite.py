@@ -35,6 +35,10 @@ from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from machine import machine_line, revision  # noqa: E402
+
 
 def scenarios(paths: list[str], only: list[str]) -> list[Path]:
     """Scenario files: the given files, and every ``*/scenario.toml`` of the given folders."""
@@ -204,8 +208,6 @@ def _budget(overrides: dict) -> float:
 
 def write_fragment(path: Path, rows: list[dict], args, overrides: dict) -> None:
     """A RESULTS.md section: machine, command, summary and one row per problem."""
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from machine import machine_line
 
     def cell(value, fmt):
         return "–" if value is None else format(value, fmt)
@@ -216,6 +218,8 @@ def write_fragment(path: Path, rows: list[dict], args, overrides: dict) -> None:
         f"{overrides or 'defaults'})",
         "",
         f"Machine: {machine_line()}",
+        "",
+        f"Source: {revision()}",
         "",
         *_provenance(suites),
         f"Command: `.venv/bin/python benchmarks/suite.py {' '.join(args.paths)}"
@@ -281,6 +285,8 @@ def main(argv=None) -> int:
     overrides = parse_settings(args.set)
     files = scenarios(args.paths, args.only)
     print(f"{len(files)} problems, settings {overrides or 'defaults'}", flush=True)
+    if args.markdown:
+        revision()  # the tree the runs use, read (and cached) before they start
     rows = []
     # one fresh process per problem: no solver cache or warm import is shared
     with ProcessPoolExecutor(max_workers=args.workers, max_tasks_per_child=1) as pool:

@@ -37,7 +37,7 @@ def test_the_suite_benchmark_plans_three_generated_problems(tmp_path):
         # DESIGN.md's bound at the samples, and an exact start
         assert float(r["base_rate"]) <= 1e-12 and float(r["start_error"]) <= 1e-9
     text = fragment.read_text()
-    assert "success 3/3" in text and "Machine:" in text
+    assert "success 3/3" in text and "Machine:" in text and "Source: commit " in text
     assert "successes within the 60 s budget: 3" in text
     assert "## Planner on a generated suite, seed 12 (" in text
     assert all(f"| {f.name} | yes |" in text for f in folders)
