@@ -307,7 +307,7 @@ class Connector:
                 deadline=deadline,
                 solvers=self.solvers.steering,
             )
-        except (steer.SteeringCollided, steer.SteeringInexact) as exc:
+        except steer.SteeringRepairable as exc:
             if radius == 0.0 and self.repairable:
                 return self.repair(tree, node, exc.motion)
             return None

@@ -61,6 +61,7 @@ __all__ = [
     "SteerResult",
     "SteeringCollided",
     "SteeringInexact",
+    "SteeringRepairable",
     "SteeringSolvers",
     "steer",
 ]
@@ -117,7 +118,21 @@ class _LimitsExceeded(SteeringFailed):
         self.result = result
 
 
-class SteeringCollided(SteeringFailed):
+class SteeringRepairable(SteeringFailed):
+    """A failed attempt whose motion is still a good guess for a repair (the
+    whole-motion optimization, which verifies its own motion): a colliding or an inexact
+    one.
+
+    Attributes:
+        motion: The attempt's refined motion.
+    """
+
+    def __init__(self, residual: float, status: str, motion: SteerResult):
+        super().__init__(residual, status)
+        self.motion = motion
+
+
+class SteeringCollided(SteeringRepairable):
     """A motion that passed every check but the collision check.
 
     Raised by :func:`steer` when a horizon's motion collided and no horizon gave a
@@ -128,12 +143,8 @@ class SteeringCollided(SteeringFailed):
         motion: The colliding motion (exact, reactionless, within the rate limits).
     """
 
-    def __init__(self, residual: float, status: str, motion: SteerResult):
-        super().__init__(residual, status)
-        self.motion = motion
 
-
-class SteeringInexact(SteeringFailed):
+class SteeringInexact(SteeringRepairable):
     """A refined motion within IPOPT's tolerance that the refinement could not bring onto
     the h-model's equations to ``tol``.
 
@@ -150,10 +161,6 @@ class SteeringInexact(SteeringFailed):
         motion: The inexact motion (refined, its velocities projected; not checked
             against the limits or for collisions).
     """
-
-    def __init__(self, residual: float, status: str, motion: SteerResult):
-        super().__init__(residual, status)
-        self.motion = motion
 
 
 class _OutOfTime(SteeringFailed):
